@@ -1,0 +1,25 @@
+# costrasterkit: serves the cost rasters in /app/rasters on port 8000.
+# Multi-stage: dependencies are installed into a venv in the build stage, then copied.
+FROM python:3.12-slim AS build
+ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
+RUN python -m venv /opt/venv
+WORKDIR /src
+COPY pyproject.toml README.md ./
+COPY service ./service
+RUN /opt/venv/bin/pip install .
+
+FROM python:3.12-slim
+RUN useradd --system --uid 10001 --home-dir /app costrasterkit
+COPY --from=build /opt/venv /opt/venv
+COPY rasters /app/rasters
+ENV PATH=/opt/venv/bin:$PATH \
+    COSTRASTERKIT_RASTERS=/app/rasters \
+    COSTRASTERKIT_HOST=0.0.0.0 \
+    COSTRASTERKIT_PORT=8000 \
+    NUMBA_CACHE_DIR=/tmp/numba-cache
+WORKDIR /app
+USER costrasterkit
+EXPOSE 8000
+HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
+  CMD python -c "import urllib.request,sys; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=4).status == 200 else 1)"
+CMD ["costrasterkit", "serve"]

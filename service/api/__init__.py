@@ -1,0 +1,1 @@
+"""HTTP layer: routers and pydantic schemas; request -> service.queries -> response."""

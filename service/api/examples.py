@@ -1,0 +1,22 @@
+"""Request examples for the OpenAPI page; they work as they stand on rasters/goteborg.tif.
+
+Two points on land north-east of Göteborg, ~11 km apart, in SWEREF 99 TM (EPSG:3006).
+"""
+
+START = [314575.0, 6405775.0]
+DESTINATION = [319575.0, 6395775.0]
+RASTER = "goteborg"
+
+EXAMPLE = {
+    "resistance": {
+        "start": START, "destination": DESTINATION, "time_step_s": 60, "max_speed_mps": 4,
+        "path": "least_cost",
+    },
+    "route": {"start": START, "destination": DESTINATION, "max_speed_mps": 4},
+    "waypoints": {"start": START, "destination": DESTINATION, "epsilon_m": 12.5},
+    "line": {"start": START, "destination": DESTINATION},
+}
+
+#: Query-string forms of the same, for the GET endpoints.
+QUERY_START = "314575,6405775"
+QUERY_DESTINATION = "319575,6395775"

@@ -1,0 +1,173 @@
+"""Request and response bodies."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from service.api.examples import EXAMPLE
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Coordinate = Annotated[
+    tuple[Finite, Finite],
+    Field(description="[x, y] in the raster's CRS, [lon, lat] with crs EPSG:4326, "
+                      "[col, row] with crs pixel"),
+]
+CrsField = Annotated[
+    str | None,
+    Field(description="CRS of start/destination: omit for the raster's own, 'EPSG:4326' "
+                      "for [lon, lat], 'pixel' for [col, row], or another EPSG code",
+          max_length=32),
+]
+CornerCutting = Annotated[
+    bool,
+    Field(description="allow diagonal steps between two NO-GO cells (scikit-image's rule)"),
+]
+Format = Literal["json", "geojson"]
+
+
+class _Request(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    start: Coordinate
+    destination: Coordinate
+    crs: CrsField = None
+
+    @field_validator("crs")
+    @classmethod
+    def _crs_known(cls, value: str | None) -> str | None:
+        from service.coords import normalise_crs
+
+        return normalise_crs(value)
+
+
+class LineRequest(_Request):
+    model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["line"]]})
+
+
+class RouteRequest(_Request):
+    model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["route"]]})
+
+    max_speed_mps: Finite | None = Field(None, gt=0, description="unit top speed (m/s)")
+    corner_cutting: CornerCutting = False
+    format: Format = "json"
+
+
+class WaypointsRequest(RouteRequest):
+    model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["waypoints"]]})
+
+    epsilon_m: Finite = Field(12.5, ge=0, description="way-point tolerance in metres (RDP)")
+
+
+class ResistanceRequest(_Request):
+    model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["resistance"]]})
+
+    time_step_s: Finite = Field(gt=0, description="length of the simulation time step (s)")
+    max_speed_mps: Finite = Field(gt=0, description="the unit's top speed on GO ground (m/s)")
+    path: Literal["least_cost", "straight"] = "least_cost"
+    corner_cutting: CornerCutting = False
+
+
+class ErrorBody(BaseModel):
+    detail: str = Field(description="what was wrong, with the offending value")
+    code: str = Field(description="stable machine-readable error code")
+
+
+class Cell(BaseModel):
+    col: int
+    row: int
+    x: float = Field(description="cell-centre x in the raster's CRS")
+    y: float = Field(description="cell-centre y in the raster's CRS")
+    resistance: float
+
+
+class RasterInfo(BaseModel):
+    name: str
+    crs: str
+    bounds: list[float] = Field(description="[minx, miny, maxx, maxy]")
+    resolution: list[float] = Field(description="[res_x, res_y] in map units")
+    shape: list[int] = Field(description="[rows, cols]")
+    width: int
+    height: int
+    dtype: str
+    nodata: float | None
+    max_cost: int
+    no_go_share: float = Field(description="share of NO-GO cells, 0..1")
+    source: str
+
+
+class Health(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    status: Literal["ok"]
+    version: str
+    rasters: list[str]
+    gdal: str
+    rasterio: str
+
+
+class _Summary(BaseModel):
+    raster: str
+    crs: str
+    corner_cutting: bool
+    cost_m: float = Field(description="GO-equivalent metres: MCP_Geometric cost on 1/(1-r)")
+    travel_time_s: float | None = Field(description="cost_m / max_speed_mps, if a speed given")
+    length_m: float
+    mean_resistance: float = Field(description="1 - length_m / cost_m")
+    cell_count: int
+    start_cell: Cell
+    destination_cell: Cell
+
+
+class RouteResponse(_Summary):
+    path: list[tuple[float, float]] = Field(description="cell centres, start to destination")
+
+
+class WaypointsResponse(_Summary):
+    epsilon_m: float
+    waypoints: list[tuple[float, float]]
+
+
+class GeoJSONLineString(BaseModel):
+    type: Literal["LineString"]
+    coordinates: list[tuple[float, float]]
+
+
+class RouteFeature(BaseModel):
+    type: Literal["Feature"]
+    geometry: GeoJSONLineString
+    properties: dict
+
+
+class ResistanceResponse(BaseModel):
+    raster: str
+    crs: str
+    path: Literal["least_cost", "straight"]
+    corner_cutting: bool
+    resistance: float = Field(description="1 - speed_factor; multiply speed by 1 - this")
+    speed_factor: float = Field(description="mean_speed_mps / max_speed_mps, 0..1")
+    mean_speed_mps: float
+    distance_m: float = Field(description="distance covered during the time step")
+    time_s: float = Field(description="time used: the step, or less if the path ended")
+    position: tuple[float, float] = Field(description="point reached, raster CRS")
+    reached_destination: bool
+    blocked: bool = Field(description="a NO-GO cell stopped the unit during this step")
+    blocked_at: Cell | None
+    blocked_reason: Literal["no_go_cell", "diagonal_squeeze"] | None
+    path_cells: int
+    start_cell: Cell
+    destination_cell: Cell
+
+
+class LineResponse(BaseModel):
+    raster: str
+    crs: str
+    cells: list[tuple[int, int]] = Field(description="[col, row] of each cell, in order")
+    resistance: list[float]
+    length_m: float
+    cell_count: int
+    passable: bool = Field(description="no cell on the line is NO-GO")
+    first_no_go: Cell | None
+    start_cell: Cell
+    destination_cell: Cell

@@ -1,0 +1,95 @@
+"""``costrasterkit serve | build | info``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+from service import __version__
+from service.errors import RasterLoadError
+
+
+def _settings(args: argparse.Namespace):
+    from service.config import Settings
+
+    given = {k: v for k, v in (("rasters", args.rasters), ("host", args.host),
+                                ("port", args.port)) if v is not None}
+    return Settings(**given)
+
+
+def serve(args: argparse.Namespace) -> int:
+    """Load every raster first (a bad file stops here, named), then serve."""
+    import uvicorn
+
+    from service.main import create_app
+    from service.rasters import Registry
+
+    settings = _settings(args)
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
+    try:
+        registry = Registry.from_folder(settings.rasters, settings.default_max_cost)
+    except RasterLoadError as exc:
+        print(f"costrasterkit serve: error: {exc.detail}", file=sys.stderr)
+        return 2
+    for raster in registry:
+        meta = raster.metadata()
+        print(f"loaded {meta['name']}: {meta['width']}x{meta['height']} cells, "
+              f"{meta['crs']}, {meta['no_go_share']:.1%} NO-GO", file=sys.stderr)
+    app = create_app(settings, registry=registry)
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level="info")
+    return 0
+
+
+def info(args: argparse.Namespace) -> int:
+    """Print the metadata of a raster file, or of every raster in a folder, as JSON."""
+    from service.rasters import Registry, load_raster
+
+    path = Path(args.path)
+    try:
+        rasters = list(Registry.from_folder(path)) if path.is_dir() else [load_raster(path)]
+    except RasterLoadError as exc:
+        print(f"costrasterkit info: error: {exc.detail}", file=sys.stderr)
+        return 2
+    print(json.dumps([r.metadata() for r in rasters], indent=2))
+    return 0
+
+
+def build(args: argparse.Namespace) -> int:
+    from service.build import run_build
+
+    return run_build(args)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="costrasterkit", description=__doc__)
+    p.add_argument("--version", action="version", version=f"costrasterkit {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("serve", help="serve the rasters of a folder over HTTP")
+    s.add_argument("--rasters", type=Path, help="folder of *.tif (env COSTRASTERKIT_RASTERS)")
+    s.add_argument("--host", help="bind address, default 127.0.0.1 (COSTRASTERKIT_HOST)")
+    s.add_argument("--port", type=int, help="port, default 8000 (COSTRASTERKIT_PORT)")
+    s.set_defaults(func=serve)
+
+    b = sub.add_parser("build", help="build a cost raster from a DEM")
+    from service.build import add_build_arguments
+
+    add_build_arguments(b)
+    b.set_defaults(func=build)
+
+    i = sub.add_parser("info", help="print raster metadata as JSON")
+    i.add_argument("path", help="a cost raster GeoTIFF or a folder of them")
+    i.set_defaults(func=info)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

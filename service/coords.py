@@ -1,0 +1,126 @@
+"""Points in requests -> cells of a raster, and map coordinates -> lon/lat.
+
+A point maps to the cell that contains it (floor of the inverse transform), as
+rasterio's ``rowcol`` does; a point exactly on the raster's outer edge belongs to
+the edge cell.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+from rasterio.crs import CRS
+from rasterio.errors import CRSError
+from rasterio.warp import transform as warp_transform
+
+from service.errors import InvalidInput, PointOutsideRaster
+from service.rasters import CostRaster
+
+PIXEL = "pixel"
+LONLAT = "EPSG:4326"
+_EDGE_TOLERANCE = 1e-9
+
+
+def normalise_crs(crs: str | None) -> str | None:
+    """``None`` (the raster's CRS), ``"pixel"`` or an upper-case ``EPSG:<code>``.
+
+    Raises
+    ------
+    InvalidInput
+        If the value is neither ``pixel`` nor an EPSG code PROJ knows.
+    """
+    if crs is None:
+        return None
+    text = crs.strip()
+    if text.lower() == PIXEL:
+        return PIXEL
+    if text.upper().startswith("EPSG:"):
+        code = text.upper()
+        try:
+            _crs(code)
+        except CRSError:
+            pass
+        else:
+            return code
+    raise InvalidInput(
+        f"crs {crs!r} is not understood; use 'EPSG:4326' for [lon, lat], 'pixel' for "
+        "[col, row], an EPSG code, or leave it out for the raster's own CRS"
+    )
+
+
+@lru_cache(maxsize=64)
+def _crs(code: str) -> CRS:
+    return CRS.from_user_input(code)
+
+
+def to_map(raster: CostRaster, point: Sequence[float], crs: str | None) -> tuple[float, float]:
+    """The point in the raster's CRS (``crs`` already normalised, not ``pixel``)."""
+    x, y = float(point[0]), float(point[1])
+    if crs is None or _crs(crs) == raster.crs:
+        return x, y
+    xs, ys = warp_transform(_crs(crs), raster.crs, [x], [y])
+    return float(xs[0]), float(ys[0])
+
+
+def point_to_cell(
+    raster: CostRaster, point: Sequence[float], crs: str | None, what: str
+) -> tuple[int, int]:
+    """The ``(row, col)`` of the cell holding ``point``.
+
+    Raises
+    ------
+    PointOutsideRaster
+        If the point falls outside the raster (message gives bounds or shape).
+    """
+    rows, cols = raster.shape
+    if crs == PIXEL:
+        col_f, row_f = float(point[0]), float(point[1])
+        col, row = _floor(col_f), _floor(row_f)
+        if not (0 <= row < rows and 0 <= col < cols):
+            raise PointOutsideRaster(
+                f"{what} pixel [{_fmt(col_f)}, {_fmt(row_f)}] is outside raster "
+                f"{raster.name!r}: columns 0..{cols - 1}, rows 0..{rows - 1}"
+            )
+        return row, col
+    x, y = to_map(raster, point, crs)
+    col_f, row_f = raster.fractional_cell(x, y)
+    col, row = _floor_on_edge(col_f, cols), _floor_on_edge(row_f, rows)
+    if not (math.isfinite(col_f) and math.isfinite(row_f)) or not (
+        0 <= row < rows and 0 <= col < cols
+    ):
+        given = f"[{_fmt(point[0])}, {_fmt(point[1])}]"
+        if crs is not None:
+            given += f" ({crs}; [{_fmt(x)}, {_fmt(y)}] in {raster.crs_name})"
+        b = ", ".join(_fmt(v) for v in raster.bounds)
+        raise PointOutsideRaster(
+            f"{what} {given} is outside raster {raster.name!r} bounds [{b}] ({raster.crs_name})"
+        )
+    return row, col
+
+
+def _floor(value: float) -> int:
+    return math.floor(value) if math.isfinite(value) else -1
+
+
+def _floor_on_edge(value: float, size: int) -> int:
+    """Floor, except that a map point on the far edge belongs to the edge cell."""
+    if not math.isfinite(value):
+        return -1
+    if size <= value <= size + _EDGE_TOLERANCE * max(1, size):
+        return size - 1
+    return math.floor(value)
+
+
+def _fmt(value: float) -> str:
+    return f"{float(value):.10g}"
+
+
+def map_to_lonlat(raster: CostRaster, xy: np.ndarray) -> np.ndarray:
+    """Map coordinates ``(n, 2)`` in the raster's CRS as ``(n, 2)`` lon/lat."""
+    if len(xy) == 0:
+        return np.empty((0, 2))
+    lon, lat = warp_transform(raster.crs, _crs(LONLAT), xy[:, 0].tolist(), xy[:, 1].tolist())
+    return np.column_stack((lon, lat))

@@ -1,0 +1,75 @@
+"""Plain references the fast paths are held equal to in tests and benchmarks.
+
+Slow by design: a heapq Dijkstra over the same graph as :mod:`route`, and a plain
+loop of the time-step walk exactly as DESIGN.md states it.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+_MOVES = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)]
+
+
+def reference_least_cost(slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False):
+    """Cost of the cheapest path (``inf`` if unreachable), by textbook Dijkstra."""
+    rows, cols = slowness.shape
+    res_y, res_x = sampling
+    best = {start: 0.0}
+    queue = [(0.0, start)]
+    done = set()
+    while queue:
+        d, (r, c) = heapq.heappop(queue)
+        if (r, c) in done:
+            continue
+        if (r, c) == dest:
+            return d
+        done.add((r, c))
+        for dr, dc in _MOVES:
+            vr, vc = r + dr, c + dc
+            if not (0 <= vr < rows and 0 <= vc < cols) or math.isinf(slowness[vr, vc]):
+                continue
+            if dr and dc and not corner_cutting:
+                if math.isinf(slowness[r, vc]) and math.isinf(slowness[vr, c]):
+                    continue
+            s = math.hypot(dr * res_y, dc * res_x)
+            nd = d + s * (slowness[r, c] + slowness[vr, vc]) / 2.0
+            if nd < best.get((vr, vc), math.inf):
+                best[(vr, vc)] = nd
+                heapq.heappush(queue, (nd, (vr, vc)))
+    return math.inf
+
+
+def path_cost(cells, slowness, sampling=(1.0, 1.0)):
+    """Summed step costs of a given cell path."""
+    total = 0.0
+    for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:]):
+        s = math.hypot((r1 - r0) * sampling[0], (c1 - c0) * sampling[1])
+        total += s * (slowness[r0, c0] + slowness[r1, c1]) / 2.0
+    return total
+
+
+def reference_time_step(cells, slowness, sampling, vmax, time_step, corner_cutting=False):
+    """``(distance, time_used, blocked, reached)`` by walking the path step by step."""
+    cells = [tuple(int(v) for v in cell) for cell in cells]
+    r0, c0 = cells[0]
+    if math.isinf(slowness[r0, c0]):
+        return 0.0, time_step, True, False
+    distance, clock = 0.0, 0.0
+    for (ra, ca), (rb, cb) in zip(cells[:-1], cells[1:]):
+        half = math.hypot((rb - ra) * sampling[0], (cb - ca) * sampling[1]) / 2.0
+        squeeze = (
+            ra != rb and ca != cb and not corner_cutting
+            and math.isinf(slowness[rb, ca]) and math.isinf(slowness[ra, cb])
+        )
+        into_no_go = math.isinf(slowness[rb, cb]) or squeeze
+        for speed in (vmax / slowness[ra, ca], None if into_no_go else vmax / slowness[rb, cb]):
+            if speed is None:
+                return distance, time_step, True, False
+            need = half / speed
+            if clock + need > time_step:
+                return distance + (time_step - clock) * speed, time_step, False, False
+            clock += need
+            distance += half
+    return distance, clock, False, True

@@ -1,0 +1,202 @@
+"""What each endpoint computes, without HTTP: raster + plain arguments -> plain dicts.
+
+The API layer validates requests, calls one function here and returns its dict.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.coords import map_to_lonlat, normalise_crs, point_to_cell
+from service.engine.line import straight_line_cells
+from service.engine.resistance import time_step_walk
+from service.engine.route import least_cost_path, path_length
+from service.engine.waypoints import safe_waypoints
+from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
+from service.rasters import CostRaster
+
+Point = Sequence[float]
+
+#: Longest path (cells) a response may list; set from Settings at start-up.
+MAX_PATH_CELLS = 5_000_000
+
+
+@dataclass(frozen=True)
+class Endpoints:
+    start: tuple[int, int]
+    dest: tuple[int, int]
+
+
+def locate(raster: CostRaster, start: Point, dest: Point, crs: str | None) -> Endpoints:
+    """Cells of both request points (raises ``PointOutsideRaster``, ``InvalidInput``)."""
+    crs = normalise_crs(crs)
+    return Endpoints(
+        point_to_cell(raster, start, crs, "start"),
+        point_to_cell(raster, dest, crs, "destination"),
+    )
+
+
+def cell_echo(raster: CostRaster, cell: tuple[int, int]) -> dict:
+    """Where a request point landed: the cell and its centre in map coordinates."""
+    row, col = cell
+    x, y = raster.cell_centres(np.array([row]), np.array([col]))[0]
+    return {"col": col, "row": row, "x": float(x), "y": float(y),
+            "resistance": float(raster.resistance_at(np.array([row]), np.array([col]))[0])}
+
+
+def _require_passable(raster: CostRaster, cell: tuple[int, int], what: str) -> None:
+    if raster.no_go[cell]:
+        row, col = cell
+        x, y = raster.cell_centres(np.array([row]), np.array([col]))[0]
+        raise EndpointNoGo(
+            f"{what} lies in NO-GO cell [col {col}, row {row}] (centre [{x:.2f}, {y:.2f}]) "
+            f"of raster {raster.name!r}: value {int(raster.values[cell])} with max_cost "
+            f"{raster.max_cost}; move it onto passable ground"
+        )
+
+
+def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool):
+    """The least-cost path between passable endpoints, refusing unreachable ones at once."""
+    _require_passable(raster, ends.start, "start")
+    _require_passable(raster, ends.dest, "destination")
+    labels = raster.components(corner_cutting)
+    if labels[ends.start] != labels[ends.dest]:
+        raise NoRoute(
+            f"no route in raster {raster.name!r}: start and destination lie in regions "
+            "separated by NO-GO cells"
+            + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)")
+        )
+    cells, cost = least_cost_path(raster.slowness, ends.start, ends.dest, raster.sampling,
+                                  corner_cutting)
+    return cells, cost
+
+
+def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
+    if len(cells) > MAX_PATH_CELLS:
+        raise RequestTooLarge(
+            f"the path has {len(cells)} cells, more than the limit of {MAX_PATH_CELLS} "
+            "a response may list; ask for way points instead"
+        )
+    return raster.cell_centres(cells[:, 0], cells[:, 1])
+
+
+def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
+    length = path_length(cells, raster.sampling)
+    if cost > 0:
+        mean_resistance = 1.0 - length / cost
+    else:
+        mean_resistance = float(raster.resistance_at(cells[:1, 0], cells[:1, 1])[0])
+    return {
+        "raster": raster.name,
+        "crs": raster.crs_name,
+        "corner_cutting": corner_cutting,
+        "cost_m": cost,
+        "travel_time_s": None if max_speed_mps is None else cost / max_speed_mps,
+        "length_m": length,
+        "mean_resistance": mean_resistance,
+        "cell_count": int(len(cells)),
+        "start_cell": cell_echo(raster, ends.start),
+        "destination_cell": cell_echo(raster, ends.dest),
+    }
+
+
+def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=False,
+          geojson=False) -> dict:
+    """The least-cost route: summary plus the cell-centre path (or a GeoJSON Feature)."""
+    ends = locate(raster, start, dest, crs)
+    cells, cost = least_cost_cells(raster, ends, corner_cutting)
+    summary = _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting)
+    xy = _path_xy(raster, cells)
+    if geojson:
+        return _feature(raster, xy, summary)
+    return {**summary, "path": xy.tolist()}
+
+
+def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=None,
+              corner_cutting=False, geojson=False) -> dict:
+    """Way points of the least-cost route (start and destination kept) and its summary."""
+    ends = locate(raster, start, dest, crs)
+    cells, cost = least_cost_cells(raster, ends, corner_cutting)
+    summary = _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting)
+    xy = raster.cell_centres(cells[:, 0], cells[:, 1])
+    keep = safe_waypoints(cells, xy, epsilon_m, raster.no_go, corner_cutting)
+    summary = {**summary, "epsilon_m": epsilon_m}
+    if geojson:
+        return _feature(raster, xy[keep], summary)
+    return {**summary, "waypoints": xy[keep].tolist()}
+
+
+def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
+               crs=None, corner_cutting=False) -> dict:
+    """The time-step walk along the straight line or the least-cost path."""
+    ends = locate(raster, start, dest, crs)
+    if path == "straight":
+        cells = straight_line_cells(ends.start, ends.dest)
+    elif raster.no_go[ends.start]:
+        cells = np.array([ends.start], dtype=np.int64)  # stuck where it stands
+    else:
+        cells, _ = least_cost_cells(raster, ends, corner_cutting)
+    step = time_step_walk(cells, raster.slowness, raster.sampling, max_speed_mps,
+                          time_step_s, corner_cutting)
+    pos = raster.cell_centres(np.array([step.position[0]]), np.array([step.position[1]]))[0]
+    blocked_at = None
+    if step.blocked_cell is not None:
+        blocked_at = cell_echo(raster, step.blocked_cell)
+    return {
+        "raster": raster.name,
+        "crs": raster.crs_name,
+        "path": path,
+        "corner_cutting": corner_cutting,
+        "resistance": step.resistance,
+        "speed_factor": step.speed_factor,
+        "mean_speed_mps": step.mean_speed_mps,
+        "distance_m": step.distance_m,
+        "time_s": step.time_s,
+        "position": [float(pos[0]), float(pos[1])],
+        "reached_destination": step.reached_destination,
+        "blocked": step.blocked,
+        "blocked_at": blocked_at,
+        "blocked_reason": step.blocked_reason,
+        "path_cells": int(len(cells)),
+        "start_cell": cell_echo(raster, ends.start),
+        "destination_cell": cell_echo(raster, ends.dest),
+    }
+
+
+def line(raster, start, dest, *, crs=None) -> dict:
+    """The straight line's cells, their resistance, and where it first meets NO-GO."""
+    ends = locate(raster, start, dest, crs)
+    cells = straight_line_cells(ends.start, ends.dest)
+    if len(cells) > MAX_PATH_CELLS:
+        raise RequestTooLarge(f"the line has {len(cells)} cells, more than {MAX_PATH_CELLS}")
+    r = raster.resistance_at(cells[:, 0], cells[:, 1])
+    no_go = raster.no_go[cells[:, 0], cells[:, 1]]
+    first = int(np.argmax(no_go)) if no_go.any() else None
+    return {
+        "raster": raster.name,
+        "crs": raster.crs_name,
+        "cells": cells[:, ::-1].tolist(),
+        "resistance": r.tolist(),
+        "length_m": path_length(cells, raster.sampling),
+        "cell_count": int(len(cells)),
+        "passable": first is None,
+        "first_no_go": None if first is None else cell_echo(raster, tuple(cells[first])),
+        "start_cell": cell_echo(raster, ends.start),
+        "destination_cell": cell_echo(raster, ends.dest),
+    }
+
+
+def _feature(raster: CostRaster, xy: np.ndarray, properties: dict) -> dict:
+    lonlat = map_to_lonlat(raster, xy)
+    coords = lonlat.tolist() if len(lonlat) > 1 else lonlat.tolist() * 2
+    return {
+        "type": "Feature",
+        "geometry": {"type": "LineString", "coordinates": coords},
+        "properties": properties,
+    }
+
+
+__all__ = ["route", "waypoints", "resistance", "line", "locate", "NoRoute"]
