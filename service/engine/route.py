@@ -1,4 +1,4 @@
-"""Least-cost path over the 8-connected cell graph (compiled Dijkstra).
+"""Least-cost path over the 8-connected cell graph (compiled A*).
 
 The cost of a step ``i -> j`` of length ``s`` is ``s * (slowness_i + slowness_j) / 2``
 (scikit-image ``MCP_Geometric`` on ``slowness`` with ``sampling=(res_y, res_x)``); a
@@ -6,22 +6,37 @@ path's cost is the sum over its steps, in GO-equivalent metres. By default a dia
 step whose two orthogonal neighbours are both NO-GO is forbidden; with
 ``corner_cutting=True`` it is allowed and the cost equals that of
 ``skimage.graph.route_through_array(..., fully_connected=True, geometric=True)``.
+
+The search is A* from the destination toward the start (:mod:`.astar`), guided by the
+octile distance times the smallest slowness and, when given, landmark tables
+(:mod:`.landmarks`); both bounds are consistent, so the cost is exactly optimal.
 """
 
 from __future__ import annotations
 
-import numba
+from dataclasses import dataclass
+
 import numpy as np
 
+from service.engine import astar
+from service.engine.grid import Grid, as_grid
 from service.errors import NoRoute
 
-# Neighbour offsets; the first four are orthogonal, the rest diagonal.
-_DR = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
-_DC = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
+NO_TABLES = np.zeros((0, 1), dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class PathResult:
+    """A found path: ``cells`` ``(n, 2)`` start to destination, its ``cost``, and the
+    number of cells the search ``expanded``."""
+
+    cells: np.ndarray
+    cost: float
+    expanded: int
 
 
 def least_cost_path(
-    slowness: np.ndarray,
+    slowness: np.ndarray | Grid,
     start: tuple[int, int],
     dest: tuple[int, int],
     sampling: tuple[float, float] = (1.0, 1.0),
@@ -31,8 +46,9 @@ def least_cost_path(
 
     Parameters
     ----------
-    slowness : 2-D float64 array
-        ``1 / (1 - r)`` per cell; ``inf`` marks NO-GO.
+    slowness : 2-D float64 array, or a :class:`~service.engine.grid.Grid`
+        ``1 / (1 - r)`` per cell; ``inf`` marks NO-GO. A cost raster (anything
+        with ``codes`` and ``lut``) works too.
     start, dest : (row, col)
         Both must be passable.
     sampling : (res_y, res_x)
@@ -59,130 +75,55 @@ def least_cost_path(
     >>> cells.tolist(), round(cost, 6)
     ([[0, 0], [1, 1]], 1.414214)
     """
-    slow = np.ascontiguousarray(slowness, dtype=np.float64)
-    rows, cols = slow.shape
-    s_id = start[0] * cols + start[1]
-    d_id = dest[0] * cols + dest[1]
-    parent = np.full(rows * cols, -1, dtype=np.int8)
-    cost = _dijkstra(slow, s_id, d_id, float(sampling[0]), float(sampling[1]),
-                     bool(corner_cutting), parent)
-    if not np.isfinite(cost):
+    found = find_path(as_grid(slowness), start, dest, sampling, corner_cutting)
+    return found.cells, found.cost
+
+
+def find_path(
+    grid: Grid,
+    start: tuple[int, int],
+    dest: tuple[int, int],
+    sampling: tuple[float, float],
+    corner_cutting: bool,
+    *,
+    tables: np.ndarray | None = None,
+    heuristic: bool = True,
+    workspace: astar.Workspace | None = None,
+) -> PathResult:
+    """:func:`least_cost_path` with the engine's knobs, reporting cells expanded.
+
+    Parameters
+    ----------
+    tables : (rows * cols, k) float32 array, optional
+        Landmark potentials (:class:`~service.engine.landmarks.Landmarks`).
+    heuristic : bool
+        ``False`` runs plain Dijkstra (no lower bound at all).
+    workspace : Workspace, optional
+        Scratch arrays to reuse; a fresh one is made if not given.
+
+    Raises
+    ------
+    NoRoute
+        If ``dest`` cannot be reached from ``start``.
+    """
+    rows, cols = grid.shape
+    ws = workspace or astar.Workspace(rows * cols)
+    start_id = int(start[0]) * cols + int(start[1])
+    dest_id = int(dest[0]) * cols + int(dest[1])
+    res_y, res_x = float(sampling[0]), float(sampling[1])
+    hscale = grid.min_slowness if heuristic else 0.0
+    tables = NO_TABLES if tables is None or not heuristic else tables
+    lut = grid.lut
+    if not (np.isfinite(lut[grid.codes[start]]) and np.isfinite(lut[grid.codes[dest]])):
+        raise NoRoute(f"no route from cell {start} to cell {dest}: an endpoint is NO-GO")
+    astar.seed_roots(ws, np.array([dest_id], dtype=np.int64), start_id, cols, res_y, res_x,
+                     hscale, tables)
+    status, cost, expanded = astar.run(ws, grid.codes, lut, start_id, (0, rows, 0, cols),
+                                       (False, False, False, False), res_y, res_x,
+                                       bool(corner_cutting), hscale, tables)
+    if status != astar.FOUND:
         raise NoRoute(f"no route from cell {start} to cell {dest}: it is closed off by NO-GO")
-    return _walk_back(parent, d_id, cols), float(cost)
-
-
-def _walk_back(parent: np.ndarray, d_id: int, cols: int) -> np.ndarray:
-    ids = _trace(parent, d_id, cols, _DR, _DC)
-    return np.column_stack((ids // cols, ids % cols)).astype(np.int64)
-
-
-@numba.njit(cache=True, nogil=True)
-def _trace(parent, d_id, cols, dr, dc):  # pragma: no cover - compiled
-    n = 0
-    node = d_id
-    while parent[node] >= 0:
-        k = parent[node]
-        node = (node // cols - dr[k]) * cols + (node % cols - dc[k])
-        n += 1
-    out = np.empty(n + 1, dtype=np.int64)
-    node = d_id
-    for i in range(n, -1, -1):
-        out[i] = node
-        if i > 0:
-            k = parent[node]
-            node = (node // cols - dr[k]) * cols + (node % cols - dc[k])
-    return out
-
-
-@numba.njit(cache=True, nogil=True)
-def _dijkstra(slow, s_id, d_id, res_y, res_x, corner_cutting, parent):  # pragma: no cover
-    rows, cols = slow.shape
-    flat = slow.ravel()
-    n = rows * cols
-    dist = np.full(n, np.inf)
-    # Indexed binary heap: heap[i] = node, where[node] = i (-1 never seen, -2 settled).
-    heap = np.empty(n, dtype=np.int32)
-    key = np.empty(n, dtype=np.float64)
-    where = np.full(n, -1, dtype=np.int32)
-    step = np.empty(8, dtype=np.float64)
-    for k in range(8):
-        step[k] = np.hypot(_DR[k] * res_y, _DC[k] * res_x) / 2.0
-    dist[s_id] = 0.0
-    size = 1
-    heap[0] = s_id
-    key[0] = 0.0
-    where[s_id] = 0
-    while size > 0:
-        u = heap[0]
-        du = key[0]
-        size -= 1
-        where[u] = -2
-        if size > 0:
-            _sift_down(heap, key, where, size, heap[size], key[size])
-        if u == d_id:
-            return du
-        ur = u // cols
-        uc = u - ur * cols
-        su = flat[u]
-        for k in range(8):
-            vr = ur + _DR[k]
-            vc = uc + _DC[k]
-            if vr < 0 or vr >= rows or vc < 0 or vc >= cols:
-                continue
-            v = vr * cols + vc
-            if where[v] == -2:
-                continue
-            sv = flat[v]
-            if sv == np.inf:
-                continue
-            if k >= 4 and not corner_cutting:
-                if flat[ur * cols + vc] == np.inf and flat[vr * cols + uc] == np.inf:
-                    continue
-            nd = du + step[k] * (su + sv)
-            if nd < dist[v]:
-                dist[v] = nd
-                parent[v] = k
-                i = where[v]
-                if i < 0:
-                    i = size
-                    size += 1
-                _sift_up(heap, key, where, i, v, nd)
-    return np.inf
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _sift_up(heap, key, where, i, node, value):  # pragma: no cover
-    while i > 0:
-        p = (i - 1) >> 1
-        if key[p] <= value:
-            break
-        heap[i] = heap[p]
-        key[i] = key[p]
-        where[heap[i]] = i
-        i = p
-    heap[i] = node
-    key[i] = value
-    where[node] = i
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _sift_down(heap, key, where, size, node, value):  # pragma: no cover
-    i = 0
-    while True:
-        c = 2 * i + 1
-        if c >= size:
-            break
-        if c + 1 < size and key[c + 1] < key[c]:
-            c += 1
-        if key[c] >= value:
-            break
-        heap[i] = heap[c]
-        key[i] = key[c]
-        where[heap[i]] = i
-        i = c
-    heap[i] = node
-    key[i] = value
-    where[node] = i
+    return PathResult(astar.trace(ws.flag, start_id, cols), cost, expanded)
 
 
 def path_length(cells: np.ndarray, sampling: tuple[float, float]) -> float:

@@ -1,0 +1,341 @@
+"""The compiled search kernel: A* over the 8-connected cell graph, rooted at the destination.
+
+One kernel serves every engine: plain Dijkstra (no heuristic), A* with the octile
+bound, A* with landmark tables (ALT), windowed search and resumed search. Searches
+run *from the destination toward the start* (the graph is symmetric), so the tree a
+search leaves behind holds, for every settled cell, its exact cost to the
+destination and the first step toward it: exactly what a unit walking toward that
+destination needs at its next time step (see :mod:`service.engine.reuse`).
+
+Exactness: with a consistent heuristic every settled cell has its exact cost. The
+octile distance times the smallest slowness is consistent (a step of length ``s``
+costs at least ``s * min_slowness``); landmark tables are checked to be 1-Lipschitz in
+the step costs (:mod:`service.engine.landmarks`), which makes ``|F(t) - F(v)|``
+consistent; the maximum of consistent bounds is consistent.
+
+Scratch arrays live in a :class:`Workspace` reused across searches: a cell's entries
+count only when its ``stamp`` equals the search's generation, so a search costs what
+it touches, not the raster's size. The queue is a 4-ary heap with lazy deletion (an
+improved cell is pushed again; stale entries are skipped when popped), which avoids
+the random writes of a decrease-key position table.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+# Neighbour offsets; the first four are orthogonal, the rest diagonal.
+DR = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
+DC = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
+
+FOUND, EXHAUSTED, BORDER = 0, 1, 2
+ROOT = 8  # ``flag & DIRECTION`` of a root: no parent
+DIRECTION = 15
+CLOSED = 16  # ``flag`` bit of a settled cell
+_STAMP_LIMIT = np.iinfo(np.uint32).max - 1
+
+
+class Workspace:
+    """Scratch arrays for searches on a grid of ``n`` cells (13 bytes a cell, lazily paged).
+
+    ``g`` (cost to the root) and ``flag`` (direction of the step from the parent, or
+    :data:`ROOT`; plus the :data:`CLOSED` bit) are valid for a cell only when
+    ``stamp`` equals the current generation. ``visited[:nvis]`` lists those cells.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.g = np.empty(n, dtype=np.float64)
+        self.stamp = np.zeros(n, dtype=np.uint32)
+        self.flag = np.empty(n, dtype=np.int8)
+        self.hkey = np.empty(4096, dtype=np.float64)
+        self.hnode = np.empty(4096, dtype=np.int32)
+        self.size = 0
+        self.visited = np.empty(4096, dtype=np.int64)
+        self.nvis = 0
+        self.gen = 0
+
+    @property
+    def nbytes(self) -> int:
+        arrays = (self.g, self.stamp, self.flag, self.hkey, self.hnode, self.visited)
+        return int(sum(a.nbytes for a in arrays))
+
+    def begin(self) -> int:
+        """Start a new search generation (clears the stamps once every 4 billion)."""
+        self.gen += 1
+        if self.gen >= _STAMP_LIMIT:
+            self.stamp[:] = 0
+            self.gen = 1
+        self.size = 0
+        self.nvis = 0
+        return self.gen
+
+    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The search so far: visited cell ids (sorted), their ``g`` and ``flag``."""
+        ids = np.sort(self.visited[: self.nvis])
+        return ids, self.g[ids], self.flag[ids]
+
+
+def seed_roots(ws: Workspace, roots: np.ndarray, target: int, cols: int, res_y: float,
+               res_x: float, hscale: float, tables: np.ndarray) -> None:
+    """Start a fresh generation with the roots (cost 0) in the queue."""
+    ws.begin()
+    ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = _seed(
+        roots, target, cols, res_y, res_x, hscale, tables, ws.g, ws.stamp, ws.flag, ws.gen,
+        ws.hkey, ws.hnode, ws.visited)
+
+
+def resume(ws: Workspace, ids: np.ndarray, g: np.ndarray, flag: np.ndarray, target: int,
+           cols: int, res_y: float, res_x: float, hscale: float, tables: np.ndarray) -> None:
+    """Restore a saved search (from :meth:`Workspace.state`) toward a new target."""
+    ws.begin()
+    ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = _restore(
+        ids, g, flag, target, cols, res_y, res_x, hscale, tables, ws.g, ws.stamp, ws.flag,
+        ws.gen, ws.hkey, ws.hnode, ws.visited)
+
+
+def run(ws: Workspace, codes: np.ndarray, lut: np.ndarray, target: int,
+        window: tuple[int, int, int, int], open_sides: tuple[bool, bool, bool, bool],
+        res_y: float, res_x: float, corner_cutting: bool, hscale: float,
+        tables: np.ndarray) -> tuple[int, float, int]:
+    """Continue the search until ``target`` settles; ``(status, cost, cells expanded)``.
+
+    ``status`` is :data:`FOUND`, :data:`EXHAUSTED` (the target, if any, is unreachable
+    inside the window) or :data:`BORDER` (a cell on an open side of the window settled
+    first: the window may be too small to prove the path optimal).
+    """
+    r0, r1, c0, c1 = window
+    top, bottom, left, right = open_sides
+    status, cost, expanded, ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = _run(
+        codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, res_x,
+        corner_cutting, hscale, tables, ws.g, ws.stamp, ws.flag, ws.gen, ws.hkey, ws.hnode,
+        ws.size, ws.visited, ws.nvis)
+    return int(status), float(cost), int(expanded)
+
+
+def trace(flag: np.ndarray, start: int, cols: int) -> np.ndarray:
+    """The path of cells ``(n, 2)`` from ``start`` along the tree to its root."""
+    ids = _trace(flag, start, cols)
+    return np.column_stack((ids // cols, ids % cols))
+
+
+# -- compiled kernels -------------------------------------------------------------------
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _octile(a, b, hy, hx, hd):  # pragma: no cover - compiled
+    if a < b:
+        return a * hd + (b - a) * hx
+    return b * hd + (a - b) * hy
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, tt, k_count):  # pragma: no cover
+    if tr < 0:
+        return 0.0
+    h = _octile(abs(vr - tr), abs(vc - tc), hy, hx, hd)
+    for k in range(k_count):
+        t = tt[k]
+        f = tables[v, k]
+        if t != np.inf and f != np.inf:
+            d = t - f if t > f else f - t
+            if d > h:
+                h = d
+    return h
+
+
+@numba.njit(cache=True, nogil=True)
+def _target_row(target, cols, res_y, res_x, hscale, tables):  # pragma: no cover
+    """Per-search heuristic constants: target row/col, scaled step lengths, table row."""
+    k_count = tables.shape[1] if tables.shape[0] > 0 else 0
+    tt = np.empty(max(k_count, 1), dtype=np.float64)
+    tr = -1
+    tc = -1
+    if target >= 0:
+        tr = target // cols
+        tc = target - tr * cols
+        for k in range(k_count):
+            tt[k] = tables[target, k]
+    hy = res_y * hscale
+    hx = res_x * hscale
+    hd = np.hypot(res_y, res_x) * hscale
+    return tr, tc, hy, hx, hd, tt, k_count
+
+
+@numba.njit(cache=True, nogil=True)
+def _grow(a, need):  # pragma: no cover
+    if need <= a.size:
+        return a
+    b = np.empty(max(need, 2 * a.size), dtype=a.dtype)
+    b[: a.size] = a
+    return b
+
+
+@numba.njit(cache=True, nogil=True)
+def _seed(roots, target, cols, res_y, res_x, hscale, tables, g, stamp, flag, gen, hkey,
+          hnode, visited):  # pragma: no cover
+    tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables)
+    hkey = _grow(hkey, roots.size)
+    hnode = _grow(hnode, roots.size)
+    visited = _grow(visited, roots.size)
+    size = 0
+    nvis = 0
+    for i in range(roots.size):
+        v = roots[i]
+        if stamp[v] == gen:
+            continue
+        stamp[v] = gen
+        g[v] = 0.0
+        flag[v] = ROOT
+        visited[nvis] = v
+        nvis += 1
+        h = _heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, tt, k_count)
+        _push(hkey, hnode, size, h, v)
+        size += 1
+    return hkey, hnode, visited, size, nvis
+
+
+@numba.njit(cache=True, nogil=True)
+def _restore(ids, gs, flags, target, cols, res_y, res_x, hscale, tables, g, stamp, flag, gen,
+             hkey, hnode, visited):  # pragma: no cover
+    tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables)
+    n = ids.size
+    hkey = _grow(hkey, n)
+    hnode = _grow(hnode, n)
+    visited = _grow(visited, n)
+    size = 0
+    for i in range(n):
+        v = ids[i]
+        stamp[v] = gen
+        g[v] = gs[i]
+        flag[v] = flags[i]
+        visited[i] = v
+        if not flags[i] & CLOSED:
+            h = _heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, tt, k_count)
+            _push(hkey, hnode, size, gs[i] + h, v)
+            size += 1
+    return hkey, hnode, visited, size, n
+
+
+@numba.njit(cache=True, nogil=True)
+def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, res_x,
+         corner_cutting, hscale, tables, g, stamp, flag, gen, hkey, hnode, size, visited,
+         nvis):  # pragma: no cover
+    cols = codes.shape[1]
+    flat = codes.ravel()
+    tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables)
+    half = np.empty(8, dtype=np.float64)
+    for k in range(8):
+        half[k] = np.hypot(DR[k] * res_y, DC[k] * res_x) / 2.0
+    off = DR * cols + DC
+    expanded = 0
+    while size > 0:
+        u = hnode[0]
+        size -= 1
+        if size > 0:
+            _sift_down(hkey, hnode, size, hkey[size], hnode[size])
+        fu = flag[u]
+        if fu & CLOSED:
+            continue  # a stale entry: u was settled through a cheaper one
+        flag[u] = fu | CLOSED
+        expanded += 1
+        gu = g[u]
+        if u == target:
+            return FOUND, gu, expanded, hkey, hnode, visited, size, nvis
+        ur = u // cols
+        uc = u - ur * cols
+        if ((top and ur == r0) or (bottom and ur == r1 - 1) or (left and uc == c0)
+                or (right and uc == c1 - 1)):
+            return BORDER, gu, expanded, hkey, hnode, visited, size, nvis
+        inner = r0 < ur < r1 - 1 and c0 < uc < c1 - 1
+        if size + 8 > hkey.size:
+            hkey = _grow(hkey, size + 8)
+            hnode = _grow(hnode, size + 8)
+        su = lut[flat[u]]
+        for k in range(8):
+            vr = ur + DR[k]
+            vc = uc + DC[k]
+            if not inner and (vr < r0 or vr >= r1 or vc < c0 or vc >= c1):
+                continue
+            v = u + off[k]
+            fresh = stamp[v] != gen
+            if not fresh and flag[v] & CLOSED:
+                continue
+            sv = lut[flat[v]]
+            if sv == np.inf:
+                continue
+            if k >= 4 and not corner_cutting:
+                if lut[flat[u + DC[k]]] == np.inf and lut[flat[u + off[k] - DC[k]]] == np.inf:
+                    continue
+            nd = gu + half[k] * (su + sv)
+            if fresh:
+                stamp[v] = gen
+                if nvis == visited.size:
+                    visited = _grow(visited, nvis + 1)
+                visited[nvis] = v
+                nvis += 1
+            elif nd >= g[v]:
+                continue
+            g[v] = nd
+            flag[v] = k
+            h = _heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, tt, k_count)
+            _push(hkey, hnode, size, nd + h, v)
+            size += 1
+    return EXHAUSTED, np.inf, expanded, hkey, hnode, visited, size, nvis
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _push(key, node, i, value, v):  # pragma: no cover
+    """Sift a new entry up from slot ``i`` of the 4-ary heap."""
+    while i > 0:
+        p = (i - 1) >> 2
+        if key[p] <= value:
+            break
+        key[i] = key[p]
+        node[i] = node[p]
+        i = p
+    key[i] = value
+    node[i] = v
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _sift_down(key, node, size, value, v):  # pragma: no cover
+    """Place ``(value, v)`` (the old last entry) from the root down."""
+    i = 0
+    while True:
+        c = 4 * i + 1
+        if c >= size:
+            break
+        best = c
+        bk = key[c]
+        end = min(c + 4, size)
+        for j in range(c + 1, end):
+            if key[j] < bk:
+                bk = key[j]
+                best = j
+        if bk >= value:
+            break
+        key[i] = bk
+        node[i] = node[best]
+        i = best
+    key[i] = value
+    node[i] = v
+
+
+@numba.njit(cache=True, nogil=True)
+def _trace(flag, start, cols):  # pragma: no cover
+    n = 0
+    node = start
+    while flag[node] & DIRECTION != ROOT:
+        k = flag[node] & DIRECTION
+        node = (node // cols - DR[k]) * cols + (node % cols - DC[k])
+        n += 1
+    out = np.empty(n + 1, dtype=np.int64)
+    node = start
+    for i in range(n + 1):
+        out[i] = node
+        if i < n:
+            k = flag[node] & DIRECTION
+            node = (node // cols - DR[k]) * cols + (node % cols - DC[k])
+    return out

@@ -1,0 +1,324 @@
+"""Landmark lower bounds (ALT): potentials that make A* exact and fast.
+
+For a landmark ``L`` the distance ``D(L, v)`` satisfies ``|D(L, u) - D(L, v)| <= w(u, v)``
+on every step ``u -> v``; hence ``|D(L, t) - D(L, v)|`` is a consistent lower bound of
+the cost from ``v`` to ``t``. Any table ``F`` with that *1-Lipschitz* property works, so
+we store ``F = float32(D * (1 - kappa))``: the small shrink ``kappa`` absorbs the float32
+rounding, and :func:`lipschitz_violations` checks the property on every edge before a
+table is used. A violation shrinks ``kappa`` and the column is redone.
+
+Tables are computed on the corner-cutting graph (a superset of the default graph's
+steps, with the same costs): a potential that is 1-Lipschitz there is 1-Lipschitz on
+the default graph too, so one table set serves both modes exactly.
+
+Landmarks sit on the rim of each large connected region (the farthest cell from its
+centroid in each of ``k`` angular sectors). Slot ``j`` of the table holds, for every
+region, the distance to that region's ``j``-th landmark: regions are disjoint, so one
+multi-source search per slot fills them all.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from service.engine.astar import DC, DR
+from service.engine.grid import Grid
+
+
+@dataclass(frozen=True, eq=False)
+class Landmarks:
+    """Landmark potentials ``tables[cell, slot]`` (float32, ``inf`` outside any region)."""
+
+    tables: np.ndarray
+    cells: np.ndarray  # (slots, regions, 2) landmark cells
+    kappa: float
+    seconds: float
+
+    @property
+    def count(self) -> int:
+        return int(self.tables.shape[1])
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.tables.nbytes)
+
+
+def table_bytes(cells: int, count: int) -> int:
+    """Bytes the tables of ``count`` landmarks take on ``cells`` cells."""
+    return 4 * cells * count
+
+
+def choose_landmarks(labels: np.ndarray, count: int, min_region: int) -> np.ndarray:
+    """Flat ids ``(count, regions)``: landmarks on the rim of each large region.
+
+    Around each region's centroid the plane is cut into ``count`` equal angular
+    sectors; a sector's landmark is the region's cell in it farthest from the
+    centroid (so a square gets its corners and points on each side). ``labels`` are
+    8-connected region labels (0 = NO-GO); regions smaller than ``min_region`` cells
+    get no landmarks (the octile bound serves them).
+    """
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    big = np.flatnonzero(sizes >= max(min_region, 1))
+    rows, cols = labels.shape
+    if big.size == 0 or count < 1:
+        return np.zeros((count, 0), dtype=np.int64)
+    slot = np.full(sizes.size, -1, dtype=np.int64)
+    slot[big] = np.arange(big.size)
+    return _rim_cells(labels, slot, big.size, count).T.copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def _rim_cells(labels, slot, m, count):  # pragma: no cover - compiled
+    """Per region and sector, the cell farthest from the region's centroid."""
+    rows, cols = labels.shape
+    centre_r = np.zeros(m)
+    centre_c = np.zeros(m)
+    size = np.zeros(m)
+    for r in range(rows):
+        for c in range(cols):
+            i = slot[labels[r, c]]
+            if i >= 0:
+                centre_r[i] += r
+                centre_c[i] += c
+                size[i] += 1
+    centre_r /= size
+    centre_c /= size
+    best = np.full((m, count), -1.0)
+    cell = np.full((m, count), -1, dtype=np.int64)
+    far = np.full(m, -1.0)
+    far_cell = np.zeros(m, dtype=np.int64)
+    for r in range(rows):
+        for c in range(cols):
+            i = slot[labels[r, c]]
+            if i < 0:
+                continue
+            dr = r - centre_r[i]
+            dc = c - centre_c[i]
+            d = dr * dr + dc * dc
+            j = int(np.floor((np.arctan2(-dr, dc) / (2 * np.pi) + 0.5 / count) * count)) % count
+            if d > best[i, j]:
+                best[i, j] = d
+                cell[i, j] = r * cols + c
+            if d > far[i]:
+                far[i] = d
+                far_cell[i] = r * cols + c
+    for i in range(m):
+        for j in range(count):
+            if cell[i, j] < 0:  # an empty sector (a thin region)
+                cell[i, j] = far_cell[i]
+    return cell
+
+
+def build_landmarks(
+    grid: Grid,
+    sampling: tuple[float, float],
+    labels: np.ndarray,
+    count: int = 8,
+    min_region: int = 1000,
+    should_stop: Callable[[], bool] | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> Landmarks | None:
+    """Compute the tables (``None`` if stopped early or no region is large enough).
+
+    Parameters
+    ----------
+    grid : Grid
+        The cost grid.
+    sampling : (res_y, res_x)
+        Cell size in map units.
+    labels : 2-D int array
+        8-connected region labels of the passable cells (0 = NO-GO).
+    count, min_region : int
+        Landmarks per region, and the smallest region that gets them.
+    should_stop, progress : callables, optional
+        Polled between slots; ``progress`` gets the number of slots done.
+
+    Raises
+    ------
+    ValueError
+        If ``count < 1``.
+    """
+    if count < 1:
+        raise ValueError(f"need at least one landmark, got {count}")
+    began = time.perf_counter()
+    roots = choose_landmarks(labels, count, min_region)
+    if roots.shape[1] == 0:
+        return None
+    rows, cols = grid.shape
+    res_y, res_x = float(sampling[0]), float(sampling[1])
+    tables = np.empty((rows * cols, count), dtype=np.float32)
+    dist = np.empty(rows * cols, dtype=np.float64)
+    finite = grid.lut[np.isfinite(grid.lut)]
+    smin = float(finite.min()) if finite.size else 1.0
+    smax = float(finite.max()) if finite.size else 1.0
+    width = min(res_y, res_x) * smin  # no step costs less: cells in a bucket are final
+    kappa = 0.0
+    for j in range(count):
+        if should_stop is not None and should_stop():
+            return None
+        top = _dial(grid.codes, grid.lut, roots[j], res_y, res_x, width,
+                    np.hypot(res_y, res_x) * smax, dist)
+        column, kappa_j = _lipschitz_column(dist, top, width, grid, res_y, res_x)
+        tables[:, j] = column
+        kappa = max(kappa, kappa_j)
+        if progress is not None:
+            progress(j + 1)
+    cells = np.stack((roots // cols, roots % cols), axis=-1)
+    return Landmarks(tables, cells, kappa, time.perf_counter() - began)
+
+
+def _lipschitz_column(dist, top, width, grid, res_y, res_x):
+    """``float32(dist * (1 - kappa))`` with the smallest tried ``kappa`` that checks out."""
+    # Rounding moves each value by at most half an ulp of the largest distance; a
+    # shrink of kappa turns the lightest step's slack into twice that.
+    kappa = min(max(4.0 * top * 2.0**-24 / max(width, 1e-300), 1e-7), 0.05)
+    while True:
+        column = (dist * (1.0 - kappa)).astype(np.float32)
+        if lipschitz_violations(column[:, None], grid, (res_y, res_x)) == 0:
+            return column, kappa
+        if kappa >= 0.5:  # pragma: no cover - cannot happen with finite costs
+            return np.zeros_like(column), 1.0
+        kappa *= 4.0
+
+
+def lipschitz_violations(tables: np.ndarray, grid: Grid, sampling: tuple[float, float]) -> int:
+    """How many (edge, slot) pairs break ``|F(u) - F(v)| <= w(u, v)`` on the
+    corner-cutting graph (0 means the tables are safe lower bounds in both modes)."""
+    return int(_violations(grid.codes, grid.lut, tables, float(sampling[0]),
+                           float(sampling[1])))
+
+
+@numba.njit(cache=True, nogil=True)
+def _violations(codes, lut, tables, res_y, res_x):  # pragma: no cover - compiled
+    rows, cols = codes.shape
+    count = tables.shape[1]
+    bad = 0
+    for r in range(rows):
+        for c in range(cols):
+            su = lut[codes[r, c]]
+            if su == np.inf:
+                continue
+            u = r * cols + c
+            for k in (1, 3, 6, 7):  # down, right, down-left, down-right: each edge once
+                vr = r + DR[k]
+                vc = c + DC[k]
+                if vr < 0 or vr >= rows or vc < 0 or vc >= cols:
+                    continue
+                sv = lut[codes[vr, vc]]
+                if sv == np.inf:
+                    continue
+                w = np.hypot(DR[k] * res_y, DC[k] * res_x) / 2.0 * (su + sv)
+                v = vr * cols + vc
+                for j in range(count):
+                    a = np.float64(tables[u, j])
+                    b = np.float64(tables[v, j])
+                    if a == np.inf and b == np.inf:
+                        continue
+                    if not abs(a - b) <= w:
+                        bad += 1
+    return bad
+
+
+@numba.njit(cache=True, nogil=True)
+def _dial(codes, lut, roots, res_y, res_x, width, max_step, dist):  # pragma: no cover
+    """Exact multi-source Dijkstra with a bucket queue (Dial); fills ``dist``.
+
+    Buckets are ``width`` wide and no step costs less than ``width``, so a cell taken
+    from the current bucket can no longer improve: each cell is settled once, in O(1).
+    Cells sit in doubly linked bucket lists (21 bytes a cell with ``dist``); returns
+    the largest finite distance.
+    """
+    rows, cols = codes.shape
+    n = rows * cols
+    flat = codes.ravel()
+    nb = int(max_step / width) + 2
+    head = np.full(nb, -1, dtype=np.int32)
+    nxt = np.empty(n, dtype=np.int32)
+    prv = np.empty(n, dtype=np.int32)
+    bk = np.empty(n, dtype=np.int32)  # the bucket each queued cell sits in
+    state = np.zeros(n, dtype=np.int8)  # 0 unseen, 1 queued, 2 settled
+    half = np.empty(8, dtype=np.float64)
+    for k in range(8):
+        half[k] = np.hypot(DR[k] * res_y, DC[k] * res_x) / 2.0
+    dist[:] = np.inf
+    queued = 0
+    for v in roots:
+        if state[v] == 0:
+            dist[v] = 0.0
+            state[v] = 1
+            bk[v] = 0
+            _link(head, nxt, prv, 0, v)
+            queued += 1
+    top = 0.0
+    bucket = 0
+    current = 0  # absolute bucket number
+    while queued > 0:
+        u = head[bucket]
+        if u < 0:
+            bucket += 1
+            current += 1
+            if bucket == nb:
+                bucket = 0
+            continue
+        head[bucket] = nxt[u]
+        if nxt[u] >= 0:
+            prv[nxt[u]] = -1
+        queued -= 1
+        state[u] = 2
+        du = dist[u]
+        top = du
+        ur = u // cols
+        uc = u - ur * cols
+        su = lut[flat[u]]
+        for k in range(8):
+            vr = ur + DR[k]
+            vc = uc + DC[k]
+            if vr < 0 or vr >= rows or vc < 0 or vc >= cols:
+                continue
+            v = vr * cols + vc
+            if state[v] == 2:
+                continue
+            sv = lut[flat[v]]
+            if sv == np.inf:
+                continue
+            nd = du + half[k] * (su + sv)
+            if nd < dist[v]:
+                if state[v] == 1:
+                    _unlink(head, nxt, prv, bk[v], v)
+                else:
+                    state[v] = 1
+                    queued += 1
+                dist[v] = nd
+                # Rounding can put nd a hair below the current bucket: keep it there.
+                b = max(int(nd / width), current) % nb
+                bk[v] = b
+                _link(head, nxt, prv, b, v)
+    return top
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _link(head, nxt, prv, b, v):  # pragma: no cover
+    h = head[b]
+    nxt[v] = h
+    prv[v] = -1
+    if h >= 0:
+        prv[h] = v
+    head[b] = v
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _unlink(head, nxt, prv, b, v):  # pragma: no cover
+    p = prv[v]
+    q = nxt[v]
+    if p >= 0:
+        nxt[p] = q
+    else:
+        head[b] = q
+    if q >= 0:
+        prv[q] = p
