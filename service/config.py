@@ -7,6 +7,8 @@ from pathlib import Path
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+MIB = 1 << 20
+
 #: The repository's ``rasters/`` folder (holds the embedded default raster).
 REPO_RASTERS = Path(__file__).resolve().parents[1] / "rasters"
 
@@ -24,3 +26,33 @@ class Settings(BaseSettings):
         5_000_000, ge=1, description="longest path (in cells) a response may list"
     )
     warm_kernels: bool = Field(True, description="compile numba kernels at start-up")
+    search_workers: int = Field(
+        2, ge=1, le=64, description="route searches run at once per raster (one workspace each)"
+    )
+    route_cache_bytes: int = Field(
+        256 * MIB, ge=0, description="byte budget of the search trees kept per raster for "
+        "successive time steps toward the same destination (0 = no reuse cache)"
+    )
+    landmarks: int = Field(
+        8, ge=0, le=64, description="landmarks for ALT route search (0 = no preprocessing)"
+    )
+    landmark_max_bytes: int = Field(
+        1024 * MIB, ge=0, description="largest landmark tables per raster (4 bytes a cell "
+        "and landmark); fewer landmarks are used if the configured number does not fit"
+    )
+    landmark_min_cells: int = Field(
+        1_000_000, ge=0, description="rasters smaller than this get no landmark tables"
+    )
+    max_batch: int = Field(
+        2000, ge=1, description="most queries one batch request may hold"
+    )
+
+    def routing_options(self):
+        """The routers' options (plain values: the engine knows nothing of pydantic)."""
+        from service.routing import RoutingOptions
+
+        return RoutingOptions(
+            workers=self.search_workers, cache_bytes=self.route_cache_bytes,
+            landmarks=self.landmarks, landmark_max_bytes=self.landmark_max_bytes,
+            landmark_min_cells=self.landmark_min_cells,
+        )

@@ -9,7 +9,8 @@ Tree::
     ├── EndpointNoGo          (ValueError)   endpoint_no_go
     ├── NoRoute               (ValueError)   no_route
     ├── InvalidInput          (ValueError)   validation_error
-    └── RequestTooLarge       (ValueError)   request_too_large
+    ├── RequestTooLarge       (ValueError)   request_too_large
+    └── BatchTooLarge         (ValueError)   batch_too_large
 
 The engine and the registry raise these; ``service.api`` turns them into
 ``{"detail": ..., "code": ...}`` bodies with the status from :data:`HTTP_STATUS`.
@@ -56,6 +57,10 @@ class RequestTooLarge(CostRasterKitError, ValueError):
     code = "request_too_large"
 
 
+class BatchTooLarge(CostRasterKitError, ValueError):
+    code = "batch_too_large"
+
+
 #: The only place HTTP status codes are chosen.
 HTTP_STATUS: dict[str, int] = {
     RasterNotFound.code: 404,
@@ -65,6 +70,7 @@ HTTP_STATUS: dict[str, int] = {
     NoRoute.code: 422,
     InvalidInput.code: 422,
     RequestTooLarge.code: 413,
+    BatchTooLarge.code: 413,
     "not_found": 404,
     "method_not_allowed": 405,
     "internal_error": 500,

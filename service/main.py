@@ -8,10 +8,11 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 
 from service import __version__, queries
-from service.api import errors, health, rasters
+from service.api import batch, errors, health, rasters
 from service.api import queries as query_routes
 from service.config import Settings
 from service.rasters import Registry
+from service.routing import Preprocessor
 
 log = logging.getLogger("costrasterkit")
 
@@ -34,16 +35,22 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        app.state.registry = registry or Registry.from_folder(
-            settings.rasters, settings.default_max_cost
-        )
+        loaded = registry or Registry.from_folder(settings.rasters, settings.default_max_cost)
+        app.state.registry = loaded
         queries.MAX_PATH_CELLS = settings.max_path_cells
         if settings.warm_kernels:
-            from service.engine.route import warm_up
+            from service.engine.warm import warm_up
 
             warm_up()
-        log.info("serving rasters: %s", ", ".join(app.state.registry.names()))
+        options = settings.routing_options()
+        for raster in loaded:
+            raster.router.configure(options)
+        # Landmark tables are built in the background; queries use plain A* until then.
+        app.state.preprocessor = Preprocessor(
+            (raster.name, raster.router) for raster in loaded).start()
+        log.info("serving rasters: %s", ", ".join(loaded.names()))
         yield
+        app.state.preprocessor.stop()
 
     app = FastAPI(title="costrasterkit", version=__version__, description=DESCRIPTION,
                   lifespan=lifespan)
@@ -52,4 +59,5 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
     app.include_router(health.router)
     app.include_router(rasters.router)
     app.include_router(query_routes.router)
+    app.include_router(batch.router)
     return app

@@ -13,7 +13,7 @@ import numpy as np
 from service.coords import map_to_lonlat, normalise_crs, point_to_cell
 from service.engine.line import straight_line_cells
 from service.engine.resistance import time_step_walk
-from service.engine.route import least_cost_path, path_length
+from service.engine.route import path_length
 from service.engine.waypoints import safe_waypoints
 from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
 from service.rasters import CostRaster
@@ -41,16 +41,16 @@ def locate(raster: CostRaster, start: Point, dest: Point, crs: str | None) -> En
 
 def cell_echo(raster: CostRaster, cell: tuple[int, int]) -> dict:
     """Where a request point landed: the cell and its centre in map coordinates."""
-    row, col = cell
-    x, y = raster.cell_centres(np.array([row]), np.array([col]))[0]
-    return {"col": col, "row": row, "x": float(x), "y": float(y),
-            "resistance": float(raster.resistance_at(np.array([row]), np.array([col]))[0])}
+    row, col = int(cell[0]), int(cell[1])
+    x, y = raster.cell_centre(row, col)
+    return {"col": col, "row": row, "x": x, "y": y,
+            "resistance": raster.resistance_of(row, col)}
 
 
 def _require_passable(raster: CostRaster, cell: tuple[int, int], what: str) -> None:
     if raster.no_go[cell]:
         row, col = cell
-        x, y = raster.cell_centres(np.array([row]), np.array([col]))[0]
+        x, y = raster.cell_centre(row, col)
         raise EndpointNoGo(
             f"{what} lies in NO-GO cell [col {col}, row {row}] (centre [{x:.2f}, {y:.2f}]) "
             f"of raster {raster.name!r}: value {int(raster.values[cell])} with max_cost "
@@ -69,9 +69,8 @@ def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool):
             "separated by NO-GO cells"
             + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)")
         )
-    cells, cost = least_cost_path(raster.slowness, ends.start, ends.dest, raster.sampling,
-                                  corner_cutting)
-    return cells, cost
+    found = raster.router.path(ends.start, ends.dest, corner_cutting)
+    return found.cells, found.cost
 
 
 def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
@@ -139,9 +138,9 @@ def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_c
         cells = np.array([ends.start], dtype=np.int64)  # stuck where it stands
     else:
         cells, _ = least_cost_cells(raster, ends, corner_cutting)
-    step = time_step_walk(cells, raster.slowness, raster.sampling, max_speed_mps,
+    step = time_step_walk(cells, raster.grid, raster.sampling, max_speed_mps,
                           time_step_s, corner_cutting)
-    pos = raster.cell_centres(np.array([step.position[0]]), np.array([step.position[1]]))[0]
+    pos = raster.cell_centre(*step.position)
     blocked_at = None
     if step.blocked_cell is not None:
         blocked_at = cell_echo(raster, step.blocked_cell)

@@ -2,8 +2,10 @@
 
 A cost raster holds integers ``0..max_cost``; resistance is ``value / max_cost``;
 ``value >= max_cost`` and nodata are NO-GO. In memory we keep the integers as they
-are on disk plus one float array, the *slowness* ``1 / (1 - r)`` (``inf`` on NO-GO),
-which is what the engine integrates.
+are on disk, a NO-GO mask, and for the engine a compact grid: one small code a cell
+(the values themselves when they are uint8 or uint16) and a lookup table of the
+*slowness* ``1 / (1 - r)`` per code (``inf`` on NO-GO) — a byte or two a cell, where a
+float64 slowness array would take eight.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import re
 import threading
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +22,9 @@ from affine import Affine
 from rasterio.crs import CRS
 from scipy import ndimage
 
+from service.engine.grid import Grid, code_dtype
 from service.errors import RasterLoadError, RasterNotFound
+from service.routing import Router, RoutingOptions
 
 MAX_COST_TAG = "COSTRASTERKIT_MAX_COST"
 DEFAULT_MAX_COST = 90
@@ -41,22 +46,43 @@ class CostRaster:
     nodata: float | None = None
     source: str = ""
     no_go: np.ndarray = field(init=False, repr=False)
-    slowness: np.ndarray = field(init=False, repr=False)
+    codes: np.ndarray = field(init=False, repr=False)
+    lut: np.ndarray = field(init=False, repr=False)
     _labels: dict[bool, np.ndarray] = field(default_factory=dict, init=False, repr=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False)
 
     def __post_init__(self) -> None:
-        values = self.values
-        no_go = values >= self.max_cost
-        if self.nodata is not None and not np.isnan(self.nodata):
-            no_go |= values == self.nodata
-        self.no_go = no_go
-        resistance = np.where(no_go, 1.0, values.astype(np.float64) / self.max_cost)
-        with np.errstate(divide="ignore"):
-            slowness = 1.0 / (1.0 - resistance)
-        slowness[no_go] = np.inf
-        self.slowness = slowness
-        self._labels[False] = _label(~no_go, _FOUR)
+        self.codes, self.lut = _encode(self.values, self.max_cost, self.nodata)
+        self.no_go = np.isinf(self.lut)[self.codes]
+        self._labels[False] = _label(~self.no_go, _FOUR)
+
+    @property
+    def slowness(self) -> np.ndarray:
+        """``1 / (1 - r)`` per cell as float64 (``inf`` on NO-GO), made on each call.
+
+        Eight bytes a cell: for tests and references; the engine reads :attr:`grid`.
+        """
+        return self.lut[self.codes]
+
+    @cached_property
+    def grid(self) -> Grid:
+        """The compact grid the engine searches: codes and the slowness table."""
+        return Grid(self.codes, self.lut)
+
+    @cached_property
+    def router(self) -> Router:
+        """Least-cost routing on this raster (caches and preprocessing state)."""
+        return Router(self.grid, self.sampling, self.components, RoutingOptions())
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held for this raster (values, codes, mask, labels, landmark tables)."""
+        arrays = [self.values, self.no_go, *self._labels.values()]
+        if self.codes is not self.values:
+            arrays.append(self.codes)
+        total = sum(int(a.nbytes) for a in arrays)
+        landmarks = self.__dict__.get("router") and self.router.landmarks
+        return total + (landmarks.nbytes if landmarks else 0)
 
     # -- geometry -----------------------------------------------------------------
 
@@ -104,6 +130,18 @@ class CostRaster:
         values = self.values[rows, cols].astype(np.float64) / self.max_cost
         return np.where(self.no_go[rows, cols], 1.0, values)
 
+    def resistance_of(self, row: int, col: int) -> float:
+        """Resistance ``r`` of one cell (1.0 on NO-GO)."""
+        if self.no_go[row, col]:
+            return 1.0
+        return float(self.values[row, col]) / self.max_cost
+
+    def cell_centre(self, row: float, col: float) -> tuple[float, float]:
+        """Map coordinates of one cell centre (fractional indices allowed)."""
+        t = self.transform
+        c, r = col + 0.5, row + 0.5
+        return (float(t.a * c + t.b * r + t.c), float(t.d * c + t.e * r + t.f))
+
     def cell_centres(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Map coordinates ``(n, 2)`` of cell centres (fractional indices allowed)."""
         t = self.transform
@@ -129,6 +167,14 @@ class CostRaster:
     def metadata(self) -> dict:
         rows, cols = self.shape
         return {
+            **self._geometry(rows, cols),
+            "storage": "memory",
+            "memory_bytes": self.nbytes,
+            **self.router.stats(),
+        }
+
+    def _geometry(self, rows: int, cols: int) -> dict:
+        return {
             "name": self.name,
             "crs": self.crs_name,
             "bounds": list(self.bounds),
@@ -145,8 +191,27 @@ class CostRaster:
 
 
 def _label(mask: np.ndarray, structure: np.ndarray) -> np.ndarray:
-    labels, _ = ndimage.label(mask, structure=structure)
-    return labels.astype(np.int32, copy=False)
+    labels, count = ndimage.label(mask, structure=structure)
+    return labels.astype(code_dtype(count + 1), copy=False)
+
+
+def _encode(values: np.ndarray, max_cost: int, nodata: float | None):
+    """``(codes, lut)``: uint8/uint16 values are their own codes; others are ranked."""
+    values = np.asarray(values)
+    if values.dtype in (np.uint8, np.uint16):
+        levels = np.arange(np.iinfo(values.dtype).max + 1, dtype=np.float64)
+        codes = np.ascontiguousarray(values)
+    else:
+        levels, inverse = np.unique(values, return_inverse=True)
+        codes = inverse.reshape(values.shape).astype(code_dtype(levels.size))
+        levels = levels.astype(np.float64)
+    no_go = levels >= max_cost
+    if nodata is not None and not np.isnan(nodata):
+        no_go |= levels == nodata
+    with np.errstate(divide="ignore"):
+        lut = 1.0 / (1.0 - np.where(no_go, 0.0, levels) / max_cost)
+    lut[no_go] = np.inf
+    return codes, lut
 
 
 # -- loading ------------------------------------------------------------------------

@@ -78,6 +78,14 @@ def test_same_cell_or_zero_time_gives_cell_factor(time_step_s):
     assert zero.distance_m == 0.0 and zero.speed_factor == pytest.approx(0.25)
 
 
+def test_tiny_time_step_keeps_the_start_cell_factor():
+    # 5e-324 s: distance / time would be rounding noise; the unit is still in its cell.
+    s = np.array([[1.875, 2.0]])
+    step = time_step_walk(row_path(2), s, (1.0, 1.0), 3.0, 5e-324)
+    assert step.speed_factor == pytest.approx(1 / 1.875, rel=1e-12)
+    assert step.distance_m >= 0.0 and not step.reached_destination
+
+
 def test_path_ending_early_uses_less_time():
     s = np.ones((1, 3))
     step = time_step_walk(row_path(3), s, (10.0, 10.0), 2.0, 60.0)
@@ -103,7 +111,7 @@ def walks(draw):
     b = (draw(st.integers(0, rows - 1)), draw(st.integers(0, cols - 1)))
     res = draw(st.sampled_from([(1.0, 1.0), (50.0, 50.0), (20.0, 10.0)]))
     vmax = draw(st.floats(0.1, 30.0))
-    t = draw(st.floats(0.0, 2000.0))
+    t = draw(st.floats(0.0, 2000.0, allow_subnormal=False))
     return straight_line_cells(a, b), s, res, vmax, t
 
 

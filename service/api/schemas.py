@@ -82,6 +82,26 @@ class Cell(BaseModel):
     resistance: float
 
 
+class Preprocessing(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    state: Literal["off", "queued", "running", "ready", "failed"] = Field(
+        description="landmark tables for fast exact routing: until ready, routes are "
+                    "found by plain A* (just as exact, slower on long routes)")
+    landmarks: int = Field(description="landmarks per region (planned or built)")
+    bytes: int = Field(description="bytes the landmark tables take")
+
+
+class RouteCache(BaseModel):
+    entries: int = Field(description="search trees kept (one per destination and mode)")
+    bytes: int
+    max_bytes: int = Field(description="byte budget (COSTRASTERKIT_ROUTE_CACHE_BYTES)")
+    hits: int = Field(description="routes read off a kept tree")
+    misses: int = Field(description="routes that needed a search")
+    resumed: int = Field(description="misses that grew a kept tree instead of starting anew")
+    evictions: int
+
+
 class RasterInfo(BaseModel):
     name: str
     crs: str
@@ -95,6 +115,11 @@ class RasterInfo(BaseModel):
     max_cost: int
     no_go_share: float = Field(description="share of NO-GO cells, 0..1")
     source: str
+    storage: Literal["memory", "lazy"] | None = Field(
+        None, description="memory: held in RAM; lazy: a tiled GeoTIFF read window by window")
+    memory_bytes: int | None = Field(None, description="bytes held in RAM for this raster")
+    preprocessing: Preprocessing | None = None
+    route_cache: RouteCache | None = None
 
 
 class Health(BaseModel):

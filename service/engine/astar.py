@@ -116,8 +116,13 @@ def run(ws: Workspace, codes: np.ndarray, lut: np.ndarray, target: int,
 
 def trace(flag: np.ndarray, start: int, cols: int) -> np.ndarray:
     """The path of cells ``(n, 2)`` from ``start`` along the tree to its root."""
-    ids = _trace(flag, start, cols)
+    ids = trace_ids(flag, start, cols)
     return np.column_stack((ids // cols, ids % cols))
+
+
+def trace_ids(flag: np.ndarray, start: int, cols: int) -> np.ndarray:
+    """The flat ids of the path from ``start`` along the tree to its root."""
+    return _trace(flag, start, cols)
 
 
 # -- compiled kernels -------------------------------------------------------------------

@@ -9,15 +9,19 @@ where the unit stops for the rest of the step. Then::
     mean_speed    = distance_covered / time_used
     speed_factor  = mean_speed / vmax
     resistance    = 1 - speed_factor
+
+The walk is a compiled loop over the path that stops where the time step ends, so a
+60 s step costs what it covers, not the path's length.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from service.engine.line import blocked_steps, step_lengths
+from service.engine.grid import Grid, as_grid
 
 NO_GO_CELL = "no_go_cell"
 DIAGONAL_SQUEEZE = "diagonal_squeeze"
@@ -46,7 +50,7 @@ class TimeStep:
 
 def time_step_walk(
     cells: np.ndarray,
-    slowness: np.ndarray,
+    slowness: np.ndarray | Grid,
     sampling: tuple[float, float],
     max_speed_mps: float,
     time_step_s: float,
@@ -58,8 +62,8 @@ def time_step_walk(
     ----------
     cells : (n, 2) int array
         The path, start cell first; consecutive cells are 8-neighbours.
-    slowness : 2-D float array
-        ``1 / (1 - r)`` per cell, ``inf`` on NO-GO.
+    slowness : 2-D float array, or a :class:`~service.engine.grid.Grid`
+        ``1 / (1 - r)`` per cell, ``inf`` on NO-GO (a cost raster works too).
     sampling : (res_y, res_x)
         Cell size in map units.
     max_speed_mps, time_step_s : float
@@ -74,49 +78,69 @@ def time_step_walk(
     """
     if not max_speed_mps > 0 or not time_step_s >= 0 or len(cells) == 0:
         raise ValueError("need max_speed_mps > 0, time_step_s >= 0 and a non-empty path")
+    grid = as_grid(slowness)
+    cells = np.ascontiguousarray(cells, dtype=np.int64)
     start = (int(cells[0, 0]), int(cells[0, 1]))
-    start_slowness = float(slowness[start])
+    start_slowness = float(grid.lut[grid.codes[start]])
     if not np.isfinite(start_slowness):
         return _stuck_at_start(start, time_step_s)
-    no_go = np.isinf(slowness)
-    steps = len(cells) - 1
-    blocked = np.flatnonzero(blocked_steps(cells, no_go, corner_cutting))
-    first_blocked = int(blocked[0]) if blocked.size else steps
-    free = slice(0, first_blocked)
-    # Half-steps: (time, length) of the first and second half of each free step,
-    # then the first half of the blocked step, if any.
-    halves_len = np.repeat(step_lengths(cells[: first_blocked + 1], sampling) / 2.0, 2)
-    s_from = slowness[cells[:-1, 0], cells[:-1, 1]][free]
-    s_to = slowness[cells[1:, 0], cells[1:, 1]][free]
-    halves_slow = np.column_stack((s_from, s_to)).ravel()
-    if first_blocked < steps:
-        r, c = cells[first_blocked]
-        half = step_lengths(cells[first_blocked : first_blocked + 2], sampling)[0] / 2.0
-        halves_len = np.append(halves_len, half)
-        halves_slow = np.append(halves_slow, slowness[r, c])
-    halves_time = halves_len * halves_slow / max_speed_mps
-    ends = np.cumsum(halves_time)
-    total_time = float(ends[-1]) if ends.size else 0.0
-    stopped = first_blocked < steps
-    if total_time > time_step_s:
-        k = int(np.searchsorted(ends, time_step_s, side="right"))
-        before = float(ends[k - 1]) if k else 0.0
-        fraction = (time_step_s - before) / halves_time[k]
-        distance = float(halves_len[:k].sum() + fraction * halves_len[k])
-        position = _position(cells, k, fraction)
-        return _result(distance, time_step_s, start_slowness, max_speed_mps, position,
-                       reached=False, cells_passed=(k + 1) // 2)
-    distance = float(halves_len.sum())
-    if stopped:
-        rb, cb = (int(v) for v in cells[first_blocked + 1])
-        reason = NO_GO_CELL if no_go[rb, cb] else DIAGONAL_SQUEEZE
-        position = _position(cells, 2 * first_blocked, 1.0)
-        return _result(distance, time_step_s, start_slowness, max_speed_mps, position,
+    vmax, limit = float(max_speed_mps), float(time_step_s)
+    kind, distance, time_used, half, fraction = _walk(
+        cells, grid.codes, grid.lut, float(sampling[0]), float(sampling[1]), vmax, limit,
+        bool(corner_cutting))
+    if kind == _PARTIAL:
+        # Inside the first half-step the unit moved at its start cell's speed throughout:
+        # say so exactly (distance / time loses all precision for a tiny time step).
+        return _result(distance, limit, start_slowness, vmax, _position(cells, half, fraction),
+                       reached=False, cells_passed=(half + 1) // 2, constant=half == 0)
+    if kind == _BLOCKED:
+        step = half // 2
+        rb, cb = (int(v) for v in cells[step + 1])
+        reason = NO_GO_CELL if np.isinf(grid.lut[grid.codes[rb, cb]]) else DIAGONAL_SQUEEZE
+        return _result(distance, limit, start_slowness, vmax, _position(cells, half, 1.0),
                        reached=False, blocked_cell=(rb, cb), reason=reason,
-                       cells_passed=first_blocked)
+                       cells_passed=step)
     end = (float(cells[-1, 0]), float(cells[-1, 1]))
-    return _result(distance, total_time, start_slowness, max_speed_mps, end,
-                   reached=True, cells_passed=steps)
+    return _result(distance, time_used, start_slowness, vmax, end, reached=True,
+                   cells_passed=len(cells) - 1)
+
+
+_PARTIAL, _BLOCKED, _REACHED = 0, 1, 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _walk(cells, codes, lut, res_y, res_x, vmax, limit, corner_cutting):  # pragma: no cover
+    """``(kind, distance, time used, half-step index, fraction through it)``.
+
+    Half-steps are walked in order, ``2 i`` and ``2 i + 1`` for step ``i``; a blocked
+    step's first half is walked up to the shared edge, then the unit stops.
+    """
+    clock = 0.0
+    distance = 0.0
+    for i in range(cells.shape[0] - 1):
+        ra, ca = cells[i, 0], cells[i, 1]
+        rb, cb = cells[i + 1, 0], cells[i + 1, 1]
+        half = np.hypot((rb - ra) * res_y, (cb - ca) * res_x) / 2.0
+        sa = lut[codes[ra, ca]]
+        sb = lut[codes[rb, cb]]
+        blocked = sb == np.inf
+        if not blocked and not corner_cutting and ra != rb and ca != cb:
+            blocked = lut[codes[rb, ca]] == np.inf and lut[codes[ra, cb]] == np.inf
+        need = half * sa / vmax
+        if clock + need > limit:
+            fraction = (limit - clock) / need
+            return _PARTIAL, distance + fraction * half, limit, 2 * i, fraction
+        clock += need
+        distance += half
+        if blocked:
+            return _BLOCKED, distance, limit, 2 * i, 1.0
+        need = half * sb / vmax
+        if clock + need > limit:
+            fraction = (limit - clock) / need
+            return _PARTIAL, distance + fraction * half, limit, 2 * i + 1, fraction
+        clock += need
+        distance += half
+    return _REACHED, distance, clock, 0, 0.0
 
 
 def _position(cells: np.ndarray, half: int, fraction: float) -> tuple[float, float]:
@@ -130,8 +154,8 @@ def _position(cells: np.ndarray, half: int, fraction: float) -> tuple[float, flo
 
 
 def _result(distance, time_used, start_slowness, vmax, position, *, reached,
-            blocked_cell=None, reason=None, cells_passed=0) -> TimeStep:
-    if time_used > 0:
+            blocked_cell=None, reason=None, cells_passed=0, constant=False) -> TimeStep:
+    if time_used > 0 and not constant:
         mean_speed = distance / time_used
     else:
         mean_speed = vmax / start_slowness

@@ -110,20 +110,45 @@ def find_path(
     ws = workspace or astar.Workspace(rows * cols)
     start_id = int(start[0]) * cols + int(start[1])
     dest_id = int(dest[0]) * cols + int(dest[1])
-    res_y, res_x = float(sampling[0]), float(sampling[1])
     hscale = grid.min_slowness if heuristic else 0.0
     tables = NO_TABLES if tables is None or not heuristic else tables
-    lut = grid.lut
-    if not (np.isfinite(lut[grid.codes[start]]) and np.isfinite(lut[grid.codes[dest]])):
-        raise NoRoute(f"no route from cell {start} to cell {dest}: an endpoint is NO-GO")
-    astar.seed_roots(ws, np.array([dest_id], dtype=np.int64), start_id, cols, res_y, res_x,
-                     hscale, tables)
-    status, cost, expanded = astar.run(ws, grid.codes, lut, start_id, (0, rows, 0, cols),
+    cost, expanded = search(grid, ws, start_id, dest_id, sampling, corner_cutting, hscale,
+                            tables)
+    return PathResult(astar.trace(ws.flag, start_id, cols), cost, expanded)
+
+
+def search(grid: Grid, ws: astar.Workspace, start_id: int, dest_id: int,
+           sampling: tuple[float, float], corner_cutting: bool, hscale: float,
+           tables: np.ndarray, tree=None) -> tuple[float, int]:
+    """Search from ``dest_id`` (or resume ``tree``) until ``start_id`` settles in ``ws``.
+
+    Returns ``(cost, cells expanded)``; the path is ``astar.trace(ws.flag, start_id, cols)``.
+
+    Raises
+    ------
+    NoRoute
+        If an endpoint is NO-GO or ``start_id`` cannot be reached.
+    """
+    rows, cols = grid.shape
+    res_y, res_x = float(sampling[0]), float(sampling[1])
+    codes, lut = grid.codes, grid.lut
+    flat = codes.ravel()
+    if not (np.isfinite(lut[flat[start_id]]) and np.isfinite(lut[flat[dest_id]])):
+        raise NoRoute(f"no route from cell {divmod(start_id, cols)} to cell "
+                      f"{divmod(dest_id, cols)}: an endpoint is NO-GO")
+    if tree is not None:
+        astar.resume(ws, tree.ids, tree.g, tree.flag, start_id, cols, res_y, res_x, hscale,
+                     tables)
+    else:
+        astar.seed_roots(ws, np.array([dest_id], dtype=np.int64), start_id, cols, res_y,
+                         res_x, hscale, tables)
+    status, cost, expanded = astar.run(ws, codes, lut, start_id, (0, rows, 0, cols),
                                        (False, False, False, False), res_y, res_x,
                                        bool(corner_cutting), hscale, tables)
     if status != astar.FOUND:
-        raise NoRoute(f"no route from cell {start} to cell {dest}: it is closed off by NO-GO")
-    return PathResult(astar.trace(ws.flag, start_id, cols), cost, expanded)
+        raise NoRoute(f"no route from cell {divmod(start_id, cols)} to cell "
+                      f"{divmod(dest_id, cols)}: it is closed off by NO-GO")
+    return cost, expanded
 
 
 def path_length(cells: np.ndarray, sampling: tuple[float, float]) -> float:
@@ -134,4 +159,6 @@ def path_length(cells: np.ndarray, sampling: tuple[float, float]) -> float:
 
 def warm_up() -> None:
     """Compile (or load from cache) the kernels so the first request is not slow."""
-    least_cost_path(np.ones((3, 3)), (0, 0), (2, 2))
+    from service.engine.warm import warm_up as warm_all
+
+    warm_all()

@@ -1,10 +1,13 @@
-"""Way points: Ramer–Douglas–Peucker on a cell path, never tempting a unit across NO-GO."""
+"""Way points: Ramer–Douglas–Peucker on a cell path, never tempting a unit across NO-GO.
+
+Both steps are compiled loops: RDP with an explicit stack, and the leg check walking
+the same DDA cells as :func:`~service.engine.line.straight_line_cells`.
+"""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
-
-from service.engine.line import blocked_steps, straight_line_cells
 
 
 def simplify(xy: np.ndarray, epsilon: float) -> np.ndarray:
@@ -22,36 +25,10 @@ def simplify(xy: np.ndarray, epsilon: float) -> np.ndarray:
     >>> simplify(np.array([[0, 0], [1, 0.1], [2, 0], [3, 5]], float), 0.5).tolist()
     [0, 2, 3]
     """
-    n = len(xy)
-    if n <= 2:
-        return np.arange(n)
-    keep = np.zeros(n, dtype=bool)
-    keep[[0, n - 1]] = True
-    stack = [(0, n - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j - i < 2:
-            continue
-        k, d = _farthest(xy, i, j)
-        if d > epsilon:
-            keep[k] = True
-            stack.extend(((i, k), (k, j)))
-    return np.flatnonzero(keep)
-
-
-def _farthest(xy: np.ndarray, i: int, j: int) -> tuple[int, float]:
-    """The vertex strictly between ``i`` and ``j`` farthest from segment ``i-j``."""
-    a, b = xy[i], xy[j]
-    inner = xy[i + 1 : j]
-    ab = b - a
-    length2 = float(ab @ ab)
-    if length2 == 0.0:
-        dist = np.hypot(*(inner - a).T)
-    else:
-        t = np.clip((inner - a) @ ab / length2, 0.0, 1.0)
-        dist = np.hypot(*(inner - (a + t[:, None] * ab)).T)
-    k = int(np.argmax(dist))
-    return i + 1 + k, float(dist[k])
+    xy = np.ascontiguousarray(xy, dtype=np.float64)
+    if len(xy) <= 2:
+        return np.arange(len(xy))
+    return np.flatnonzero(_rdp(xy, float(epsilon)))
 
 
 def safe_waypoints(
@@ -65,21 +42,93 @@ def safe_waypoints(
     leg is split at its vertex farthest from the leg, until every leg is safe; legs
     between neighbouring path cells are steps of the path itself, so this ends.
     """
-    keep = list(simplify(xy, epsilon))
-    out = [keep[0]]
-    pending = keep[1:][::-1]
-    while pending:
-        i, j = out[-1], pending[-1]
-        if j - i < 2 or _leg_is_safe(cells[i], cells[j], no_go, corner_cutting):
-            out.append(pending.pop())
+    keep = simplify(xy, epsilon)
+    if len(keep) < 2:
+        return keep.astype(np.int64)
+    return _split_unsafe(np.ascontiguousarray(cells, dtype=np.int64),
+                         np.ascontiguousarray(xy, dtype=np.float64), keep.astype(np.int64),
+                         np.ascontiguousarray(no_go, dtype=np.bool_), bool(corner_cutting))
+
+
+@numba.njit(cache=True, nogil=True)
+def _farthest(xy, i, j):  # pragma: no cover - compiled
+    """The vertex strictly between ``i`` and ``j`` farthest from segment ``i-j``."""
+    ax, ay = xy[i, 0], xy[i, 1]
+    abx, aby = xy[j, 0] - ax, xy[j, 1] - ay
+    length2 = abx * abx + aby * aby
+    best, far = i + 1, -1.0
+    for k in range(i + 1, j):
+        px, py = xy[k, 0] - ax, xy[k, 1] - ay
+        if length2 > 0.0:
+            t = min(max((px * abx + py * aby) / length2, 0.0), 1.0)
+            px -= t * abx
+            py -= t * aby
+        d = np.hypot(px, py)
+        if d > far:
+            best, far = k, d
+    return best, far
+
+
+@numba.njit(cache=True, nogil=True)
+def _rdp(xy, epsilon):  # pragma: no cover
+    n = xy.shape[0]
+    keep = np.zeros(n, dtype=np.bool_)
+    keep[0] = keep[n - 1] = True
+    stack = np.empty((n, 2), dtype=np.int64)
+    stack[0, 0], stack[0, 1] = 0, n - 1
+    top = 1
+    while top > 0:
+        top -= 1
+        i, j = stack[top, 0], stack[top, 1]
+        if j - i < 2:
             continue
         k, d = _farthest(xy, i, j)
-        pending.append(k if d > 0 else (i + j) // 2)
-    return np.asarray(out, dtype=np.int64)
+        if d > epsilon:
+            keep[k] = True
+            stack[top, 0], stack[top, 1] = i, k
+            stack[top + 1, 0], stack[top + 1, 1] = k, j
+            top += 2
+    return keep
 
 
-def _leg_is_safe(a, b, no_go: np.ndarray, corner_cutting: bool) -> bool:
-    line = straight_line_cells((int(a[0]), int(a[1])), (int(b[0]), int(b[1])))
-    if no_go[line[:, 0], line[:, 1]].any():
+@numba.njit(cache=True, nogil=True)
+def _leg_is_safe(r0, c0, r1, c1, no_go, corner_cutting):  # pragma: no cover
+    dr, dc = r1 - r0, c1 - c0
+    steps = max(abs(dr), abs(dc))
+    pr, pc = r0, c0
+    if no_go[pr, pc]:
         return False
-    return not blocked_steps(line, no_go, corner_cutting).any()
+    for i in range(1, steps + 1):
+        t = i / steps
+        r = r0 + int(np.floor(t * dr + 0.5))
+        c = c0 + int(np.floor(t * dc + 0.5))
+        if no_go[r, c]:
+            return False
+        if not corner_cutting and r != pr and c != pc and no_go[r, pc] and no_go[pr, c]:
+            return False
+        pr, pc = r, c
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _split_unsafe(cells, xy, keep, no_go, corner_cutting):  # pragma: no cover
+    out = np.empty(cells.shape[0], dtype=np.int64)
+    pending = np.empty(cells.shape[0], dtype=np.int64)
+    n_out = 1
+    out[0] = keep[0]
+    n_pending = 0
+    for m in range(keep.size - 1, 0, -1):
+        pending[n_pending] = keep[m]
+        n_pending += 1
+    while n_pending > 0:
+        i, j = out[n_out - 1], pending[n_pending - 1]
+        if j - i < 2 or _leg_is_safe(cells[i, 0], cells[i, 1], cells[j, 0], cells[j, 1],
+                                     no_go, corner_cutting):
+            out[n_out] = j
+            n_out += 1
+            n_pending -= 1
+            continue
+        k, d = _farthest(xy, i, j)
+        pending[n_pending] = k if d > 0 else (i + j) // 2
+        n_pending += 1
+    return out[:n_out].copy()

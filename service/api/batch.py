@@ -1,0 +1,107 @@
+"""``POST /rasters/{name}/resistance/batch``: one round trip per simulation time step."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any, Literal
+
+from fastapi import APIRouter, Request
+from fastapi.responses import JSONResponse
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from service import queries
+from service.api.deps import RasterDep
+from service.api.errors import describe_validation
+from service.api.examples import DESTINATION, EXAMPLE, START
+from service.api.schemas import ErrorBody, ResistanceRequest, ResistanceResponse
+from service.errors import BatchTooLarge, CostRasterKitError, InvalidInput
+
+log = logging.getLogger("costrasterkit")
+
+router = APIRouter(tags=["queries"])
+
+
+class ResistanceBatchRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"queries": [
+        EXAMPLE["resistance"],
+        {**EXAMPLE["resistance"], "start": DESTINATION, "destination": START,
+         "path": "straight", "max_speed_mps": 2},
+    ]}]})
+
+    queries: list[Any] = Field(
+        description="resistance request bodies (the schema of POST /rasters/{name}/resistance),"
+        " each validated and answered on its own; at most COSTRASTERKIT_MAX_BATCH"
+        " (default 2000) of them",
+        json_schema_extra={"items": {"$ref": "#/components/schemas/ResistanceRequest"}},
+    )
+
+
+class BatchResult(ResistanceResponse):
+    ok: Literal[True] = Field(description="this query was answered")
+
+
+class BatchError(BaseModel):
+    ok: Literal[False] = Field(description="this query failed; the others are unaffected")
+    code: str = Field(description="the error code the single request would have had")
+    detail: str = Field(description="what was wrong with this query")
+
+
+class ResistanceBatchResponse(BaseModel):
+    raster: str
+    count: int = Field(description="number of queries")
+    answered: int = Field(description="queries with ok = true")
+    failed: int = Field(description="queries with ok = false")
+    results: list[BatchResult | BatchError] = Field(description="one per query, in order")
+
+
+@router.post(
+    "/rasters/{name}/resistance/batch", response_model=ResistanceBatchResponse,
+    summary="Terrain resistance for many units in one request",
+    responses={
+        404: {"model": ErrorBody, "description": "raster_not_found"},
+        413: {"model": ErrorBody, "description": "batch_too_large: more queries than "
+                                                 "COSTRASTERKIT_MAX_BATCH"},
+        422: {"model": ErrorBody, "description": "validation_error: the body is not "
+                                                 "{\"queries\": [...]}"},
+    },
+)
+def post_resistance_batch(raster: RasterDep, body: ResistanceBatchRequest,
+                          request: Request) -> JSONResponse:
+    """Each query is a single resistance request body, answered (`ok: true` plus the
+    single response's fields) or refused (`ok: false`, `code`, `detail`) on its own: one
+    bad unit does not fail the batch. Results come in the order of the queries.
+    Successive time steps of a unit toward the same destination reuse the search.
+    """
+    limit = request.app.state.settings.max_batch
+    if len(body.queries) > limit:
+        raise BatchTooLarge(
+            f"the batch holds {len(body.queries)} queries, more than the limit of {limit} "
+            "(COSTRASTERKIT_MAX_BATCH); split it into several requests"
+        )
+    results = [_answer(raster, i, item) for i, item in enumerate(body.queries)]
+    answered = sum(1 for r in results if r["ok"])
+    # Built here from plain floats and ints; skipping response-model re-validation keeps a
+    # 1000-unit batch cheap. The schema above documents exactly this shape.
+    return JSONResponse({"raster": raster.name, "count": len(results), "answered": answered,
+                         "failed": len(results) - answered, "results": results})
+
+
+def _answer(raster, index: int, item: Any) -> dict:
+    try:
+        if not isinstance(item, dict):
+            raise InvalidInput(f"queries[{index}] must be a JSON object, got "
+                               f"{type(item).__name__}")
+        q = ResistanceRequest.model_validate(item)
+        return {"ok": True, **queries.resistance(
+            raster, q.start, q.destination, time_step_s=q.time_step_s,
+            max_speed_mps=q.max_speed_mps, path=q.path, crs=q.crs,
+            corner_cutting=q.corner_cutting)}
+    except ValidationError as exc:
+        detail = f"queries[{index}]: {describe_validation(exc.errors())}"
+        return {"ok": False, "code": InvalidInput.code, "detail": detail}
+    except CostRasterKitError as exc:
+        return {"ok": False, "code": exc.code, "detail": exc.detail}
+    except Exception:  # one unit's failure must not fail the others
+        log.exception("unhandled error on batch query %d for raster %r", index, raster.name)
+        return {"ok": False, "code": "internal_error",
+                "detail": "internal error; the server log has details"}

@@ -1,0 +1,34 @@
+"""Compile (or load from numba's on-disk cache) every kernel before the first request."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from service.engine import astar
+from service.engine.grid import Grid
+from service.engine.landmarks import build_landmarks
+from service.engine.resistance import time_step_walk
+from service.engine.reuse import SearchTree
+from service.engine.route import find_path
+from service.engine.waypoints import safe_waypoints
+
+
+def warm_up() -> None:
+    """Run each kernel once on tiny grids, for the code dtypes rasters use (uint8, uint16)."""
+    for dtype in (np.uint8, np.uint16):
+        codes = np.zeros((4, 4), dtype=dtype)
+        codes[1, 1] = 2
+        lut = np.array([1.0, 2.0, np.inf])
+        grid = Grid(codes, lut)
+        labels = (codes != 2).astype(np.int32)
+        marks = build_landmarks(grid, (1.0, 1.0), labels, 2, 1)
+        assert marks is not None
+        for tables in (None, marks.tables):
+            ws = astar.Workspace(codes.size)
+            found = find_path(grid, (0, 0), (3, 3), (1.0, 1.0), False, tables=tables,
+                              workspace=ws)
+            tree = SearchTree(15, *ws.state())
+            tree.path_from(tree.settled_index(0), 4)
+        time_step_walk(found.cells, grid, (1.0, 1.0), 1.0, 2.0)
+    xy = found.cells[:, ::-1].astype(np.float64)
+    safe_waypoints(found.cells, xy, 0.5, np.isinf(lut)[codes])

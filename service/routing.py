@@ -1,0 +1,232 @@
+"""Least-cost routing for one raster: workspaces, landmark preprocessing, reuse cache.
+
+:class:`Router` answers ``path(start, dest, corner_cutting)`` exactly, the fastest way
+available: from a cached search tree toward ``dest`` (:mod:`service.engine.reuse`), by
+resuming one, or by a fresh A* — with landmark tables (ALT) once the background
+preprocessing has made them, with the octile bound until then. Searches run in one of
+``workers`` reusable workspaces (the numba kernels release the GIL, so that many run
+in parallel; more requests wait their turn instead of allocating more memory).
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterable
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.engine import astar
+from service.engine.grid import Grid
+from service.engine.landmarks import Landmarks, build_landmarks, table_bytes
+from service.engine.reuse import SearchTree, TreeCache
+from service.engine.route import NO_TABLES, search
+
+log = logging.getLogger("costrasterkit")
+
+MIB = 1 << 20
+
+
+@dataclass(frozen=True)
+class RoutingOptions:
+    """How a router searches and what it may keep (see ``service.config.Settings``)."""
+
+    workers: int = 2
+    cache_bytes: int = 256 * MIB
+    landmarks: int = 8
+    landmark_max_bytes: int = 1024 * MIB
+    landmark_min_cells: int = 1_000_000
+    landmark_min_region: int = 1000
+
+
+@dataclass(frozen=True)
+class Route:
+    """A least-cost path (``cells`` start to destination), its cost and how it was found.
+
+    ``method`` is ``"reuse"`` (read off a cached tree), ``"alt"`` (A* with landmark
+    tables) or ``"astar"`` (A* with the octile bound); ``resumed`` says whether a cached
+    tree was grown rather than a fresh search started.
+    """
+
+    cells: np.ndarray
+    cost: float
+    expanded: int
+    method: str
+    resumed: bool = False
+
+
+class Router:
+    """Exact least-cost paths on one grid, with its caches and preprocessing state."""
+
+    def __init__(self, grid: Grid, sampling: tuple[float, float],
+                 labels: Callable[[bool], np.ndarray],
+                 options: RoutingOptions | None = None) -> None:
+        self.grid = grid
+        self.sampling = (float(sampling[0]), float(sampling[1]))
+        self._labels = labels
+        self.landmarks: Landmarks | None = None
+        self._progress = 0
+        self.preprocessing_state = "off"
+        self._preprocessing_info: dict = {}
+        self.configure(options or RoutingOptions())
+
+    def configure(self, options: RoutingOptions) -> None:
+        """Apply options (drops cached trees and idle workspaces)."""
+        self.options = options
+        self.cache = TreeCache(options.cache_bytes)
+        self._workspaces: queue.LifoQueue[astar.Workspace] = queue.LifoQueue()
+        self._made = 0
+        self._made_lock = threading.Lock()
+        if self.landmarks is None:
+            self.preprocessing_state = "queued" if self.wants_landmarks() else "off"
+
+    # -- queries ------------------------------------------------------------------------
+
+    def path(self, start: tuple[int, int], dest: tuple[int, int],
+             corner_cutting: bool) -> Route:
+        """The least-cost path from ``start`` to ``dest`` (both passable).
+
+        Raises
+        ------
+        NoRoute
+            If ``dest`` cannot be reached from ``start``.
+        """
+        cols = self.grid.shape[1]
+        start_id = int(start[0]) * cols + int(start[1])
+        dest_id = int(dest[0]) * cols + int(dest[1])
+        key = (dest_id, bool(corner_cutting))
+        tree = self.cache.get(key) if self.cache.max_bytes > 0 else None
+        if tree is not None:
+            index = tree.settled_index(start_id)
+            if index >= 0:
+                self.cache.count(hit=True)
+                cells, cost = tree.path_from(index, cols)
+                return Route(cells, cost, 0, "reuse")
+        landmarks = self.landmarks
+        tables = NO_TABLES if landmarks is None else landmarks.tables
+        resume = tree if tree is not None and tree.resumable else None
+        with self._workspace() as ws:
+            cost, expanded = search(self.grid, ws, start_id, dest_id, self.sampling,
+                                    corner_cutting, self.grid.min_slowness, tables, resume)
+            ids = astar.trace_ids(ws.flag, start_id, cols)
+            saved = self._tree_of(ws, dest_id, ids) if self.cache.max_bytes > 0 else None
+        if saved is not None:
+            self.cache.put(key, saved)
+        self.cache.count(hit=False, resumed=resume is not None)
+        method = "astar" if landmarks is None else "alt"
+        cells = np.column_stack((ids // cols, ids % cols))
+        return Route(cells, cost, expanded, method, resumed=resume is not None)
+
+    def _tree_of(self, ws: astar.Workspace, dest_id: int, path_ids: np.ndarray) -> SearchTree:
+        tree = SearchTree(dest_id, *ws.state())
+        return tree if tree.nbytes <= self.cache.entry_limit else tree.path_only(path_ids)
+
+    @contextmanager
+    def _workspace(self):
+        try:
+            ws = self._workspaces.get_nowait()
+        except queue.Empty:
+            with self._made_lock:
+                fresh = self._made < max(self.options.workers, 1)
+                self._made += int(fresh)
+            rows, cols = self.grid.shape
+            ws = astar.Workspace(rows * cols) if fresh else self._workspaces.get()
+        try:
+            yield ws
+        finally:
+            self._workspaces.put(ws)
+
+    # -- preprocessing ------------------------------------------------------------------
+
+    def wants_landmarks(self) -> bool:
+        rows, cols = self.grid.shape
+        return self.options.landmarks > 0 and rows * cols >= self.options.landmark_min_cells
+
+    def landmark_count(self) -> int:
+        """Landmarks the memory budget allows (up to the configured number)."""
+        rows, cols = self.grid.shape
+        per = table_bytes(rows * cols, 1)
+        return int(min(self.options.landmarks, self.options.landmark_max_bytes // per))
+
+    def preprocess(self, should_stop: Callable[[], bool] = lambda: False) -> None:
+        """Build the landmark tables (run by the background thread)."""
+        if not self.wants_landmarks() or self.landmarks is not None:
+            return
+        count = self.landmark_count()
+        if count < 1:
+            self.preprocessing_state = "off"
+            self._preprocessing_info = {"reason": "landmark_max_bytes is below one table"}
+            return
+        self.preprocessing_state = "running"
+        began = time.perf_counter()
+        labels = self._labels(True)  # tables on the corner-cutting graph serve both modes
+        landmarks = build_landmarks(self.grid, self.sampling, labels, count,
+                                    self.options.landmark_min_region, should_stop,
+                                    self._set_progress)
+        if landmarks is None:
+            self.preprocessing_state = "queued" if should_stop() else "off"
+            return
+        self.landmarks = landmarks
+        self._preprocessing_info = {"seconds": round(time.perf_counter() - began, 3),
+                                    "kappa": landmarks.kappa}
+        self.preprocessing_state = "ready"
+
+    def _set_progress(self, done: int) -> None:
+        self._progress = done
+
+    def stats(self) -> dict:
+        """Preprocessing state and reuse-cache counters, for ``GET /rasters/{name}``."""
+        landmarks = self.landmarks
+        if landmarks is not None:
+            count = landmarks.count
+        else:
+            count = self.landmark_count() if self.wants_landmarks() else 0
+        info = {
+            "state": self.preprocessing_state,
+            "landmarks": count,
+            "bytes": landmarks.nbytes if landmarks is not None else 0,
+            **self._preprocessing_info,
+        }
+        if self.preprocessing_state == "running":
+            info["done"] = self._progress
+        return {"preprocessing": info, "route_cache": self.cache.stats()}
+
+
+class Preprocessor:
+    """One background thread that builds landmark tables for each router in turn."""
+
+    def __init__(self, routers: Iterable[tuple[str, Router]]) -> None:
+        self._routers = list(routers)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="costrasterkit-preprocess",
+                                        daemon=True)
+
+    def start(self) -> Preprocessor:
+        self._thread.start()
+        return self
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Ask the thread to stop between tables (a running table is finished first)."""
+        self._stop.set()
+        self._thread.join(timeout)
+
+    def join(self, timeout: float | None = None) -> None:
+        self._thread.join(timeout)
+
+    def _run(self) -> None:
+        for name, router in self._routers:
+            if self._stop.is_set():
+                return
+            try:
+                router.preprocess(self._stop.is_set)
+            except Exception:  # a failed table must not take the service down
+                log.exception("landmark preprocessing failed for raster %r", name)
+                router.preprocessing_state = "failed"
+            else:
+                if router.preprocessing_state == "ready":
+                    log.info("landmarks ready for raster %r: %s", name,
+                             router.stats()["preprocessing"])
