@@ -246,12 +246,12 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
         flag[u] = fu | CLOSED
         expanded += 1
         gu = g[u]
-        if u == target:
-            return FOUND, gu, expanded, hkey, hnode, visited, size, nvis
+        found = u == target
         ur = u // cols
         uc = u - ur * cols
-        if ((top and ur == r0) or (bottom and ur == r1 - 1) or (left and uc == c0)
-                or (right and uc == c1 - 1)):
+        if not found and ((top and ur == r0) or (bottom and ur == r1 - 1)
+                          or (left and uc == c0) or (right and uc == c1 - 1)):
+            flag[u] = fu  # not settled after all: a resumed search must expand it
             return BORDER, gu, expanded, hkey, hnode, visited, size, nvis
         inner = r0 < ur < r1 - 1 and c0 < uc < c1 - 1
         if size + 8 > hkey.size:
@@ -287,6 +287,10 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
             h = _heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, tt, k_count)
             _push(hkey, hnode, size, nd + h, v)
             size += 1
+        if found:
+            # The target's steps are relaxed before returning: every settled cell's
+            # neighbours are then queued, which a resumed search relies on.
+            return FOUND, gu, expanded, hkey, hnode, visited, size, nvis
     return EXHAUSTED, np.inf, expanded, hkey, hnode, visited, size, nvis
 
 

@@ -1,0 +1,189 @@
+"""ALT, plain Dijkstra and the reuse cache: held equal to the references on random rasters."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+from skimage.graph import MCP_Geometric
+
+from service.engine.grid import grid_from_slowness
+from service.engine.landmarks import build_landmarks, choose_landmarks, lipschitz_violations
+from service.engine.line import blocked_steps
+from service.engine.reference import path_cost, reference_least_cost
+from service.engine.route import find_path
+from service.errors import NoRoute
+from service.routing import Router, RoutingOptions
+from tests.test_engine_route import rasters
+
+EIGHT = np.ones((3, 3), dtype=bool)
+
+
+def labels_of(s: np.ndarray) -> np.ndarray:
+    return ndimage.label(np.isfinite(s), structure=EIGHT)[0].astype(np.int32)
+
+
+def assert_valid_path(cells, s, start, dest, res, corner_cutting, cost):
+    assert tuple(cells[0]) == tuple(start) and tuple(cells[-1]) == tuple(dest)
+    assert np.abs(np.diff(cells, axis=0)).max(initial=1) <= 1
+    assert not blocked_steps(cells, np.isinf(s), corner_cutting).any()
+    assert path_cost(cells, s, res) == pytest.approx(cost, rel=1e-9, abs=1e-12)
+
+
+def skimage_cost(s, start, dest, res) -> float:
+    finite = np.where(np.isinf(s), 1e12, s)
+    costs, _ = MCP_Geometric(finite, fully_connected=True, sampling=res).find_costs(
+        [start], [dest])
+    return float(costs[dest])
+
+
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(rasters(max_side=18), st.booleans(), st.integers(1, 8))
+def test_alt_and_dijkstra_equal_the_references(case, corner_cutting, count):
+    s, start, dest, res = case
+    grid = grid_from_slowness(s)
+    marks = build_landmarks(grid, res, labels_of(s), count, min_region=1)
+    assert marks is not None and marks.count == count
+    assert lipschitz_violations(marks.tables, grid, res) == 0
+    expected = reference_least_cost(s, start, dest, res, corner_cutting)
+    for kwargs in ({"tables": marks.tables}, {"heuristic": False}, {}):
+        if math.isinf(expected):
+            with pytest.raises(NoRoute):
+                find_path(grid, start, dest, res, corner_cutting, **kwargs)
+            continue
+        found = find_path(grid, start, dest, res, corner_cutting, **kwargs)
+        assert found.cost == pytest.approx(expected, rel=1e-9, abs=1e-12)
+        assert_valid_path(found.cells, s, start, dest, res, corner_cutting, found.cost)
+    if corner_cutting and not math.isinf(expected) and skimage_cost(s, start, dest, res) < 1e11:
+        assert expected == pytest.approx(skimage_cost(s, start, dest, res), rel=1e-9)
+
+
+def test_lipschitz_check_catches_a_bad_table():
+    s = np.ones((6, 6))
+    grid = grid_from_slowness(s)
+    marks = build_landmarks(grid, (1.0, 1.0), labels_of(s), 2, min_region=1)
+    tables = marks.tables.copy()
+    assert lipschitz_violations(tables, grid, (1.0, 1.0)) == 0
+    tables[14, 1] += 1.5  # one cell claims to be farther than a step allows
+    assert lipschitz_violations(tables, grid, (1.0, 1.0)) > 0
+
+
+def test_landmarks_spread_around_the_rim():
+    labels = np.ones((50, 50), dtype=np.int32)
+    chosen = choose_landmarks(labels, 8, min_region=10)
+    cells = {(int(i) // 50, int(i) % 50) for i in chosen[:, 0]}
+    assert len(cells) == 8
+    assert {(0, 0), (0, 49), (49, 0), (49, 49)} <= cells  # the corners, and one per side
+    assert all(r in (0, 49) or c in (0, 49) for r, c in cells)
+
+
+def test_small_regions_get_no_landmarks():
+    labels = np.zeros((10, 10), dtype=np.int32)
+    labels[:3, :3] = 1
+    assert choose_landmarks(labels, 4, min_region=20).shape == (4, 0)
+
+
+def test_landmarks_serve_the_default_mode_despite_diagonal_gaps():
+    # A diagonal NO-GO chain is open with corner cutting (where the tables are made) and
+    # closed without: the bound stays admissible, the detour is found exactly.
+    s = np.ones((9, 9))
+    for i in range(7):  # from (0, 7) down to (6, 1); the way round is past (7, 0)
+        s[i, 7 - i] = math.inf
+    grid = grid_from_slowness(s)
+    marks = build_landmarks(grid, (1.0, 1.0), labels_of(s), 4, min_region=1)
+    for cut in (False, True):
+        found = find_path(grid, (0, 0), (8, 8), (1.0, 1.0), cut, tables=marks.tables)
+        assert found.cost == pytest.approx(reference_least_cost(s, (0, 0), (8, 8),
+                                                                corner_cutting=cut))
+
+
+# -- reuse across time steps --------------------------------------------------------
+
+
+def router_for(s, res, cache_bytes=1 << 24, tables=False):
+    grid = grid_from_slowness(s)
+    labels = {False: ndimage.label(np.isfinite(s))[0], True: labels_of(s)}
+    router = Router(grid, res, labels.__getitem__, RoutingOptions(cache_bytes=cache_bytes))
+    if tables:
+        router.landmarks = build_landmarks(grid, res, labels[True], 4, min_region=1)
+    return router
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(rasters(max_side=16), st.booleans(), st.booleans(), st.integers(0, 2**32 - 1),
+       st.sampled_from([1 << 24, 2000]))
+def test_reused_and_resumed_trees_stay_exact(case, corner_cutting, tables, seed, budget):
+    s, _, dest, res = case
+    router = router_for(s, res, budget, tables)
+    rng = np.random.default_rng(seed)
+    passable = np.argwhere(np.isfinite(s))
+    # A unit stepping along its own path, then jumping elsewhere, several times.
+    starts = []
+    for _ in range(4):
+        starts.append(tuple(passable[rng.integers(len(passable))]))
+    for start in starts:
+        for _step in range(3):
+            expected = reference_least_cost(s, start, dest, res, corner_cutting)
+            if math.isinf(expected):
+                with pytest.raises(NoRoute):
+                    router.path(start, dest, corner_cutting)
+                break
+            route = router.path(start, dest, corner_cutting)
+            assert route.cost == pytest.approx(expected, rel=1e-9, abs=1e-12)
+            assert_valid_path(route.cells, s, start, dest, res, corner_cutting, route.cost)
+            start = tuple(route.cells[min(2, len(route.cells) - 1)])
+    stats = router.cache.stats()
+    assert stats["bytes"] <= budget
+
+
+def test_cache_hits_on_the_path_and_resumes_off_it():
+    rng = np.random.default_rng(3)
+    s = 1.0 + rng.random((40, 40)) * 3
+    router = router_for(s, (10.0, 10.0))
+    first = router.path((0, 0), (39, 39), False)
+    assert first.method == "astar" and not first.resumed
+    on_path = tuple(first.cells[5])
+    again = router.path(on_path, (39, 39), False)
+    assert again.method == "reuse" and again.expanded == 0
+    assert again.cost == pytest.approx(reference_least_cost(s, on_path, (39, 39), (10.0, 10.0)))
+    far = router.path((39, 0), (39, 39), False)
+    assert far.resumed
+    assert far.cost == pytest.approx(reference_least_cost(s, (39, 0), (39, 39), (10.0, 10.0)))
+    stats = router.cache.stats()
+    assert (stats["hits"], stats["misses"], stats["resumed"]) == (1, 2, 1)
+    other_mode = router.path(on_path, (39, 39), True)  # another mode is another key
+    assert other_mode.method == "astar"
+
+
+def test_cache_budget_evicts_least_recently_used():
+    s = np.ones((10, 10))  # each tree here is some 40 cells, 700 bytes
+    router = router_for(s, (1.0, 1.0), cache_bytes=3000)
+    for col in range(10):
+        router.path((0, 0), (9, col), False)
+    stats = router.cache.stats()
+    assert 0 < stats["bytes"] <= 3000 and stats["evictions"] > 0
+    assert router.cache.get((90 + 9, False)) is not None  # the newest stays
+    assert router.cache.get((90 + 0, False)) is None
+
+
+def test_trees_too_big_for_their_share_keep_their_path():
+    s = np.ones((30, 30))
+    router = router_for(s, (1.0, 1.0), cache_bytes=8000)
+    first = router.path((0, 0), (29, 29), False)
+    tree = router.cache.get((29 * 30 + 29, False))
+    assert tree is not None and not tree.resumable and tree.ids.size == len(first.cells)
+    assert router.path(tuple(first.cells[3]), (29, 29), False).method == "reuse"
+    off_path = router.path((29, 0), (29, 29), False)
+    assert off_path.method == "astar" and not off_path.resumed
+    assert off_path.cost == pytest.approx(29.0)
+
+
+def test_cache_off_keeps_nothing():
+    router = router_for(np.ones((5, 5)), (1.0, 1.0), cache_bytes=0)
+    router.path((0, 0), (4, 4), False)
+    assert router.path((0, 0), (4, 4), False).method == "astar"
+    assert router.cache.stats()["entries"] == 0
