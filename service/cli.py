@@ -30,7 +30,8 @@ def serve(args: argparse.Namespace) -> int:
     settings = _settings(args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
     try:
-        registry = Registry.from_folder(settings.rasters, settings.default_max_cost)
+        registry = Registry.from_folder(settings.rasters, settings.default_max_cost,
+                                        settings.lazy_min_cells)
     except RasterLoadError as exc:
         print(f"costrasterkit serve: error: {exc.detail}", file=sys.stderr)
         return 2
@@ -45,11 +46,16 @@ def serve(args: argparse.Namespace) -> int:
 
 def info(args: argparse.Namespace) -> int:
     """Print the metadata of a raster file, or of every raster in a folder, as JSON."""
-    from service.rasters import Registry, load_raster
+    from service.config import Settings
+    from service.rasters import Registry, open_raster
 
+    lazy = Settings().lazy_min_cells
     path = Path(args.path)
     try:
-        rasters = list(Registry.from_folder(path)) if path.is_dir() else [load_raster(path)]
+        if path.is_dir():
+            rasters = list(Registry.from_folder(path, lazy_min_cells=lazy))
+        else:
+            rasters = [open_raster(path, lazy_min_cells=lazy)]
     except RasterLoadError as exc:
         print(f"costrasterkit info: error: {exc.detail}", file=sys.stderr)
         return 2

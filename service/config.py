@@ -43,6 +43,17 @@ class Settings(BaseSettings):
     landmark_min_cells: int = Field(
         1_000_000, ge=0, description="rasters smaller than this get no landmark tables"
     )
+    lazy_min_cells: int = Field(
+        1 << 28, ge=1, description="rasters with at least this many cells are not loaded but "
+        "read window by window (tiled GeoTIFF / COG, uint8 or uint16)"
+    )
+    window_max_cells: int = Field(
+        36_000_000, ge=1, description="largest window a route search on a lazily read raster "
+        "may read to prove its path optimal (about 14 bytes a cell while it searches)"
+    )
+    landmark_min_region: int = Field(
+        1000, ge=1, description="connected regions smaller than this get no landmarks"
+    )
     max_batch: int = Field(
         2000, ge=1, description="most queries one batch request may hold"
     )
@@ -55,4 +66,6 @@ class Settings(BaseSettings):
             workers=self.search_workers, cache_bytes=self.route_cache_bytes,
             landmarks=self.landmarks, landmark_max_bytes=self.landmark_max_bytes,
             landmark_min_cells=self.landmark_min_cells,
+            landmark_min_region=self.landmark_min_region,
+            window_max_cells=self.window_max_cells,
         )

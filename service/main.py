@@ -35,7 +35,8 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        loaded = registry or Registry.from_folder(settings.rasters, settings.default_max_cost)
+        loaded = registry or Registry.from_folder(settings.rasters, settings.default_max_cost,
+                                                  settings.lazy_min_cells)
         app.state.registry = loaded
         queries.MAX_PATH_CELLS = settings.max_path_cells
         if settings.warm_kernels:
@@ -44,10 +45,10 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
             warm_up()
         options = settings.routing_options()
         for raster in loaded:
-            raster.router.configure(options)
+            raster.configure_routing(options)
         # Landmark tables are built in the background; queries use plain A* until then.
         app.state.preprocessor = Preprocessor(
-            (raster.name, raster.router) for raster in loaded).start()
+            (r.name, r.router) for r in loaded if r.storage == "memory").start()
         log.info("serving rasters: %s", ", ".join(loaded.names()))
         yield
         app.state.preprocessor.stop()

@@ -1,6 +1,10 @@
 """What each endpoint computes, without HTTP: raster + plain arguments -> plain dicts.
 
 The API layer validates requests, calls one function here and returns its dict.
+
+Each query runs on a *view*: the raster itself when it is held in memory, or, for a
+raster read window by window (:mod:`service.lazy`), the window piece it needs. Views
+carry an ``offset``; cells reported to the caller are always whole-raster cells.
 """
 
 from __future__ import annotations
@@ -29,6 +33,24 @@ class Endpoints:
     start: tuple[int, int]
     dest: tuple[int, int]
 
+    def within(self, view) -> Endpoints:
+        """The same cells in the coordinates of a window ``view``."""
+        r, c = view.offset
+        return Endpoints((self.start[0] - r, self.start[1] - c),
+                         (self.dest[0] - r, self.dest[1] - c))
+
+
+def _lazy(raster) -> bool:
+    return raster.storage == "lazy"
+
+
+def _view_around(raster, ends: Endpoints):
+    """``(view, ends in it)``: the raster, or the window holding both endpoints."""
+    if not _lazy(raster):
+        return raster, ends
+    view = raster.piece_around(ends.start, ends.dest)
+    return view, ends.within(view)
+
 
 def locate(raster: CostRaster, start: Point, dest: Point, crs: str | None) -> Endpoints:
     """Cells of both request points (raises ``PointOutsideRaster``, ``InvalidInput``)."""
@@ -40,17 +62,21 @@ def locate(raster: CostRaster, start: Point, dest: Point, crs: str | None) -> En
 
 
 def cell_echo(raster: CostRaster, cell: tuple[int, int]) -> dict:
-    """Where a request point landed: the cell and its centre in map coordinates."""
+    """Where a request point landed: the cell and its centre in map coordinates.
+
+    ``cell`` is a cell of ``raster`` (a view); the echo gives whole-raster col and row.
+    """
     row, col = int(cell[0]), int(cell[1])
     x, y = raster.cell_centre(row, col)
-    return {"col": col, "row": row, "x": x, "y": y,
+    whole_row, whole_col = raster.global_cell(row, col)
+    return {"col": whole_col, "row": whole_row, "x": x, "y": y,
             "resistance": raster.resistance_of(row, col)}
 
 
 def _require_passable(raster: CostRaster, cell: tuple[int, int], what: str) -> None:
     if raster.no_go[cell]:
-        row, col = cell
-        x, y = raster.cell_centre(row, col)
+        x, y = raster.cell_centre(*cell)
+        row, col = raster.global_cell(*cell)
         raise EndpointNoGo(
             f"{what} lies in NO-GO cell [col {col}, row {row}] (centre [{x:.2f}, {y:.2f}]) "
             f"of raster {raster.name!r}: value {int(raster.values[cell])} with max_cost "
@@ -60,8 +86,22 @@ def _require_passable(raster: CostRaster, cell: tuple[int, int], what: str) -> N
 
 def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool):
     """The least-cost path between passable endpoints, refusing unreachable ones at once."""
-    _require_passable(raster, ends.start, "start")
-    _require_passable(raster, ends.dest, "destination")
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
+    return cells + view.offset, cost
+
+
+def least_cost_view(raster, ends: Endpoints, corner_cutting: bool):
+    """``(view, cells, cost)``: the least-cost path in the cells of the view it lies in.
+
+    Raises ``EndpointNoGo``, ``NoRoute``, and for a lazily read raster
+    ``RequestTooLarge`` if the route needs more than its search window limit.
+    """
+    view, local = _view_around(raster, ends)
+    _require_passable(view, local.start, "start")
+    _require_passable(view, local.dest, "destination")
+    if _lazy(raster):
+        piece, found = raster.least_cost(ends.start, ends.dest, corner_cutting)
+        return piece, found.cells, found.cost
     labels = raster.components(corner_cutting)
     if labels[ends.start] != labels[ends.dest]:
         raise NoRoute(
@@ -70,7 +110,7 @@ def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool):
             + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)")
         )
     found = raster.router.path(ends.start, ends.dest, corner_cutting)
-    return found.cells, found.cost
+    return raster, found.cells, found.cost
 
 
 def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
@@ -106,11 +146,11 @@ def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=F
           geojson=False) -> dict:
     """The least-cost route: summary plus the cell-centre path (or a GeoJSON Feature)."""
     ends = locate(raster, start, dest, crs)
-    cells, cost = least_cost_cells(raster, ends, corner_cutting)
-    summary = _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting)
-    xy = _path_xy(raster, cells)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
+    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting)
+    xy = _path_xy(view, cells)
     if geojson:
-        return _feature(raster, xy, summary)
+        return _feature(view, xy, summary)
     return {**summary, "path": xy.tolist()}
 
 
@@ -118,13 +158,13 @@ def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=No
               corner_cutting=False, geojson=False) -> dict:
     """Way points of the least-cost route (start and destination kept) and its summary."""
     ends = locate(raster, start, dest, crs)
-    cells, cost = least_cost_cells(raster, ends, corner_cutting)
-    summary = _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting)
-    xy = raster.cell_centres(cells[:, 0], cells[:, 1])
-    keep = safe_waypoints(cells, xy, epsilon_m, raster.no_go, corner_cutting)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
+    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting)
+    xy = view.cell_centres(cells[:, 0], cells[:, 1])
+    keep = safe_waypoints(cells, xy, epsilon_m, view.no_go, corner_cutting)
     summary = {**summary, "epsilon_m": epsilon_m}
     if geojson:
-        return _feature(raster, xy[keep], summary)
+        return _feature(view, xy[keep], summary)
     return {**summary, "waypoints": xy[keep].tolist()}
 
 
@@ -132,18 +172,20 @@ def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_c
                crs=None, corner_cutting=False) -> dict:
     """The time-step walk along the straight line or the least-cost path."""
     ends = locate(raster, start, dest, crs)
+    view, local = _view_around(raster, ends)
     if path == "straight":
-        cells = straight_line_cells(ends.start, ends.dest)
-    elif raster.no_go[ends.start]:
-        cells = np.array([ends.start], dtype=np.int64)  # stuck where it stands
+        cells = straight_line_cells(local.start, local.dest)
+    elif view.no_go[local.start]:
+        cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
     else:
-        cells, _ = least_cost_cells(raster, ends, corner_cutting)
-    step = time_step_walk(cells, raster.grid, raster.sampling, max_speed_mps,
+        view, cells, _ = least_cost_view(raster, ends, corner_cutting)
+        local = ends.within(view)
+    step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps,
                           time_step_s, corner_cutting)
-    pos = raster.cell_centre(*step.position)
+    pos = view.cell_centre(*step.position)
     blocked_at = None
     if step.blocked_cell is not None:
-        blocked_at = cell_echo(raster, step.blocked_cell)
+        blocked_at = cell_echo(view, step.blocked_cell)
     return {
         "raster": raster.name,
         "crs": raster.crs_name,
@@ -154,14 +196,14 @@ def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_c
         "mean_speed_mps": step.mean_speed_mps,
         "distance_m": step.distance_m,
         "time_s": step.time_s,
-        "position": [float(pos[0]), float(pos[1])],
+        "position": [pos[0], pos[1]],
         "reached_destination": step.reached_destination,
         "blocked": step.blocked,
         "blocked_at": blocked_at,
         "blocked_reason": step.blocked_reason,
         "path_cells": int(len(cells)),
-        "start_cell": cell_echo(raster, ends.start),
-        "destination_cell": cell_echo(raster, ends.dest),
+        "start_cell": cell_echo(view, local.start),
+        "destination_cell": cell_echo(view, local.dest),
     }
 
 
@@ -171,20 +213,22 @@ def line(raster, start, dest, *, crs=None) -> dict:
     cells = straight_line_cells(ends.start, ends.dest)
     if len(cells) > MAX_PATH_CELLS:
         raise RequestTooLarge(f"the line has {len(cells)} cells, more than {MAX_PATH_CELLS}")
-    r = raster.resistance_at(cells[:, 0], cells[:, 1])
-    no_go = raster.no_go[cells[:, 0], cells[:, 1]]
+    view, local = _view_around(raster, ends)
+    cells = cells - view.offset
+    r = view.resistance_at(cells[:, 0], cells[:, 1])
+    no_go = view.no_go[cells[:, 0], cells[:, 1]]
     first = int(np.argmax(no_go)) if no_go.any() else None
     return {
         "raster": raster.name,
         "crs": raster.crs_name,
-        "cells": cells[:, ::-1].tolist(),
+        "cells": (cells + view.offset)[:, ::-1].tolist(),
         "resistance": r.tolist(),
-        "length_m": path_length(cells, raster.sampling),
+        "length_m": path_length(cells, view.sampling),
         "cell_count": int(len(cells)),
         "passable": first is None,
-        "first_no_go": None if first is None else cell_echo(raster, tuple(cells[first])),
-        "start_cell": cell_echo(raster, ends.start),
-        "destination_cell": cell_echo(raster, ends.dest),
+        "first_no_go": None if first is None else cell_echo(view, tuple(cells[first])),
+        "start_cell": cell_echo(view, local.start),
+        "destination_cell": cell_echo(view, local.dest),
     }
 
 

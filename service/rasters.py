@@ -24,6 +24,7 @@ from scipy import ndimage
 
 from service.engine.grid import Grid, code_dtype
 from service.errors import RasterLoadError, RasterNotFound
+from service.georef import Georeferenced
 from service.routing import Router, RoutingOptions
 
 MAX_COST_TAG = "COSTRASTERKIT_MAX_COST"
@@ -35,8 +36,13 @@ _EIGHT = ndimage.generate_binary_structure(2, 2)
 
 
 @dataclass(eq=False)
-class CostRaster:
-    """One cost raster: the integer grid, its georeference and derived arrays."""
+class CostRaster(Georeferenced):
+    """One cost raster: the integer grid, its georeference and derived arrays.
+
+    ``offset`` is non-zero for a window of a lazily read raster (:mod:`service.lazy`).
+    """
+
+    storage = "memory"
 
     name: str
     values: np.ndarray
@@ -45,6 +51,7 @@ class CostRaster:
     max_cost: int
     nodata: float | None = None
     source: str = ""
+    offset: tuple[int, int] = (0, 0)
     no_go: np.ndarray = field(init=False, repr=False)
     codes: np.ndarray = field(init=False, repr=False)
     lut: np.ndarray = field(init=False, repr=False)
@@ -54,7 +61,6 @@ class CostRaster:
     def __post_init__(self) -> None:
         self.codes, self.lut = _encode(self.values, self.max_cost, self.nodata)
         self.no_go = np.isinf(self.lut)[self.codes]
-        self._labels[False] = _label(~self.no_go, _FOUR)
 
     @property
     def slowness(self) -> np.ndarray:
@@ -84,42 +90,9 @@ class CostRaster:
         landmarks = self.__dict__.get("router") and self.router.landmarks
         return total + (landmarks.nbytes if landmarks else 0)
 
-    # -- geometry -----------------------------------------------------------------
-
     @property
     def shape(self) -> tuple[int, int]:
         return self.values.shape  # type: ignore[return-value]
-
-    @property
-    def res_x(self) -> float:
-        return abs(self.transform.a)
-
-    @property
-    def res_y(self) -> float:
-        return abs(self.transform.e)
-
-    @property
-    def sampling(self) -> tuple[float, float]:
-        """Cell size as ``(res_y, res_x)``: row step first, as scikit-image wants it."""
-        return (self.res_y, self.res_x)
-
-    @property
-    def bounds(self) -> tuple[float, float, float, float]:
-        rows, cols = self.shape
-        t = self.transform
-        xs = (t.c, t.c + t.a * cols)
-        ys = (t.f, t.f + t.e * rows)
-        return (min(xs), min(ys), max(xs), max(ys))
-
-    def fractional_cell(self, x: float, y: float) -> tuple[float, float]:
-        """``(col, row)`` as floats of a map point (north-up grids only)."""
-        t = self.transform
-        return (x - t.c) / t.a, (y - t.f) / t.e
-
-    @property
-    def crs_name(self) -> str:
-        epsg = self.crs.to_epsg()
-        return f"EPSG:{epsg}" if epsg else self.crs.to_string()
 
     @property
     def no_go_share(self) -> float:
@@ -136,19 +109,6 @@ class CostRaster:
             return 1.0
         return float(self.values[row, col]) / self.max_cost
 
-    def cell_centre(self, row: float, col: float) -> tuple[float, float]:
-        """Map coordinates of one cell centre (fractional indices allowed)."""
-        t = self.transform
-        c, r = col + 0.5, row + 0.5
-        return (float(t.a * c + t.b * r + t.c), float(t.d * c + t.e * r + t.f))
-
-    def cell_centres(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """Map coordinates ``(n, 2)`` of cell centres (fractional indices allowed)."""
-        t = self.transform
-        c = np.asarray(cols, dtype=np.float64) + 0.5
-        r = np.asarray(rows, dtype=np.float64) + 0.5
-        return np.column_stack((t.a * c + t.b * r + t.c, t.d * c + t.e * r + t.f))
-
     def components(self, corner_cutting: bool) -> np.ndarray:
         """Labels of connected passable regions (0 = NO-GO), computed once per mode.
 
@@ -160,33 +120,24 @@ class CostRaster:
             with self._lock:
                 labels = self._labels.get(corner_cutting)
                 if labels is None:
-                    labels = _label(~self.no_go, _EIGHT)
+                    labels = _label(~self.no_go, _EIGHT if corner_cutting else _FOUR)
                     self._labels[corner_cutting] = labels
         return labels
 
-    def metadata(self) -> dict:
-        rows, cols = self.shape
-        return {
-            **self._geometry(rows, cols),
-            "storage": "memory",
-            "memory_bytes": self.nbytes,
-            **self.router.stats(),
-        }
+    def configure_routing(self, options: RoutingOptions) -> None:
+        self.router.configure(options)
 
-    def _geometry(self, rows: int, cols: int) -> dict:
+    def metadata(self) -> dict:
         return {
-            "name": self.name,
-            "crs": self.crs_name,
-            "bounds": list(self.bounds),
-            "resolution": [self.res_x, self.res_y],
-            "shape": [rows, cols],
-            "width": cols,
-            "height": rows,
+            **self.geometry(),
             "dtype": str(self.values.dtype),
             "nodata": self.nodata,
             "max_cost": self.max_cost,
             "no_go_share": self.no_go_share,
             "source": self.source,
+            "storage": self.storage,
+            "memory_bytes": self.nbytes,
+            **self.router.stats(),
         }
 
 
@@ -226,14 +177,7 @@ def load_raster(path: Path, default_max_cost: int = DEFAULT_MAX_COST) -> CostRas
         If the file cannot be read, has no CRS or a geographic one, more than one
         band, a float dtype, negative values, a rotated grid, a bad name or tag.
     """
-    path = Path(path)
-    name = path.stem
-    where = f"raster file {str(path)!r}"
-    if not NAME_PATTERN.match(name):
-        raise RasterLoadError(
-            f"{where}: the file stem {name!r} is not a valid raster name; "
-            "rename it to lower-case letters, digits, '_' or '-'"
-        )
+    path, name, where = _checked_name(path)
     try:
         with rasterio.open(path) as src:
             problem = _shape_problem(src)
@@ -250,10 +194,54 @@ def load_raster(path: Path, default_max_cost: int = DEFAULT_MAX_COST) -> CostRas
         raise RasterLoadError(
             f"{where}: has negative values (min {valid.min()}); costs must be 0..{max_cost}"
         )
-    return CostRaster(
+    raster = CostRaster(
         name=name, values=values, transform=transform, crs=crs, max_cost=max_cost,
         nodata=nodata, source=path.name,
     )
+    raster.components(False)  # at load time, so the first query does not pay for it
+    return raster
+
+
+def open_raster(path: Path, default_max_cost: int = DEFAULT_MAX_COST,
+                lazy_min_cells: int | None = None):
+    """Load a GeoTIFF, or open it to be read window by window if it has at least
+    ``lazy_min_cells`` cells (:class:`service.lazy.LazyCostRaster`).
+
+    Raises
+    ------
+    RasterLoadError
+        As :func:`load_raster`; and for a large raster that is not uint8 or uint16.
+    """
+    from service.lazy import LAZY_DTYPES, LazyCostRaster
+
+    path, name, where = _checked_name(path)
+    try:
+        with rasterio.open(path) as src:
+            big = lazy_min_cells is not None and src.width * src.height >= lazy_min_cells
+            if not big:
+                return load_raster(path, default_max_cost)
+            problem = _shape_problem(src)
+            if not problem and src.dtypes[0] not in LAZY_DTYPES:
+                problem = (f"has dtype {src.dtypes[0]} and {src.width * src.height} cells; "
+                           "a raster read window by window must be uint8 or uint16")
+            if problem:
+                raise RasterLoadError(f"{where}: {problem}")
+            max_cost = _max_cost(src.tags(), default_max_cost, where)
+    except rasterio.RasterioIOError as exc:
+        raise RasterLoadError(f"{where}: cannot be read as a raster ({exc})") from None
+    return LazyCostRaster(path, name, max_cost)
+
+
+def _checked_name(path: Path) -> tuple[Path, str, str]:
+    path = Path(path)
+    name = path.stem
+    where = f"raster file {str(path)!r}"
+    if not NAME_PATTERN.match(name):
+        raise RasterLoadError(
+            f"{where}: the file stem {name!r} is not a valid raster name; "
+            "rename it to lower-case letters, digits, '_' or '-'"
+        )
+    return path, name, where
 
 
 def _shape_problem(src: rasterio.io.DatasetReader) -> str | None:
@@ -296,15 +284,17 @@ class Registry:
         self._rasters = dict(sorted(rasters.items()))
 
     @classmethod
-    def from_folder(cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST) -> Registry:
-        """Load every ``*.tif`` in ``folder``; any bad file stops the load."""
+    def from_folder(cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST,
+                    lazy_min_cells: int | None = None) -> Registry:
+        """Load every ``*.tif`` in ``folder`` (those of ``lazy_min_cells`` cells or more
+        opened to be read window by window); any bad file stops the load."""
         folder = Path(folder)
         if not folder.is_dir():
             raise RasterLoadError(f"raster folder {str(folder)!r} does not exist")
         paths = sorted(folder.glob("*.tif"))
         if not paths:
             raise RasterLoadError(f"raster folder {str(folder)!r} holds no *.tif file")
-        return cls({p.stem: load_raster(p, default_max_cost) for p in paths})
+        return cls({p.stem: open_raster(p, default_max_cost, lazy_min_cells) for p in paths})
 
     def names(self) -> list[str]:
         return list(self._rasters)

@@ -41,6 +41,7 @@ class RoutingOptions:
     landmark_max_bytes: int = 1024 * MIB
     landmark_min_cells: int = 1_000_000
     landmark_min_region: int = 1000
+    window_max_cells: int = 36_000_000
 
 
 @dataclass(frozen=True)
@@ -169,6 +170,10 @@ class Router:
                                     self._set_progress)
         if landmarks is None:
             self.preprocessing_state = "queued" if should_stop() else "off"
+            if not should_stop():
+                self._preprocessing_info = {
+                    "reason": f"no region of {self.options.landmark_min_region} passable "
+                              "cells or more (smaller ones are searched with the octile bound)"}
             return
         self.landmarks = landmarks
         self._preprocessing_info = {"seconds": round(time.perf_counter() - began, 3),

@@ -16,7 +16,8 @@ from service.engine.landmarks import build_landmarks, choose_landmarks, lipschit
 from service.engine.line import blocked_steps
 from service.engine.reference import path_cost, reference_least_cost
 from service.engine.route import find_path
-from service.errors import NoRoute
+from service.engine.window import windowed_path
+from service.errors import NoRoute, RequestTooLarge
 from service.routing import Router, RoutingOptions
 from tests.test_engine_route import rasters
 
@@ -187,3 +188,67 @@ def test_cache_off_keeps_nothing():
     router.path((0, 0), (4, 4), False)
     assert router.path((0, 0), (4, 4), False).method == "astar"
     assert router.cache.stats()["entries"] == 0
+
+
+# -- windowed search (rasters read window by window) --------------------------------
+
+
+def reader(grid, log):
+    def read(window):
+        r0, r1, c0, c1 = window
+        log.append(window)
+        return type(grid)(np.ascontiguousarray(grid.codes[r0:r1, c0:c1]), grid.lut)
+    return read
+
+
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(rasters(max_side=20), st.booleans(), st.integers(1, 6))
+def test_windowed_search_equals_the_reference(case, corner_cutting, first_margin):
+    s, start, dest, res = case
+    grid = grid_from_slowness(s)
+    expected = reference_least_cost(s, start, dest, res, corner_cutting)
+    windows = []
+    read = reader(grid, windows)
+    smin = float(grid.lut[np.isfinite(grid.lut)].min())
+    if math.isinf(expected):
+        with pytest.raises(NoRoute):
+            windowed_path(read, s.shape, start, dest, res, corner_cutting, smin, first_margin)
+        return
+    found = windowed_path(read, s.shape, start, dest, res, corner_cutting, smin, first_margin)
+    r0, _, c0, _ = found.window
+    cells = found.cells + (r0, c0)
+    assert found.cost == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    assert_valid_path(cells, s, start, dest, res, corner_cutting, found.cost)
+    assert found.attempts == len(windows) and found.window == windows[-1]
+
+
+def test_window_grows_around_a_wall_and_reads_only_what_it_needs():
+    s = np.ones((200, 200))
+    s[50, 20:181] = math.inf  # a wall between the endpoints, open at both ends
+    grid = grid_from_slowness(s)
+    windows = []
+    found = windowed_path(reader(grid, windows), s.shape, (45, 100), (55, 100), (1.0, 1.0),
+                          False, 1.0, first_margin=4)
+    assert found.cost == pytest.approx(reference_least_cost(s, (45, 100), (55, 100)))
+    assert found.attempts > 1
+    assert found.cells_read < 2 * s.size  # never the whole raster twice over
+
+
+def test_window_limit_is_refused_with_its_code():
+    s = np.full((100, 100), 2.0)
+    grid = grid_from_slowness(s)
+    with pytest.raises(RequestTooLarge, match="COSTRASTERKIT_WINDOW_MAX_CELLS"):
+        windowed_path(reader(grid, []), s.shape, (0, 0), (99, 99), (1.0, 1.0), False, 1.0,
+                      max_cells=5000)
+
+
+def test_window_finds_an_enclosed_destination_without_reading_the_raster():
+    s = np.ones((300, 300))
+    s[8:13, 8:13] = math.inf
+    s[10, 10] = 1.0  # a pocket closed off by NO-GO
+    grid = grid_from_slowness(s)
+    windows = []
+    with pytest.raises(NoRoute):
+        windowed_path(reader(grid, windows), s.shape, (200, 200), (10, 10), (1.0, 1.0),
+                      False, 1.0)
+    assert len(windows) == 1

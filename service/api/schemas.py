@@ -102,6 +102,16 @@ class RouteCache(BaseModel):
     evictions: int
 
 
+class Windowed(BaseModel):
+    block_shape: list[int] = Field(description="tile size of the file [rows, cols]")
+    overviews: list[int] = Field(description="overview decimation factors in the file")
+    window_max_cells: int = Field(description="largest window a route search may read "
+                                              "(COSTRASTERKIT_WINDOW_MAX_CELLS)")
+    searches: int
+    windows_read: int
+    cells_read: int
+
+
 class RasterInfo(BaseModel):
     name: str
     crs: str
@@ -120,6 +130,7 @@ class RasterInfo(BaseModel):
     memory_bytes: int | None = Field(None, description="bytes held in RAM for this raster")
     preprocessing: Preprocessing | None = None
     route_cache: RouteCache | None = None
+    windowed: Windowed | None = Field(None, description="for lazily read rasters")
 
 
 class Health(BaseModel):
