@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Response
 
 from service import queries
 from service.api.deps import RasterDep
 from service.api.examples import QUERY_DESTINATION, QUERY_START
+from service.api.pictures import PNG_RESPONSE, route_picture
 from service.api.schemas import (
     ErrorBody,
+    Format,
     LineRequest,
     LineResponse,
     ResistanceRequest,
@@ -37,7 +39,7 @@ DestQ = Annotated[str, Query(description="x,y (or lon,lat / col,row with crs)",
 CrsQ = Annotated[str | None, Query(description="EPSG:4326, pixel, or omit", max_length=32)]
 SpeedQ = Annotated[float | None, Query(description="unit top speed (m/s)", examples=[4.0])]
 CutQ = Annotated[bool, Query(description="allow diagonal squeeze between NO-GO cells")]
-FormatQ = Annotated[Literal["json", "geojson"], Query()]
+FormatQ = Annotated[Format, Query(description="json, geojson, or png (a picture)")]
 
 
 def _pair(text: str) -> list[str]:
@@ -79,20 +81,23 @@ def get_resistance(
 
 
 @router.post("/rasters/{name}/route", response_model=RouteResponse | RouteFeature,
-             responses=_ERRORS, summary="Least-cost route")
-def post_route(raster: RasterDep, body: RouteRequest) -> dict:
-    """The optimal 8-connected route; `format: geojson` gives a GeoJSON Feature (lon/lat)."""
+             responses={**_ERRORS, **PNG_RESPONSE}, summary="Least-cost route")
+def post_route(raster: RasterDep, body: RouteRequest) -> dict | Response:
+    """The optimal 8-connected route; `format: geojson` gives a GeoJSON Feature (lon/lat),
+    `format: png` a picture of it over the raster."""
+    if body.format == "png":
+        return route_picture(raster, body)
     return queries.route(raster, body.start, body.destination, crs=body.crs,
                          max_speed_mps=body.max_speed_mps, corner_cutting=body.corner_cutting,
                          geojson=body.format == "geojson")
 
 
 @router.get("/rasters/{name}/route", response_model=RouteResponse | RouteFeature,
-            responses=_ERRORS, summary="Least-cost route (query string)")
+            responses={**_ERRORS, **PNG_RESPONSE}, summary="Least-cost route (query string)")
 def get_route(
     raster: RasterDep, start: StartQ, destination: DestQ, max_speed_mps: SpeedQ = None,
     crs: CrsQ = None, corner_cutting: CutQ = False, format: FormatQ = "json",
-) -> dict:
+) -> dict | Response:
     body = RouteRequest.model_validate({
         **_common(start, destination, crs), "max_speed_mps": max_speed_mps,
         "corner_cutting": corner_cutting, "format": format,
@@ -101,9 +106,13 @@ def get_route(
 
 
 @router.post("/rasters/{name}/waypoints", response_model=WaypointsResponse | RouteFeature,
-             responses=_ERRORS, summary="Way points of the least-cost route")
-def post_waypoints(raster: RasterDep, body: WaypointsRequest) -> dict:
-    """Ramer–Douglas–Peucker way points; no straight leg between them crosses NO-GO."""
+             responses={**_ERRORS, **PNG_RESPONSE},
+             summary="Way points of the least-cost route")
+def post_waypoints(raster: RasterDep, body: WaypointsRequest) -> dict | Response:
+    """Ramer–Douglas–Peucker way points; no straight leg between them crosses NO-GO.
+    `format: png` draws them on the route over the raster."""
+    if body.format == "png":
+        return route_picture(raster, body, body.epsilon_m)
     return queries.waypoints(raster, body.start, body.destination, crs=body.crs,
                              epsilon_m=body.epsilon_m, max_speed_mps=body.max_speed_mps,
                              corner_cutting=body.corner_cutting,
@@ -111,13 +120,13 @@ def post_waypoints(raster: RasterDep, body: WaypointsRequest) -> dict:
 
 
 @router.get("/rasters/{name}/waypoints", response_model=WaypointsResponse | RouteFeature,
-            responses=_ERRORS, summary="Way points (query string)")
+            responses={**_ERRORS, **PNG_RESPONSE}, summary="Way points (query string)")
 def get_waypoints(
     raster: RasterDep, start: StartQ, destination: DestQ,
     epsilon_m: Annotated[float, Query(examples=[12.5])] = 12.5,
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
     format: FormatQ = "json",
-) -> dict:
+) -> dict | Response:
     body = WaypointsRequest.model_validate({
         **_common(start, destination, crs), "epsilon_m": epsilon_m,
         "max_speed_mps": max_speed_mps, "corner_cutting": corner_cutting, "format": format,

@@ -24,7 +24,7 @@ CornerCutting = Annotated[
     bool,
     Field(description="allow diagonal steps between two NO-GO cells (scikit-image's rule)"),
 ]
-Format = Literal["json", "geojson"]
+Format = Literal["json", "geojson", "png"]
 
 
 class _Request(BaseModel):
