@@ -3,13 +3,26 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: serve test lint bench clean
+.PHONY: serve test lint bench clean browser
 
 serve: $(VENV)/.installed
 	$(BIN)/costrasterkit serve
 
-test: $(VENV)/.installed-test
+test: $(VENV)/.installed-test browser
 	$(BIN)/python -m pytest
+
+# tests/test_page.py drives Debian's chromium through chromedriver. Installed here when
+# missing and we are root with apt-get (as CI is); elsewhere that test skips and says why
+# (under CI=true it fails instead). Quick when both are there already.
+browser:
+	@if command -v chromium >/dev/null && command -v chromedriver >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing chromium and chromium-driver for the browser test"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+	    apt-get install -y -qq chromium chromium-driver >/dev/null; \
+	else \
+	  echo "no chromium/chromedriver and not root: the browser test will skip"; \
+	fi
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check service tests bench

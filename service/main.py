@@ -8,7 +8,7 @@ from contextlib import asynccontextmanager
 from fastapi import FastAPI
 
 from service import __version__, queries
-from service.api import errors, health, pictures, rasters
+from service.api import errors, health, page, pictures, rasters
 from service.api import queries as query_routes
 from service.config import Settings
 from service.rasters import Registry
@@ -53,4 +53,5 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
     app.include_router(rasters.router)
     app.include_router(query_routes.router)
     app.include_router(pictures.router)
+    page.install(app)
     return app

@@ -1,0 +1,148 @@
+// What is drawn on the canvas, bottom to top; each layer has draw(ctx, view).
+// Later results (alternatives, reachability) become further layers in main.js' list.
+
+export const COLOURS = {
+  route: 'rgb(214, 0, 122)',
+  start: 'rgb(26, 152, 80)',
+  destination: 'rgb(215, 25, 28)',
+  ink: '#141414',
+  outline: 'rgba(20, 20, 20, 0.6)',
+};
+
+// The cost raster: the last preview.png fetched, drawn at the bbox it was asked for.
+export class TerrainLayer {
+  constructor() { this.clear(); }
+
+  clear() {
+    this.image = null;
+    this.bbox = null;
+    this.bounds = null;
+  }
+
+  set(image, bbox) {
+    this.image = image;
+    this.bbox = bbox;
+  }
+
+  draw(ctx, view) {
+    if (this.image) {
+      const [x0, y0] = view.mapToScreen(this.bbox[0], this.bbox[3]);
+      const [x1, y1] = view.mapToScreen(this.bbox[2], this.bbox[1]);
+      ctx.imageSmoothingEnabled = false;
+      ctx.drawImage(this.image, x0, y0, x1 - x0, y1 - y0);
+    }
+    if (this.bounds) {
+      const [x0, y0] = view.mapToScreen(this.bounds[0], this.bounds[3]);
+      const [x1, y1] = view.mapToScreen(this.bounds[2], this.bounds[1]);
+      ctx.strokeStyle = COLOURS.outline;
+      ctx.lineWidth = 1;
+      ctx.strokeRect(x0, y0, x1 - x0, y1 - y0);
+    }
+  }
+}
+
+function polyline(ctx, view, points) {
+  ctx.beginPath();
+  points.forEach(([x, y], i) => {
+    const [sx, sy] = view.mapToScreen(x, y);
+    if (i === 0) ctx.moveTo(sx, sy); else ctx.lineTo(sx, sy);
+  });
+  ctx.stroke();
+}
+
+function disc(ctx, sx, sy, radius, fill, stroke, width) {
+  ctx.beginPath();
+  ctx.arc(sx, sy, radius, 0, 2 * Math.PI);
+  ctx.fillStyle = fill;
+  ctx.fill();
+  ctx.lineWidth = width;
+  ctx.strokeStyle = stroke;
+  ctx.stroke();
+}
+
+// The route, its way points, the straight line, the point one time step reaches.
+export class RouteLayer {
+  constructor() { this.clear(); }
+
+  clear() {
+    this.start = null;
+    this.destination = null;
+    this.path = null;
+    this.waypoints = null;
+    this.straight = false;
+    this.reached = null;
+    this.blocked = null;
+  }
+
+  draw(ctx, view) {
+    ctx.lineJoin = 'round';
+    ctx.lineCap = 'round';
+    if (this.path && this.path.length > 1) {
+      ctx.setLineDash([]);
+      ctx.strokeStyle = 'white';
+      ctx.lineWidth = 7;
+      polyline(ctx, view, this.path);
+      ctx.strokeStyle = COLOURS.route;
+      ctx.lineWidth = 3;
+      polyline(ctx, view, this.path);
+    }
+    if (this.straight && this.start && this.destination) {
+      ctx.setLineDash([8, 6]);
+      ctx.strokeStyle = COLOURS.ink;
+      ctx.lineWidth = 2;
+      polyline(ctx, view, [this.start, this.destination]);
+      ctx.setLineDash([]);
+    }
+    for (const [x, y] of (this.waypoints || []).slice(1, -1)) {
+      const [sx, sy] = view.mapToScreen(x, y);
+      disc(ctx, sx, sy, 4.5, 'white', COLOURS.ink, 2);
+    }
+    if (this.blocked) {
+      const [sx, sy] = view.mapToScreen(this.blocked.x, this.blocked.y);
+      ctx.strokeStyle = COLOURS.destination;
+      ctx.lineWidth = 3;
+      ctx.beginPath();
+      ctx.moveTo(sx - 6, sy - 6); ctx.lineTo(sx + 6, sy + 6);
+      ctx.moveTo(sx + 6, sy - 6); ctx.lineTo(sx - 6, sy + 6);
+      ctx.stroke();
+    }
+    if (this.reached) {
+      const [sx, sy] = view.mapToScreen(...this.reached);
+      disc(ctx, sx, sy, 5, '#111', 'white', 2);
+    }
+    if (this.destination) {
+      const [sx, sy] = view.mapToScreen(...this.destination);
+      ctx.fillStyle = COLOURS.destination;
+      ctx.strokeStyle = 'white';
+      ctx.lineWidth = 2;
+      ctx.fillRect(sx - 7, sy - 7, 14, 14);
+      ctx.strokeRect(sx - 7, sy - 7, 14, 14);
+    }
+    if (this.start) {
+      const [sx, sy] = view.mapToScreen(...this.start);
+      disc(ctx, sx, sy, 8, COLOURS.start, 'white', 2);
+    }
+  }
+}
+
+// A round length (1, 2 or 5 x 10^k map units) of about 120 pixels, bottom right.
+export class ScaleLayer {
+  draw(ctx, view) {
+    const want = view.mpp * 120;
+    const power = 10 ** Math.floor(Math.log10(want));
+    const length = [5, 2, 1].map((k) => k * power).find((v) => v <= want);
+    const px = length / view.mpp;
+    const label = length >= 1000 ? `${length / 1000} km` : `${length} m`;
+    const right = view.width - 14;
+    const bottom = view.height - 14;
+    ctx.fillStyle = 'rgba(255, 255, 255, 0.85)';
+    ctx.fillRect(right - px - 8, bottom - 26, px + 16, 32);
+    ctx.fillStyle = COLOURS.ink;
+    ctx.fillRect(right - px, bottom - 2, px, 4);
+    ctx.fillRect(right - px, bottom - 7, 2, 9);
+    ctx.fillRect(right - 2, bottom - 7, 2, 9);
+    ctx.font = '12px system-ui, sans-serif';
+    ctx.textAlign = 'center';
+    ctx.fillText(label, right - px / 2, bottom - 10);
+  }
+}

@@ -1,0 +1,305 @@
+// The map page: wires the form, the canvas and the API together.
+// State lives in `state`; window.costMap exposes it (and the view) to tests and to curious
+// users in the console.
+
+import * as api from './api.js';
+import * as fmt from './format.js';
+import { RouteLayer, ScaleLayer, TerrainLayer } from './layers.js';
+import { View } from './view.js';
+
+const $ = (id) => document.getElementById(id);
+const canvas = $('canvas');
+const view = new View(canvas);
+const terrain = new TerrainLayer();
+const route = new RouteLayer();
+const layers = [terrain, route, new ScaleLayer()]; // bottom to top
+
+const MAX_PREVIEW_PX = 4096; // the service's limit on a picture side
+const state = {
+  rasters: [],
+  raster: null,
+  meta: null,
+  start: null,
+  destination: null,
+  results: {},
+  computing: false,
+  computed: 0, // how many computations have finished (tests wait on it)
+  previews: 0, // how many previews have been drawn
+  ready: false,
+};
+window.costMap = {
+  view, state, layers,
+  mapToScreen: (x, y) => view.mapToScreen(x, y),
+  screenToMap: (sx, sy) => view.screenToMap(sx, sy),
+};
+
+// -- drawing ---------------------------------------------------------------------------
+
+let frameAsked = false;
+function redraw() {
+  if (frameAsked) return;
+  frameAsked = true;
+  requestAnimationFrame(() => {
+    frameAsked = false;
+    paint();
+  });
+}
+
+function paint() {
+  const dpr = window.devicePixelRatio || 1;
+  const w = canvas.clientWidth;
+  const h = canvas.clientHeight;
+  if (canvas.width !== Math.round(w * dpr) || canvas.height !== Math.round(h * dpr)) {
+    canvas.width = Math.round(w * dpr);
+    canvas.height = Math.round(h * dpr);
+  }
+  const ctx = canvas.getContext('2d');
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.clearRect(0, 0, w, h);
+  for (const layer of layers) layer.draw(ctx, view);
+}
+
+// -- the raster picture ------------------------------------------------------------------
+
+let previewTimer = null;
+let previewAbort = null;
+
+function viewChanged() {
+  redraw();
+  clearTimeout(previewTimer);
+  previewTimer = setTimeout(loadPreview, 150);
+  const h = new URLSearchParams({ raster: state.raster ?? '', x: view.cx.toFixed(1),
+    y: view.cy.toFixed(1), mpp: view.mpp.toPrecision(4) });
+  history.replaceState(null, '', `#${h}`);
+}
+
+function overlapsRaster(bbox) {
+  const b = state.meta.bounds;
+  return bbox[2] > b[0] && bbox[0] < b[2] && bbox[3] > b[1] && bbox[1] < b[3];
+}
+
+async function loadPreview() {
+  if (!state.meta) return;
+  const bbox = view.bbox().map((v) => Math.round(v * 100) / 100);
+  if (!overlapsRaster(bbox)) return; // nothing of the raster in view: nothing to ask for
+  const dpr = window.devicePixelRatio || 1;
+  const scale = Math.min(dpr, MAX_PREVIEW_PX / view.width, MAX_PREVIEW_PX / view.height);
+  const width = Math.max(1, Math.floor(view.width * scale));
+  previewAbort?.abort();
+  previewAbort = new AbortController();
+  try {
+    const image = await api.preview(state.raster, bbox, width, previewAbort.signal);
+    terrain.set(image, bbox);
+    state.previews += 1;
+    redraw();
+  } catch (err) {
+    if (err.name !== 'AbortError') showErrors([err]);
+  }
+}
+
+// -- errors and results ----------------------------------------------------------------
+
+function showErrors(errors) {
+  const box = $('error');
+  const lines = [...new Set(errors.map((e) => (e instanceof api.ApiError
+    ? `${e.detail} (${e.code})` : `${e}`)))];
+  box.textContent = lines.join('\n');
+  box.hidden = lines.length === 0;
+}
+
+function setText(id, text) { $(id).textContent = text; }
+
+const RESULT_IDS = ['travel-time', 'length', 'cost', 'mean-resistance', 'waypoint-count',
+  'resistance', 'speed-factor', 'step-distance', 'step-outcome'];
+
+function showPoint(id, xy, echo) {
+  const dd = $(id);
+  dd.textContent = xy ? fmt.point(xy) : '—';
+  if (xy && echo) {
+    const line = document.createElement('div');
+    line.className = 'cell';
+    line.textContent = fmt.cell(echo);
+    dd.append(line);
+  }
+}
+
+function showPoints() {
+  const echo = state.results.route ?? state.results.step;
+  showPoint('start-text', state.start, echo?.start_cell);
+  showPoint('destination-text', state.destination, echo?.destination_cell);
+}
+
+function showResults() {
+  const { route: r, waypoints: w, step } = state.results;
+  for (const id of RESULT_IDS) setText(id, '—');
+  if (r) {
+    setText('travel-time', r.travel_time_s == null ? '— (give a unit speed)' : fmt.seconds(r.travel_time_s));
+    setText('length', fmt.metres(r.length_m));
+    setText('cost', fmt.metres(r.cost_m));
+    setText('mean-resistance', fmt.fraction(r.mean_resistance));
+  }
+  if (w) setText('waypoint-count', `${w.waypoints.length} (tolerance ${w.epsilon_m} m)`);
+  if (step) {
+    setText('resistance', fmt.fraction(step.resistance));
+    setText('speed-factor', fmt.fraction(step.speed_factor));
+    setText('step-distance', `${fmt.metres(step.distance_m)} in ${step.time_s.toFixed(1)} s `
+      + `(${step.mean_speed_mps.toFixed(2)} m/s, ${step.path.replace('_', '-')} path)`);
+    let outcome = 'under way';
+    if (step.reached_destination) outcome = 'reached the destination';
+    else if (step.blocked) outcome = `stopped by NO-GO (${step.blocked_reason.replaceAll('_', ' ')})`;
+    setText('step-outcome', outcome);
+  }
+  showPoints();
+}
+
+function settings() {
+  const number = (id) => Number.parseFloat($(id).value); // NaN goes as null: the API says why
+  return {
+    speed: number('speed'),
+    timeStep: number('time-step'),
+    epsilon: number('epsilon'),
+    path: document.querySelector('input[name=path]:checked').value,
+  };
+}
+
+let querySeq = 0;
+async function compute() {
+  if (!state.start || !state.destination) return;
+  const seq = ++querySeq;
+  state.computing = true;
+  setText('status', 'computing…');
+  const s = settings();
+  const base = `rasters/${encodeURIComponent(state.raster)}`;
+  const points = { start: state.start, destination: state.destination };
+  const answers = await Promise.allSettled([
+    api.postJSON(`${base}/route`, { ...points, max_speed_mps: s.speed }),
+    api.postJSON(`${base}/waypoints`, { ...points, max_speed_mps: s.speed, epsilon_m: s.epsilon }),
+    api.postJSON(`${base}/resistance`, { ...points, max_speed_mps: s.speed,
+      time_step_s: s.timeStep, path: s.path }),
+  ]);
+  if (seq !== querySeq) return; // a newer request has taken over
+  const [r, w, step] = answers.map((a) => (a.status === 'fulfilled' ? a.value : null));
+  state.results = { route: r, waypoints: w, step };
+  showErrors(answers.filter((a) => a.status === 'rejected').map((a) => a.reason));
+  route.path = r?.path ?? null;
+  route.waypoints = w?.waypoints ?? null;
+  route.straight = s.path === 'straight';
+  route.reached = step?.position ?? null;
+  route.blocked = step?.blocked_at ?? null;
+  showResults();
+  state.computing = false;
+  state.computed += 1;
+  setText('status', '');
+  redraw();
+}
+
+function clearRoute() {
+  querySeq += 1; // drop answers still on their way
+  state.results = {};
+  const { start, destination } = route;
+  route.clear();
+  Object.assign(route, { start, destination });
+  showErrors([]);
+  showResults();
+}
+
+function place(sx, sy) {
+  if (!state.meta) return;
+  const p = view.screenToMap(sx, sy).map((v) => Math.round(v * 100) / 100);
+  if (!state.start || state.destination) {
+    state.start = p;
+    state.destination = null;
+  } else {
+    state.destination = p;
+  }
+  route.start = state.start;
+  route.destination = state.destination;
+  clearRoute();
+  redraw();
+  compute();
+}
+
+// -- rasters -----------------------------------------------------------------------------
+
+function selectRaster(name, hash) {
+  state.raster = name;
+  state.meta = state.rasters.find((m) => m.name === name);
+  state.start = null;
+  state.destination = null;
+  route.clear();
+  clearRoute();
+  terrain.clear();
+  terrain.bounds = state.meta.bounds;
+  view.fit(state.meta.bounds, state.meta.resolution);
+  if (hash && hash.get('raster') === name && hash.has('x')) {
+    view.set(Number(hash.get('x')), Number(hash.get('y')), Number(hash.get('mpp')));
+  }
+  viewChanged();
+  loadPreview();
+}
+
+async function init() {
+  const hash = new URLSearchParams(location.hash.slice(1));
+  try {
+    state.rasters = await api.getJSON('rasters');
+  } catch (err) {
+    showErrors([err]);
+    return;
+  }
+  const select = $('raster');
+  for (const meta of state.rasters) select.add(new Option(`${meta.name} (${meta.crs})`, meta.name));
+  const wanted = state.rasters.some((m) => m.name === hash.get('raster')) ? hash.get('raster')
+    : state.rasters[0]?.name;
+  if (wanted) {
+    select.value = wanted;
+    selectRaster(wanted, hash);
+  }
+  state.ready = true;
+}
+
+// -- events ------------------------------------------------------------------------------
+
+let drag = null;
+canvas.addEventListener('pointerdown', (e) => {
+  drag = { x: e.offsetX, y: e.offsetY, moved: false };
+  canvas.setPointerCapture(e.pointerId);
+});
+canvas.addEventListener('pointermove', (e) => {
+  if (state.meta) {
+    const [x, y] = view.screenToMap(e.offsetX, e.offsetY);
+    setText('pointer', `${x.toFixed(0)}, ${y.toFixed(0)} (${state.meta.crs})`);
+  }
+  if (!drag) return;
+  const dx = e.offsetX - drag.x;
+  const dy = e.offsetY - drag.y;
+  if (!drag.moved && Math.hypot(dx, dy) < 4) return;
+  drag.moved = true;
+  canvas.classList.add('dragging');
+  view.panBy(dx, dy);
+  drag.x = e.offsetX;
+  drag.y = e.offsetY;
+  viewChanged();
+});
+canvas.addEventListener('pointerup', (e) => {
+  if (drag && !drag.moved) place(e.offsetX, e.offsetY);
+  drag = null;
+  canvas.classList.remove('dragging');
+});
+canvas.addEventListener('pointercancel', () => { drag = null; });
+canvas.addEventListener('wheel', (e) => {
+  e.preventDefault();
+  view.zoomAt(e.offsetX, e.offsetY, e.deltaY < 0 ? 1.25 : 1 / 1.25);
+  viewChanged();
+}, { passive: false });
+$('zoom-in').addEventListener('click', () => { view.zoomAt(view.width / 2, view.height / 2, 1.5); viewChanged(); });
+$('zoom-out').addEventListener('click', () => { view.zoomAt(view.width / 2, view.height / 2, 1 / 1.5); viewChanged(); });
+$('zoom-fit').addEventListener('click', () => {
+  if (state.meta) view.fit(state.meta.bounds, state.meta.resolution);
+  viewChanged();
+});
+$('raster').addEventListener('change', (e) => selectRaster(e.target.value, null));
+$('settings').addEventListener('change', (e) => { if (e.target.id !== 'raster') compute(); });
+$('settings').addEventListener('submit', (e) => { e.preventDefault(); compute(); });
+new ResizeObserver(() => viewChanged()).observe(canvas);
+
+init();

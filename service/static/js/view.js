@@ -1,0 +1,63 @@
+// What the canvas shows: a centre in map units (the raster's CRS) and map units per
+// CSS pixel, north up. Screen coordinates are CSS pixels from the canvas' top-left.
+
+export class View {
+  constructor(canvas) {
+    this.canvas = canvas;
+    this.cx = 0;
+    this.cy = 0;
+    this.mpp = 1;
+    this.minMpp = 0.01;
+    this.maxMpp = 1e6;
+  }
+
+  get width() { return this.canvas.clientWidth; }
+
+  get height() { return this.canvas.clientHeight; }
+
+  mapToScreen(x, y) {
+    return [(x - this.cx) / this.mpp + this.width / 2, (this.cy - y) / this.mpp + this.height / 2];
+  }
+
+  screenToMap(sx, sy) {
+    return [this.cx + (sx - this.width / 2) * this.mpp, this.cy - (sy - this.height / 2) * this.mpp];
+  }
+
+  // [minx, miny, maxx, maxy] of the visible map.
+  bbox() {
+    const [minx, maxy] = this.screenToMap(0, 0);
+    const [maxx, miny] = this.screenToMap(this.width, this.height);
+    return [minx, miny, maxx, maxy];
+  }
+
+  // Show the whole of `bounds`; zoom limits follow from the raster's cell size.
+  fit(bounds, resolution) {
+    const [minx, miny, maxx, maxy] = bounds;
+    this.cx = (minx + maxx) / 2;
+    this.cy = (miny + maxy) / 2;
+    const w = Math.max(this.width, 1);
+    const h = Math.max(this.height, 1);
+    this.mpp = Math.max((maxx - minx) / w, (maxy - miny) / h) * 1.04;
+    this.minMpp = Math.min(...resolution) / 40;
+    this.maxMpp = this.mpp * 4;
+  }
+
+  set(cx, cy, mpp) {
+    this.cx = cx;
+    this.cy = cy;
+    this.mpp = Math.min(Math.max(mpp, this.minMpp), this.maxMpp);
+  }
+
+  // Zoom by `factor` (> 1 zooms in), keeping the map point under (sx, sy) in place.
+  zoomAt(sx, sy, factor) {
+    const [x, y] = this.screenToMap(sx, sy);
+    this.mpp = Math.min(Math.max(this.mpp / factor, this.minMpp), this.maxMpp);
+    this.cx = x - (sx - this.width / 2) * this.mpp;
+    this.cy = y + (sy - this.height / 2) * this.mpp;
+  }
+
+  panBy(dx, dy) {
+    this.cx -= dx * this.mpp;
+    this.cy += dy * this.mpp;
+  }
+}
