@@ -146,6 +146,7 @@ def plan(driver, start, destination) -> dict:
     click_map(driver, start)
     click_map(driver, destination)
     wait_for(driver, f"costMap.state.computed > {done} && !costMap.state.computing")
+    wait_for(driver, "costMap.state.frames > costMap.state.computedAtFrame")  # on the canvas
     return driver.execute_script("return costMap.state")
 
 

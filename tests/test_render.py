@@ -112,10 +112,35 @@ def test_no_go_never_vanishes_when_scaling_down(rows, cols, data):
     ("1,2,3", "four finite numbers"), ("1,2,3,x", "four finite numbers"),
     ("1,2,3,nan", "four finite numbers"), ("1,2,3,inf", "four finite numbers"),
     ("3,2,1,4", "minx < maxx"), ("1,4,3,4", "miny < maxy"),
+    ("-1e308,0,1e308,1", "must be finite"),
 ])
 def test_bad_bbox_text(text, message):
     with pytest.raises(InvalidInput, match=message):
         parse_bbox(text)
+
+
+def _near(lo: float, hi: float):
+    return st.one_of(st.floats(), st.floats(lo, hi))
+
+
+@settings(max_examples=300, deadline=None)
+@given(_near(599_900, 600_200), _near(6_699_850, 6_700_050), _near(0, 500), _near(0, 500),
+       st.one_of(st.none(), st.integers(-5, 5000)))
+def test_any_bbox_and_width_give_a_picture_or_a_domain_error(x, y, w, h, width):
+    raster = raster_of(corridor())
+    try:
+        frame = preview.plan(raster, width, f"{x!r},{y!r},{x + w!r},{y + h!r}")
+    except (InvalidInput, PointOutsideRaster):
+        return
+    shades = sample_shades(raster, frame)
+    assert shades.shape == (frame.height, frame.width)
+    assert 1 <= frame.width <= MAX_SIDE_PX and 1 <= frame.height <= MAX_SIDE_PX
+    # where the raster covers a whole pixel or more in both directions, it shows
+    (minx, miny, maxx, maxy), (rminx, rminy, rmaxx, rmaxy) = frame.bbox, raster.bounds
+    overlap_px_x = (min(maxx, rmaxx) - max(minx, rminx)) / (maxx - minx) * frame.width
+    overlap_px_y = (min(maxy, rmaxy) - max(miny, rminy)) / (maxy - miny) * frame.height
+    if overlap_px_x >= 1 and overlap_px_y >= 1:
+        assert (shades != ramp.OUTSIDE_INDEX).any()
 
 
 def test_frame_limits():

@@ -19,7 +19,7 @@ router = APIRouter(tags=["pictures"])
 #: the raster's content and the request) tells a restarted service's pictures apart.
 CACHE_CONTROL = "public, max-age=600"
 
-PNG_RESPONSE = {200: {"content": {"image/png": {}},
+PNG_RESPONSE: dict[int | str, dict] = {200: {"content": {"image/png": {}},
                       "description": "a PNG; `X-Bbox` (minx,miny,maxx,maxy) and `X-Crs` "
                                      "georeference it"}}
 

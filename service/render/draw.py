@@ -33,7 +33,10 @@ def text_size(draw: ImageDraw.ImageDraw, text: str, size: int = 12) -> tuple[int
     return int(math.ceil(right - left)), int(math.ceil(bottom - top))
 
 
-def terrain_entries() -> list[tuple[str, object, str]]:
+LegendRow = tuple[str, object, str]  # (swatch kind, colour, label)
+
+
+def terrain_entries() -> list[LegendRow]:
     """Legend rows of the colour ramp."""
     return [
         ("box", GO_RGB, "GO (r = 0)"),
@@ -42,9 +45,9 @@ def terrain_entries() -> list[tuple[str, object, str]]:
     ]
 
 
-def route_entries(with_waypoints: bool) -> list[tuple[str, object, str]]:
+def route_entries(with_waypoints: bool) -> list[LegendRow]:
     """Legend rows of a route picture."""
-    rows = [("line", ROUTE_RGB, "least-cost route"), ("dot", START_RGB, "start"),
+    rows: list[LegendRow] = [("line", ROUTE_RGB, "least-cost route"), ("dot", START_RGB, "start"),
             ("square", DESTINATION_RGB, "destination")]
     if with_waypoints:
         rows.append(("ring", WAYPOINT_RGB, "way point"))
@@ -75,7 +78,7 @@ def _swatch(draw: ImageDraw.ImageDraw, kind: str, colour, x: int, y: int) -> Non
         waypoint_marker(draw, cx, cy, 4)
 
 
-def legend(image: Image.Image, entries: list[tuple[str, object, str]]) -> None:
+def legend(image: Image.Image, entries: list[LegendRow]) -> None:
     """A boxed legend in the bottom-left corner, if the picture has room for it."""
     draw = ImageDraw.Draw(image)
     text_w = max(text_size(draw, label)[0] for _, _, label in entries)

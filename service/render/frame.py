@@ -70,6 +70,8 @@ def parse_bbox(text: str) -> Bbox:
     minx, miny, maxx, maxy = values
     if not (minx < maxx and miny < maxy):
         raise InvalidInput(f"bbox: needs minx < maxx and miny < maxy (got [{_fmt(values)}])")
+    if not (math.isfinite(maxx - minx) and math.isfinite(maxy - miny)):
+        raise InvalidInput(f"bbox: its width and height must be finite (got [{_fmt(values)}])")
     return (minx, miny, maxx, maxy)
 
 

@@ -25,6 +25,8 @@ const state = {
   computing: false,
   computed: 0, // how many computations have finished (tests wait on it)
   previews: 0, // how many previews have been drawn
+  frames: 0, // how many times the canvas has been painted
+  computedAtFrame: 0,
   ready: false,
 };
 window.costMap = {
@@ -57,6 +59,7 @@ function paint() {
   ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
   ctx.clearRect(0, 0, w, h);
   for (const layer of layers) layer.draw(ctx, view);
+  state.frames += 1;
 }
 
 // -- the raster picture ------------------------------------------------------------------
@@ -189,6 +192,7 @@ async function compute() {
   showResults();
   state.computing = false;
   state.computed += 1;
+  state.computedAtFrame = state.frames; // painted once frames passes this
   setText('status', '');
   redraw();
 }
