@@ -13,7 +13,7 @@ from functools import lru_cache
 
 import numpy as np
 from rasterio.crs import CRS
-from rasterio.errors import CRSError
+from rasterio.errors import CRSError, RasterioError
 from rasterio.warp import transform as warp_transform
 
 from service.errors import InvalidInput, PointOutsideRaster
@@ -56,12 +56,24 @@ def _crs(code: str) -> CRS:
     return CRS.from_user_input(code)
 
 
+def _same_crs(raster: CostRaster, crs: str | None) -> bool:
+    return crs is None or _crs(crs) == raster.crs
+
+
 def to_map(raster: CostRaster, point: Sequence[float], crs: str | None) -> tuple[float, float]:
-    """The point in the raster's CRS (``crs`` already normalised, not ``pixel``)."""
+    """The point in the raster's CRS (``crs`` already normalised, not ``pixel``).
+
+    Returns ``(nan, nan)`` where PROJ cannot transform the point (e.g. latitude 95°).
+    """
     x, y = float(point[0]), float(point[1])
-    if crs is None or _crs(crs) == raster.crs:
+    if _same_crs(raster, crs):
         return x, y
-    xs, ys = warp_transform(_crs(crs), raster.crs, [x], [y])
+    if crs == LONLAT and not (-180.0 <= x <= 180.0 and -90.0 <= y <= 90.0):
+        return math.nan, math.nan
+    try:
+        xs, ys = warp_transform(_crs(crs), raster.crs, [x], [y])
+    except RasterioError:
+        return math.nan, math.nan
     return float(xs[0]), float(ys[0])
 
 
@@ -92,8 +104,10 @@ def point_to_cell(
         0 <= row < rows and 0 <= col < cols
     ):
         given = f"[{_fmt(point[0])}, {_fmt(point[1])}]"
-        if crs is not None:
-            given += f" ({crs}; [{_fmt(x)}, {_fmt(y)}] in {raster.crs_name})"
+        if not _same_crs(raster, crs):
+            where = (f"[{_fmt(x)}, {_fmt(y)}] in {raster.crs_name}"
+                     if math.isfinite(x) and math.isfinite(y) else "not transformable")
+            given += f" ({crs}; {where})"
         b = ", ".join(_fmt(v) for v in raster.bounds)
         raise PointOutsideRaster(
             f"{what} {given} is outside raster {raster.name!r} bounds [{b}] ({raster.crs_name})"

@@ -6,6 +6,7 @@ from typing import Annotated
 
 from fastapi import Depends, Path, Request
 
+from service.errors import InvalidInput
 from service.rasters import CostRaster, Registry
 
 
@@ -23,3 +24,25 @@ def get_raster(
 
 RegistryDep = Annotated[Registry, Depends(get_registry)]
 RasterDep = Annotated[CostRaster, Depends(get_raster)]
+
+
+def reject_unknown_query(request: Request) -> None:
+    """A query parameter the endpoint does not take is an error, as an unknown body field is."""
+    route = request.scope.get("route")
+    if route is None or not request.query_params:
+        return
+    allowed = set(_query_names(route.dependant))
+    unknown = sorted(set(request.query_params) - allowed)
+    if unknown:
+        raise InvalidInput(
+            f"unknown query parameter(s) {', '.join(unknown)}; this endpoint takes: "
+            f"{', '.join(sorted(allowed)) or 'none'}"
+        )
+
+
+def _query_names(dependant):
+    """Query parameter names of a route and its sub-dependencies."""
+    for param in dependant.query_params:
+        yield param.alias
+    for sub in dependant.dependencies:
+        yield from _query_names(sub)

@@ -26,15 +26,69 @@ def describe_validation(errors) -> str:
     """One sentence per pydantic error: where, what was wrong, what was given."""
     parts = []
     for err in errors:
+        kind = err.get("type", "")
+        if kind == "json_invalid":
+            reason = (err.get("ctx") or {}).get("error", "malformed")
+            where = err.get("loc", ("body", 0))[-1]
+            parts.append(f"the request body is not valid JSON ({reason} at character {where})")
+            continue
         loc = ".".join(str(p) for p in err.get("loc", ()) if p not in ("body", "query"))
-        msg = err.get("msg", "invalid")
+        msg = str(err.get("msg", "invalid")).removeprefix("Value error, ")
         given = err.get("input")
-        text = f"{loc or 'request'}: {msg}"
+        text = f"{loc or 'request body'}: {msg}"
         scalar = given is not None and not isinstance(given, dict | list)
-        if scalar and err.get("type") != "missing":
+        if scalar and kind not in ("missing", "value_error"):
             text += f" (got {given!r})"
         parts.append(text)
     return "; ".join(parts) or "invalid request"
+
+
+def _not_found(request: Request) -> tuple[str, str]:
+    """404 under /rasters/ for a name that is not loaded says so; otherwise no endpoint."""
+    path = request.url.path
+    if path.startswith("/rasters/"):
+        name = path[len("/rasters/"):]
+        for suffix in ("/resistance/batch", "/resistance", "/route", "/waypoints", "/line",
+                       "/preview.png"):
+            name = name.removesuffix(suffix)
+        registry = getattr(request.app.state, "registry", None)
+        if registry is not None and name.split("/")[0] not in registry.names():
+            known = ", ".join(registry.names()) or "none"
+            return "raster_not_found", f"no raster named {name!r}; loaded rasters: {known}"
+    return "not_found", f"no endpoint {request.method} {path}; see /docs"
+
+
+class CatchUnexpected:
+    """ASGI middleware: an unexpected exception becomes a 500 in the one error shape.
+
+    Starlette's own handler for ``Exception`` re-raises after answering, which makes
+    uvicorn drop the keep-alive connection; this one answers and keeps serving.
+    """
+
+    def __init__(self, app) -> None:
+        self.app = app
+
+    async def __call__(self, scope, receive, send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        started = False
+
+        async def tracking_send(message) -> None:
+            nonlocal started
+            if message["type"] == "http.response.start":
+                started = True
+            await send(message)
+
+        try:
+            await self.app(scope, receive, tracking_send)
+        except Exception:
+            log.exception("unhandled error on %s %s", scope.get("method"), scope.get("path"))
+            if started:
+                raise
+            response = error_response("internal_error",
+                                      "internal error; the server log has details")
+            await response(scope, receive, send)
 
 
 def install(app: FastAPI) -> None:
@@ -57,13 +111,14 @@ def install(app: FastAPI) -> None:
         code = _HTTP_CODES.get(exc.status_code, "http_error")
         detail = exc.detail if isinstance(exc.detail, str) else "request refused"
         if exc.status_code == 404:
-            detail = f"no endpoint {request.method} {request.url.path}; see /docs"
+            code, detail = _not_found(request)
+        elif exc.status_code == 405:
+            allowed = (exc.headers or {}).get("Allow", "")
+            detail = f"method {request.method} is not allowed on {request.url.path}"
+            detail += f"; allowed: {allowed}" if allowed else ""
         response = JSONResponse({"detail": detail, "code": code}, status_code=exc.status_code)
         for key, value in (exc.headers or {}).items():
             response.headers[key] = value
         return response
 
-    @app.exception_handler(Exception)
-    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
-        log.exception("unhandled error on %s %s", request.method, request.url.path)
-        return error_response("internal_error", "internal error; the server log has details")
+    app.add_middleware(CatchUnexpected)

@@ -15,6 +15,7 @@ from service.api.schemas import Health
 router = APIRouter(tags=["service"])
 
 
+@router.head("/healthz", include_in_schema=False)  # load balancers often probe with HEAD
 @router.get("/healthz", response_model=Health, summary="Liveness and versions")
 def healthz(registry: RegistryDep) -> dict:
     return {

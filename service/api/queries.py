@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Depends, Query
 
 from service import queries
-from service.api.deps import RasterDep
+from service.api.deps import RasterDep, reject_unknown_query
 from service.api.examples import QUERY_DESTINATION, QUERY_START
 from service.api.schemas import (
     ErrorBody,
@@ -22,7 +22,7 @@ from service.api.schemas import (
     WaypointsResponse,
 )
 
-router = APIRouter(tags=["queries"])
+router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)])
 
 _ERRORS = {
     404: {"model": ErrorBody, "description": "raster_not_found"},

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Depends
 
-from service.api.deps import RasterDep, RegistryDep
+from service.api.deps import RasterDep, RegistryDep, reject_unknown_query
 from service.api.schemas import ErrorBody, RasterInfo
 
-router = APIRouter(tags=["rasters"])
+router = APIRouter(tags=["rasters"], dependencies=[Depends(reject_unknown_query)])
 
 
 @router.get("/rasters", response_model=list[RasterInfo], summary="All loaded rasters")

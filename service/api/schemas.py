@@ -25,6 +25,12 @@ CornerCutting = Annotated[
     Field(description="allow diagonal steps between two NO-GO cells (scikit-image's rule)"),
 ]
 Format = Literal["json", "geojson"]
+#: Speeds the model makes sense for: 1 mm/s (a crawl) to 1 km/s (far past any vehicle).
+MIN_SPEED_MPS, MAX_SPEED_MPS = 0.001, 1000.0
+#: A time step up to ~11.6 days.
+MAX_TIME_STEP_S = 1_000_000.0
+Speed = Annotated[float, Field(ge=MIN_SPEED_MPS, le=MAX_SPEED_MPS, allow_inf_nan=False,
+                               description="unit top speed on GO ground (m/s)")]
 
 
 class _Request(BaseModel):
@@ -49,7 +55,7 @@ class LineRequest(_Request):
 class RouteRequest(_Request):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["route"]]})
 
-    max_speed_mps: Finite | None = Field(None, gt=0, description="unit top speed (m/s)")
+    max_speed_mps: Speed | None = None
     corner_cutting: CornerCutting = False
     format: Format = "json"
 
@@ -63,8 +69,9 @@ class WaypointsRequest(RouteRequest):
 class ResistanceRequest(_Request):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["resistance"]]})
 
-    time_step_s: Finite = Field(gt=0, description="length of the simulation time step (s)")
-    max_speed_mps: Finite = Field(gt=0, description="the unit's top speed on GO ground (m/s)")
+    time_step_s: Finite = Field(gt=0, le=MAX_TIME_STEP_S,
+                                description="length of the simulation time step (s)")
+    max_speed_mps: Speed
     path: Literal["least_cost", "straight"] = "least_cost"
     corner_cutting: CornerCutting = False
 
@@ -153,7 +160,9 @@ class ResistanceResponse(BaseModel):
     position: tuple[float, float] = Field(description="point reached, raster CRS")
     reached_destination: bool
     blocked: bool = Field(description="a NO-GO cell stopped the unit during this step")
-    blocked_at: Cell | None
+    blocked_at: Cell | None = Field(
+        description="the cell the unit could not enter: NO-GO, or (diagonal_squeeze) the "
+                    "cell beyond a diagonal gap between two NO-GO cells")
     blocked_reason: Literal["no_go_cell", "diagonal_squeeze"] | None
     path_cells: int
     start_cell: Cell
