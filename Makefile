@@ -12,7 +12,7 @@ test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest
 
 lint: $(VENV)/.installed-test
-	$(BIN)/ruff check service tests bench
+	$(BIN)/ruff check service tests bench client
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -c 'import sys; sys.exit("costrasterkit needs Python 3.10+, this is " + sys.version.split()[0]) if sys.version_info < (3, 10) else None'
