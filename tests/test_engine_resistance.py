@@ -119,6 +119,14 @@ def test_walk_equals_plain_loop(case, corner_cutting):
     assert step.blocked == blocked and step.reached_destination == reached
     assert 0.0 <= step.speed_factor <= 1.0
     assert step.resistance == pytest.approx(1.0 - step.speed_factor)
-    if time_used > 0:
+    if time_used > 1e-6:  # below that, distance / time is dominated by rounding
         assert step.speed_factor == pytest.approx(distance / time_used / vmax, rel=1e-9,
                                                   abs=1e-12)
+
+
+@pytest.mark.parametrize("tiny", [5e-324, 1e-310, 1e-12])
+def test_tiny_time_step_gives_the_start_cells_factor(tiny):
+    s = np.array([[4.0, 1.0, 1.0]])  # r = 0.75 at the start
+    step = time_step_walk(row_path(3), s, (10.0, 10.0), 4.0, tiny)
+    assert step.speed_factor == pytest.approx(0.25)
+    assert step.time_s == tiny and not step.reached_destination

@@ -104,6 +104,9 @@ def time_step_walk(
         fraction = (time_step_s - before) / halves_time[k]
         distance = float(halves_len[:k].sum() + fraction * halves_len[k])
         position = _position(cells, k, fraction)
+        if k == 0:  # still in the start cell at its own speed: exact even for tiny steps
+            return _result(0.0, 0.0, start_slowness, max_speed_mps, position, reached=False,
+                           distance_m=distance, time_s=time_step_s)
         return _result(distance, time_step_s, start_slowness, max_speed_mps, position,
                        reached=False, cells_passed=(k + 1) // 2)
     distance = float(halves_len.sum())
@@ -130,7 +133,13 @@ def _position(cells: np.ndarray, half: int, fraction: float) -> tuple[float, flo
 
 
 def _result(distance, time_used, start_slowness, vmax, position, *, reached,
-            blocked_cell=None, reason=None, cells_passed=0) -> TimeStep:
+            blocked_cell=None, reason=None, cells_passed=0, distance_m=None,
+            time_s=None) -> TimeStep:
+    """Build the answer; with ``time_used == 0`` the factor is the start cell's own.
+
+    ``distance_m``/``time_s`` override what is reported when the speed was taken from
+    the start cell (the unit never left it).
+    """
     if time_used > 0:
         mean_speed = distance / time_used
     else:
@@ -140,8 +149,8 @@ def _result(distance, time_used, start_slowness, vmax, position, *, reached,
         resistance=1.0 - speed_factor,
         speed_factor=speed_factor,
         mean_speed_mps=mean_speed,
-        distance_m=distance,
-        time_s=float(time_used),
+        distance_m=distance if distance_m is None else distance_m,
+        time_s=float(time_used if time_s is None else time_s),
         position=position,
         reached_destination=reached,
         blocked=blocked_cell is not None,
