@@ -237,7 +237,7 @@ def test_browser_shows_the_service_error_messages(browser, default_server):
     done = state["computed"]
     speed.send_keys("0", Keys.TAB)
     wait_for(browser, f"costMap.state.computed > {done} && !costMap.state.computing")
-    assert "max_speed_mps: Input should be greater than 0" in text(browser, "error")
+    assert "max_speed_mps: Input should be greater than or equal to 0.001" in text(browser, "error")
 
 
 def test_browser_pans_and_zooms(browser, default_server):
