@@ -141,6 +141,12 @@ def test_preview_caching(gbg):
     assert no_legend.headers["etag"] != tag
 
 
+def test_preview_refuses_unknown_query_parameters(gbg):
+    detail = error(gbg.get("/rasters/goteborg/preview.png", params={"height": 100}), 422,
+                   "validation_error")
+    assert "unknown query parameter(s) height" in detail and "width" in detail
+
+
 def test_preview_of_an_unknown_raster(api):
     assert "no raster named 'nope'" in error(api.get("/rasters/nope/preview.png"), 404,
                                             "raster_not_found")

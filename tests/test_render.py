@@ -150,6 +150,19 @@ def test_frame_limits():
         fit_frame((0, 0, 50, 100), MAX_SIDE_PX, 1024)
     with pytest.raises(InvalidInput, match="must be 1..4096"):
         fit_frame((0, 0, 100, 100), MAX_SIDE_PX + 1, 1024)
+    with pytest.raises(InvalidInput, match="5000 px high.*no width fits"):
+        fit_frame((0, 0, 1, 5000), 1, 1024)
+    with pytest.raises(InvalidInput, match="inf px high"):
+        fit_frame((0, 0, 1e-300, 1e300), 10, 1024)
+    assert fit_frame((0, 0, 1e-300, 1e300), None, 1024).width == 1
+
+
+def test_plan_refuses_a_bbox_far_larger_than_the_raster():
+    raster = raster_of(corridor())  # 120 m x 100 m
+    minx, miny, _, _ = raster.bounds
+    assert preview.plan(raster, None, f"{minx},{miny},{minx + 120_000},{miny + 1}")
+    with pytest.raises(InvalidInput, match="more than 1000 times raster 't'"):
+        preview.plan(raster, None, f"{minx},{miny},{minx + 120_001},{miny + 1}")
 
 
 def test_plan_refuses_a_bbox_beside_the_raster():

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query, Request, Response
+from fastapi import APIRouter, Depends, Query, Request, Response
 
-from service.api.deps import RasterDep
+from service.api.deps import RasterDep, reject_unknown_query
 from service.api.schemas import ErrorBody, RouteRequest
 from service.render import preview
 from service.render.frame import MAX_SIDE_PX
 from service.render.picture import Picture
 from service.render.route import route_png
 
-router = APIRouter(tags=["pictures"])
+router = APIRouter(tags=["pictures"], dependencies=[Depends(reject_unknown_query)])
 
 #: The preview of a loaded raster never changes while the process runs; the ETag (from
 #: the raster's content and the request) tells a restarted service's pictures apart.

@@ -75,14 +75,35 @@ def parse_bbox(text: str) -> Bbox:
     return (minx, miny, maxx, maxy)
 
 
-def require_overlap(raster: CostRaster, bbox: Bbox) -> None:
-    """Raise ``PointOutsideRaster`` unless ``bbox`` shares some area with the raster."""
+#: A bbox may be at most this many times the raster's width and height: past that, the
+#: raster would be a speck, and cell arithmetic on the bbox could overflow.
+MAX_BBOX_PER_RASTER = 1000
+
+
+def check_bbox(raster: CostRaster, bbox: Bbox) -> None:
+    """Raise unless ``bbox`` shares some area with the raster and is not absurdly large.
+
+    Raises
+    ------
+    PointOutsideRaster
+        If ``bbox`` does not intersect the raster.
+    InvalidInput
+        If it is more than ``MAX_BBOX_PER_RASTER`` times the raster's width or height.
+    """
     rminx, rminy, rmaxx, rmaxy = raster.bounds
     minx, miny, maxx, maxy = bbox
     if maxx <= rminx or minx >= rmaxx or maxy <= rminy or miny >= rmaxy:
         raise PointOutsideRaster(
             f"bbox [{_fmt(bbox)}] does not intersect raster {raster.name!r} bounds "
             f"[{_fmt(raster.bounds)}] ({raster.crs_name})"
+        )
+    limit_x, limit_y = (MAX_BBOX_PER_RASTER * (rmaxx - rminx),
+                        MAX_BBOX_PER_RASTER * (rmaxy - rminy))
+    if maxx - minx > limit_x or maxy - miny > limit_y:
+        raise InvalidInput(
+            f"bbox: {maxx - minx:.6g} x {maxy - miny:.6g} map units is more than "
+            f"{MAX_BBOX_PER_RASTER} times raster {raster.name!r} ({rmaxx - rminx:.6g} x "
+            f"{rmaxy - rminy:.6g}); ask for a smaller one"
         )
 
 
@@ -96,21 +117,22 @@ def fit_frame(bbox: Bbox, width: int | None, long_side_px: int) -> Frame:
         If the width, or the height it implies, is outside ``1 .. MAX_SIDE_PX``.
     """
     bbox = (float(bbox[0]), float(bbox[1]), float(bbox[2]), float(bbox[3]))
-    span_x, span_y = bbox[2] - bbox[0], bbox[3] - bbox[1]
-    if width is None and span_y > span_x:
-        height = long_side_px
-        return Frame(bbox, max(1, round(long_side_px * span_x / span_y)), height)
+    aspect = (bbox[3] - bbox[1]) / (bbox[2] - bbox[0])  # inf or 0 for extreme boxes
+    if width is None and aspect > 1:
+        return Frame(bbox, max(1, round(long_side_px / aspect)), long_side_px)
     width = long_side_px if width is None else width
     if not 1 <= width <= MAX_SIDE_PX:
         raise InvalidInput(f"width: must be 1..{MAX_SIDE_PX} pixels (got {width})")
-    height = max(1, round(width * span_y / span_x))
-    if height > MAX_SIDE_PX:
-        widest = max(1, math.floor(MAX_SIDE_PX * span_x / span_y))
+    height_px = width * aspect
+    if not (math.isfinite(height_px) and round(height_px) <= MAX_SIDE_PX):
+        widest = math.floor(MAX_SIDE_PX / aspect)
+        hint = (f"ask for width <= {widest}" if widest >= 1
+                else "no width fits, the bbox is too narrow for its height")
         raise InvalidInput(
-            f"width: {width} px makes this picture {height} px high, more than the limit of "
-            f"{MAX_SIDE_PX}; ask for width <= {widest}"
+            f"width: {width} px makes this picture {height_px:.0f} px high, more than the "
+            f"limit of {MAX_SIDE_PX}; {hint}"
         )
-    return Frame(bbox, width, height)
+    return Frame(bbox, width, max(1, round(height_px)))
 
 
 def _axis(lo: float, hi: float, pixels: int, cells: int):

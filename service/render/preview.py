@@ -11,7 +11,7 @@ from PIL import Image
 
 from service.rasters import CostRaster
 from service.render import draw
-from service.render.frame import Frame, fit_frame, parse_bbox, require_overlap
+from service.render.frame import Frame, check_bbox, fit_frame, parse_bbox
 from service.render.picture import Picture, encode, terrain, terrain_paletted
 
 #: Longer side of a preview when no width is asked for.
@@ -29,7 +29,7 @@ def plan(raster: CostRaster, width: int | None = None, bbox: str | None = None) 
         box = raster.bounds
     else:
         box = parse_bbox(bbox)
-        require_overlap(raster, box)
+        check_bbox(raster, box)
     return fit_frame(box, width, DEFAULT_LONG_SIDE_PX)
 
 
