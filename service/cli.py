@@ -29,8 +29,14 @@ def serve(args: argparse.Namespace) -> int:
 
     settings = _settings(args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
+    access = logging.getLogger("costrasterkit.access")
+    access.propagate = False  # one bare JSON object per line
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    access.addHandler(handler)
     try:
-        registry = Registry.from_folder(settings.rasters, settings.default_max_cost)
+        registry = Registry.from_folder(settings.rasters, settings.default_max_cost,
+                                        on_bad=settings.on_bad_raster)
     except RasterLoadError as exc:
         print(f"costrasterkit serve: error: {exc.detail}", file=sys.stderr)
         return 2
@@ -38,9 +44,30 @@ def serve(args: argparse.Namespace) -> int:
         meta = raster.metadata()
         print(f"loaded {meta['name']}: {meta['width']}x{meta['height']} cells, "
               f"{meta['crs']}, {meta['no_go_share']:.1%} NO-GO", file=sys.stderr)
+    for name, reason in registry.problems.items():
+        print(f"skipped {name}: {reason}", file=sys.stderr)
+    _warn_if_exposed(settings)
     app = create_app(settings, registry=registry)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level="info")
+    uvicorn.run(app, host=settings.host, port=settings.port, log_level="info",
+                access_log=not settings.access_log,  # ours is structured; not both
+                timeout_graceful_shutdown=settings.graceful_shutdown_s)
     return 0
+
+
+def _warn_if_exposed(settings) -> None:
+    """A bind beyond loopback without a token lets anyone on the network in: say so loudly."""
+    import ipaddress
+
+    host = settings.host.strip("[]")
+    try:
+        loopback = host == "localhost" or ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        loopback = False
+    if not loopback and settings.token is None:
+        logging.getLogger("costrasterkit").warning(
+            "!!! binding to %s WITHOUT a token: anyone who can reach port %d can use this "
+            "service. Set COSTRASTERKIT_TOKEN (and keep it secret), or bind to 127.0.0.1. !!!",
+            settings.host, settings.port)
 
 
 def info(args: argparse.Namespace) -> int:

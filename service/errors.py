@@ -9,7 +9,12 @@ Tree::
     ├── EndpointNoGo          (ValueError)   endpoint_no_go
     ├── NoRoute               (ValueError)   no_route
     ├── InvalidInput          (ValueError)   validation_error
-    └── RequestTooLarge       (ValueError)   request_too_large
+    ├── RequestTooLarge       (ValueError)   request_too_large
+    ├── Overloaded            (RuntimeError) overloaded        (carries retry_after_s)
+    ├── RequestTimeout        (TimeoutError) timeout
+    ├── Unauthorized          (PermissionError) unauthorized
+    ├── AdminDisabled         (PermissionError) admin_disabled
+    └── ReloadFailed          (RuntimeError) reload_failed
 
 The engine and the registry raise these; ``service.api`` turns them into
 ``{"detail": ..., "code": ...}`` bodies with the status from :data:`HTTP_STATUS`.
@@ -56,6 +61,30 @@ class RequestTooLarge(CostRasterKitError, ValueError):
     code = "request_too_large"
 
 
+class Overloaded(CostRasterKitError, RuntimeError):
+    code = "overloaded"
+
+    def __init__(self, detail: str, retry_after_s: int = 1) -> None:
+        super().__init__(detail)
+        self.retry_after_s = retry_after_s
+
+
+class RequestTimeout(CostRasterKitError, TimeoutError):
+    code = "timeout"
+
+
+class Unauthorized(CostRasterKitError, PermissionError):
+    code = "unauthorized"
+
+
+class AdminDisabled(CostRasterKitError, PermissionError):
+    code = "admin_disabled"
+
+
+class ReloadFailed(CostRasterKitError, RuntimeError):
+    code = "reload_failed"
+
+
 #: The only place HTTP status codes are chosen.
 HTTP_STATUS: dict[str, int] = {
     RasterNotFound.code: 404,
@@ -65,6 +94,12 @@ HTTP_STATUS: dict[str, int] = {
     NoRoute.code: 422,
     InvalidInput.code: 422,
     RequestTooLarge.code: 413,
+    Overloaded.code: 503,
+    Unauthorized.code: 401,
+    AdminDisabled.code: 403,
+    ReloadFailed.code: 409,
+    "not_ready": 503,
+    RequestTimeout.code: 504,
     "not_found": 404,
     "method_not_allowed": 405,
     "internal_error": 500,

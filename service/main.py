@@ -2,16 +2,24 @@
 
 from __future__ import annotations
 
+import asyncio
 import logging
+import signal
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
+from starlette.middleware.cors import CORSMiddleware
 
 from service import __version__, queries
-from service.api import errors, health, rasters
+from service.api import admin, errors, health, rasters
+from service.api import metrics as metrics_routes
 from service.api import queries as query_routes
+from service.api.middleware import BearerAuth, BodyLimit, RequestContext
 from service.config import Settings
+from service.errors import ReloadFailed
+from service.pool import WorkerPool
 from service.rasters import Registry
+from service.state import ServiceState
 
 log = logging.getLogger("costrasterkit")
 
@@ -34,22 +42,60 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        app.state.registry = registry or Registry.from_folder(
-            settings.rasters, settings.default_max_cost
-        )
+        if registry is not None:
+            state = ServiceState(settings, registry)
+        else:
+            state = await asyncio.to_thread(ServiceState.load, settings)
+        app.state.service = state
+        app.state.pool = WorkerPool(settings.workers, settings.queue_limit,
+                                    settings.request_timeout_s)
         queries.MAX_PATH_CELLS = settings.max_path_cells
         if settings.warm_kernels:
             from service.engine.route import warm_up
 
-            warm_up()
-        log.info("serving rasters: %s", ", ".join(app.state.registry.names()))
-        yield
+            await asyncio.to_thread(warm_up)
+        _reload_on_sighup(state)
+        log.info("serving rasters: %s", ", ".join(state.registry.names()))
+        try:
+            yield
+        finally:
+            app.state.pool.shutdown()
 
     app = FastAPI(title="costrasterkit", version=__version__, description=DESCRIPTION,
                   lifespan=lifespan)
     app.state.settings = settings
-    errors.install(app)
-    app.include_router(health.router)
-    app.include_router(rasters.router)
-    app.include_router(query_routes.router)
+    _install_middleware(app, settings)
+    for module in (health, admin, rasters, query_routes, metrics_routes):
+        app.include_router(module.router)
     return app
+
+
+def _install_middleware(app: FastAPI, settings: Settings) -> None:
+    """Innermost first: error catching, body limit, token, CORS, request context."""
+    errors.install(app)
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    if settings.token is not None:
+        app.add_middleware(BearerAuth, token=settings.token.get_secret_value())
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["GET", "POST"], allow_headers=["*"])
+    app.state.metrics = metrics_routes.Metrics(app)
+    app.add_middleware(RequestContext, metrics=app.state.metrics,
+                       log_requests=settings.access_log)
+
+
+def _reload_on_sighup(state: ServiceState) -> None:
+    """``kill -HUP`` reloads the rasters (only where the loop runs in the main thread)."""
+    loop = asyncio.get_running_loop()
+
+    def reload_quietly() -> None:
+        try:
+            state.reload()
+        except ReloadFailed as exc:
+            log.error("SIGHUP reload: %s", exc.detail)
+
+    try:
+        loop.add_signal_handler(signal.SIGHUP, lambda: loop.run_in_executor(None,
+                                                                            reload_quietly))
+    except (ValueError, RuntimeError, NotImplementedError, AttributeError):
+        log.debug("SIGHUP reload not available in this thread or platform")

@@ -227,19 +227,45 @@ def _max_cost(tags: dict, default: int, where: str) -> int:
 class Registry:
     """The loaded rasters by name; lookups raise :class:`RasterNotFound`."""
 
-    def __init__(self, rasters: dict[str, CostRaster]) -> None:
+    def __init__(self, rasters: dict[str, CostRaster],
+                 problems: dict[str, str] | None = None) -> None:
         self._rasters = dict(sorted(rasters.items()))
+        #: Files left out (``skip`` policy): file name -> why.
+        self.problems = dict(problems or {})
 
     @classmethod
-    def from_folder(cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST) -> Registry:
-        """Load every ``*.tif`` in ``folder``; any bad file stops the load."""
+    def from_folder(cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST,
+                    on_bad: str = "refuse") -> Registry:
+        """Load every ``*.tif`` in ``folder``.
+
+        With ``on_bad="refuse"`` any bad file stops the load; with ``"skip"`` it is left
+        out and recorded in :attr:`problems` (but at least one raster must load).
+
+        Raises
+        ------
+        RasterLoadError
+            Missing or empty folder, a bad file (refuse), or nothing loadable (skip).
+        """
         folder = Path(folder)
         if not folder.is_dir():
             raise RasterLoadError(f"raster folder {str(folder)!r} does not exist")
         paths = sorted(folder.glob("*.tif"))
         if not paths:
             raise RasterLoadError(f"raster folder {str(folder)!r} holds no *.tif file")
-        return cls({p.stem: load_raster(p, default_max_cost) for p in paths})
+        rasters, problems = {}, {}
+        for path in paths:
+            try:
+                rasters[path.stem] = load_raster(path, default_max_cost)
+            except RasterLoadError as exc:
+                if on_bad != "skip":
+                    raise
+                problems[path.name] = exc.detail
+        if not rasters:
+            raise RasterLoadError(
+                f"raster folder {str(folder)!r}: no usable raster; "
+                + "; ".join(problems.values())
+            )
+        return cls(rasters, problems)
 
     def names(self) -> list[str]:
         return list(self._rasters)

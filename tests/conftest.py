@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 import socket
 import threading
 import time
@@ -100,7 +102,20 @@ class Server:
         config = uvicorn.Config(create_app(settings), host="127.0.0.1", port=self.port,
                                 log_level="warning", lifespan="on")
         self.server = uvicorn.Server(config)
-        self.thread = threading.Thread(target=self.server.run, daemon=True)
+        self.app = config.app
+        self.loop = asyncio.new_event_loop()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        asyncio.set_event_loop(self.loop)
+        try:
+            self.loop.run_until_complete(self.server.serve())
+        except SystemExit as exc:  # uvicorn exits when the lifespan fails to start
+            self.exit_code = exc.code
+
+    def call_soon(self, coroutine) -> concurrent.futures.Future:
+        """Run a coroutine on the server's own event loop (e.g. to occupy its pool)."""
+        return asyncio.run_coroutine_threadsafe(coroutine, self.loop)
 
     def __enter__(self) -> Server:
         self.thread.start()

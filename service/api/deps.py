@@ -7,11 +7,17 @@ from typing import Annotated
 from fastapi import Depends, Path, Request
 
 from service.errors import InvalidInput
+from service.pool import WorkerPool
 from service.rasters import CostRaster, Registry
 
 
 def get_registry(request: Request) -> Registry:
-    return request.app.state.registry
+    """The registry in service when the request arrived (reloads swap it whole)."""
+    return request.app.state.service.registry
+
+
+def get_pool(request: Request) -> WorkerPool:
+    return request.app.state.pool
 
 
 def get_raster(
@@ -24,6 +30,7 @@ def get_raster(
 
 RegistryDep = Annotated[Registry, Depends(get_registry)]
 RasterDep = Annotated[CostRaster, Depends(get_raster)]
+PoolDep = Annotated[WorkerPool, Depends(get_pool)]
 
 
 def reject_unknown_query(request: Request) -> None:

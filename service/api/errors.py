@@ -51,7 +51,8 @@ def _not_found(request: Request) -> tuple[str, str]:
         for suffix in ("/resistance/batch", "/resistance", "/route", "/waypoints", "/line",
                        "/preview.png"):
             name = name.removesuffix(suffix)
-        registry = getattr(request.app.state, "registry", None)
+        state = getattr(request.app.state, "service", None)
+        registry = None if state is None else state.registry
         if registry is not None and name.split("/")[0] not in registry.names():
             known = ", ".join(registry.names()) or "none"
             return "raster_not_found", f"no raster named {name!r}; loaded rasters: {known}"
@@ -96,7 +97,9 @@ def install(app: FastAPI) -> None:
 
     @app.exception_handler(CostRasterKitError)
     async def _domain(request: Request, exc: CostRasterKitError) -> JSONResponse:
-        return error_response(exc.code, exc.detail)
+        retry = getattr(exc, "retry_after_s", None)
+        headers = None if retry is None else {"retry-after": str(retry)}
+        return error_response(exc.code, exc.detail, headers=headers)
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:

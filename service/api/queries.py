@@ -7,7 +7,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Depends, Query
 
 from service import queries
-from service.api.deps import RasterDep, reject_unknown_query
+from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.examples import QUERY_DESTINATION, QUERY_START
 from service.api.schemas import (
     ErrorBody,
@@ -51,21 +51,21 @@ def _common(start: str, destination: str, crs: str | None) -> dict:
 
 @router.post("/rasters/{name}/resistance", response_model=ResistanceResponse,
              responses=_ERRORS, summary="Terrain resistance over one time step")
-def post_resistance(raster: RasterDep, body: ResistanceRequest) -> dict:
+async def post_resistance(raster: RasterDep, pool: PoolDep, body: ResistanceRequest) -> dict:
     """Walk the least-cost (or straight) path for one time step.
 
     `resistance = 1 - speed_factor`, where `speed_factor = mean_speed / max_speed`:
     the simulator multiplies the unit's speed by `1 - resistance`.
     """
-    return queries.resistance(raster, body.start, body.destination,
+    return await pool.run(queries.resistance, raster, body.start, body.destination,
                               time_step_s=body.time_step_s, max_speed_mps=body.max_speed_mps,
                               path=body.path, crs=body.crs, corner_cutting=body.corner_cutting)
 
 
 @router.get("/rasters/{name}/resistance", response_model=ResistanceResponse,
             responses=_ERRORS, summary="Resistance over one time step (query string)")
-def get_resistance(
-    raster: RasterDep, start: StartQ, destination: DestQ,
+async def get_resistance(
+    raster: RasterDep, pool: PoolDep, start: StartQ, destination: DestQ,
     time_step_s: Annotated[float, Query(examples=[60.0])],
     max_speed_mps: Annotated[float, Query(examples=[4.0])],
     path: Literal["least_cost", "straight"] = "least_cost",
@@ -75,36 +75,37 @@ def get_resistance(
         **_common(start, destination, crs), "time_step_s": time_step_s,
         "max_speed_mps": max_speed_mps, "path": path, "corner_cutting": corner_cutting,
     })
-    return post_resistance(raster, body)
+    return await post_resistance(raster, pool, body)
 
 
 @router.post("/rasters/{name}/route", response_model=RouteResponse | RouteFeature,
              responses=_ERRORS, summary="Least-cost route")
-def post_route(raster: RasterDep, body: RouteRequest) -> dict:
+async def post_route(raster: RasterDep, pool: PoolDep, body: RouteRequest) -> dict:
     """The optimal 8-connected route; `format: geojson` gives a GeoJSON Feature (lon/lat)."""
-    return queries.route(raster, body.start, body.destination, crs=body.crs,
+    return await pool.run(queries.route, raster, body.start, body.destination, crs=body.crs,
                          max_speed_mps=body.max_speed_mps, corner_cutting=body.corner_cutting,
                          geojson=body.format == "geojson")
 
 
 @router.get("/rasters/{name}/route", response_model=RouteResponse | RouteFeature,
             responses=_ERRORS, summary="Least-cost route (query string)")
-def get_route(
-    raster: RasterDep, start: StartQ, destination: DestQ, max_speed_mps: SpeedQ = None,
-    crs: CrsQ = None, corner_cutting: CutQ = False, format: FormatQ = "json",
+async def get_route(
+    raster: RasterDep, pool: PoolDep, start: StartQ, destination: DestQ,
+    max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
+    format: FormatQ = "json",
 ) -> dict:
     body = RouteRequest.model_validate({
         **_common(start, destination, crs), "max_speed_mps": max_speed_mps,
         "corner_cutting": corner_cutting, "format": format,
     })
-    return post_route(raster, body)
+    return await post_route(raster, pool, body)
 
 
 @router.post("/rasters/{name}/waypoints", response_model=WaypointsResponse | RouteFeature,
              responses=_ERRORS, summary="Way points of the least-cost route")
-def post_waypoints(raster: RasterDep, body: WaypointsRequest) -> dict:
+async def post_waypoints(raster: RasterDep, pool: PoolDep, body: WaypointsRequest) -> dict:
     """Ramer–Douglas–Peucker way points; no straight leg between them crosses NO-GO."""
-    return queries.waypoints(raster, body.start, body.destination, crs=body.crs,
+    return await pool.run(queries.waypoints, raster, body.start, body.destination, crs=body.crs,
                              epsilon_m=body.epsilon_m, max_speed_mps=body.max_speed_mps,
                              corner_cutting=body.corner_cutting,
                              geojson=body.format == "geojson")
@@ -112,8 +113,8 @@ def post_waypoints(raster: RasterDep, body: WaypointsRequest) -> dict:
 
 @router.get("/rasters/{name}/waypoints", response_model=WaypointsResponse | RouteFeature,
             responses=_ERRORS, summary="Way points (query string)")
-def get_waypoints(
-    raster: RasterDep, start: StartQ, destination: DestQ,
+async def get_waypoints(
+    raster: RasterDep, pool: PoolDep, start: StartQ, destination: DestQ,
     epsilon_m: Annotated[float, Query(examples=[12.5])] = 12.5,
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
     format: FormatQ = "json",
@@ -122,17 +123,20 @@ def get_waypoints(
         **_common(start, destination, crs), "epsilon_m": epsilon_m,
         "max_speed_mps": max_speed_mps, "corner_cutting": corner_cutting, "format": format,
     })
-    return post_waypoints(raster, body)
+    return await post_waypoints(raster, pool, body)
 
 
 @router.post("/rasters/{name}/line", response_model=LineResponse, responses=_ERRORS,
              summary="Cells of the straight line")
-def post_line(raster: RasterDep, body: LineRequest) -> dict:
+async def post_line(raster: RasterDep, pool: PoolDep, body: LineRequest) -> dict:
     """The straight line's cells ([col, row]), their resistance, and its first NO-GO cell."""
-    return queries.line(raster, body.start, body.destination, crs=body.crs)
+    return await pool.run(queries.line, raster, body.start, body.destination, crs=body.crs)
 
 
 @router.get("/rasters/{name}/line", response_model=LineResponse, responses=_ERRORS,
             summary="Cells of the straight line (query string)")
-def get_line(raster: RasterDep, start: StartQ, destination: DestQ, crs: CrsQ = None) -> dict:
-    return post_line(raster, LineRequest.model_validate(_common(start, destination, crs)))
+async def get_line(
+    raster: RasterDep, pool: PoolDep, start: StartQ, destination: DestQ, crs: CrsQ = None,
+) -> dict:
+    body = LineRequest.model_validate(_common(start, destination, crs))
+    return await post_line(raster, pool, body)
