@@ -11,7 +11,7 @@ from fastapi import FastAPI
 from starlette.middleware.cors import CORSMiddleware
 
 from service import __version__, queries
-from service.api import admin, errors, health, rasters
+from service.api import admin, errors, health, openapi, rasters
 from service.api import metrics as metrics_routes
 from service.api import queries as query_routes
 from service.api.middleware import BearerAuth, BodyLimit, RequestContext
@@ -67,6 +67,7 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
     _install_middleware(app, settings)
     for module in (health, admin, rasters, query_routes, metrics_routes):
         app.include_router(module.router)
+    openapi.install(app, token_required=settings.token is not None)
     return app
 
 

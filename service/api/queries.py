@@ -26,8 +26,11 @@ router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)
 
 _ERRORS = {
     404: {"model": ErrorBody, "description": "raster_not_found"},
+    413: {"model": ErrorBody, "description": "request_too_large"},
     422: {"model": ErrorBody, "description": "validation_error, point_outside_raster, "
                                              "endpoint_no_go, no_route"},
+    503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
+    504: {"model": ErrorBody, "description": "timeout"},
 }
 
 StartQ = Annotated[str, Query(description="x,y (or lon,lat / col,row with crs)",
