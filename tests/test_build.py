@@ -248,9 +248,9 @@ def parse(argv: list[str]) -> argparse.Namespace:
 
 def test_cli_defaults():
     args = parse(["--out", "x.tif"])
-    assert args.dem == DEFAULT_DEM
-    assert (args.crs, args.resolution, args.sea_level, args.max_cost) == ("EPSG:3006", 50, 0, 90)
-    assert args.bounds is None
+    assert (args.dem, args.crs, args.resolution, args.sea_level, args.max_cost) == (
+        None, None, None, None, None)  # fmt: skip
+    assert args.bounds is None and args.profile == [] and not args.quiet
     assert Path(DEFAULT_DEM.removeprefix("zip://").split("!")[0]).is_file()
 
 

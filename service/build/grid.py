@@ -1,0 +1,172 @@
+"""The target grid of a build: CRS (projected, metres), square cells, snapped extent."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from affine import Affine
+from rasterio.crs import CRS
+from rasterio.errors import CRSError
+from rasterio.transform import array_bounds
+
+if TYPE_CHECKING:
+    from service.build.dem import RasterInput
+    from service.build.vectors import VectorLayer
+
+#: Largest grid a build will allocate (a typo in --bounds or --resolution must not eat RAM).
+MAX_CELLS = 100_000_000
+
+Bounds = tuple[float, float, float, float]
+
+CRS_HINT = "pass a projected CRS in metres, e.g. --crs EPSG:3006"
+
+
+class BuildError(ValueError):
+    """A build input or output that cannot be used; ``code`` is stable, the message says why."""
+
+    def __init__(self, message: str, code: str = "build_input") -> None:
+        super().__init__(message)
+        self.code = code
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A north-up grid of square cells in a projected CRS."""
+
+    crs: CRS
+    transform: Affine
+    width: int
+    height: int
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.height, self.width)
+
+    @property
+    def resolution_m(self) -> float:
+        return float(self.transform.a)
+
+    @property
+    def bounds(self) -> Bounds:
+        return tuple(float(v) for v in array_bounds(self.height, self.width, self.transform))
+
+    @property
+    def crs_name(self) -> str:
+        epsg = self.crs.to_epsg()
+        return f"EPSG:{epsg}" if epsg else self.crs.to_string()
+
+
+def projected_crs(crs: str | CRS, what: str = "target CRS") -> CRS:
+    """``crs`` as a :class:`CRS`, refused unless projected and in metres."""
+    try:
+        target = CRS.from_user_input(crs)
+    except CRSError as exc:
+        raise BuildError(f"unknown {what} {str(crs)!r}: {exc}; {CRS_HINT}") from exc
+    if not target.is_projected:
+        raise BuildError(
+            f"{what} {str(crs)!r} is geographic (slope on degrees is wrong); {CRS_HINT}"
+        )
+    unit, factor = target.linear_units_factor
+    if factor != 1.0:
+        raise BuildError(f"{what} {str(crs)!r} is in {unit}, not metres; {CRS_HINT}")
+    return target
+
+
+def check_resolution(resolution_m: float) -> float:
+    if not (isinstance(resolution_m, int | float) and resolution_m > 0
+            and math.isfinite(resolution_m)):
+        raise BuildError(f"resolution must be positive metres, got {resolution_m!r}")
+    return float(resolution_m)
+
+
+def snapped_grid(crs: CRS, bounds: Bounds, resolution_m: float) -> Grid:
+    """The grid covering ``bounds`` whose edges are whole multiples of ``resolution_m``."""
+    resolution_m = check_resolution(resolution_m)
+    minx, miny, maxx, maxy = bounds
+    if not (all(map(math.isfinite, bounds)) and minx < maxx and miny < maxy):
+        raise BuildError(f"bounds {bounds} are not a box; expected finite minx < maxx, miny < maxy")
+    left, bottom = math.floor(minx / resolution_m), math.floor(miny / resolution_m)
+    right, top = math.ceil(maxx / resolution_m), math.ceil(maxy / resolution_m)
+    width, height = right - left, top - bottom
+    if width * height > MAX_CELLS:
+        raise BuildError(
+            f"grid of {height} x {width} cells at {resolution_m:g} m over {bounds} "
+            f"exceeds {MAX_CELLS} cells; pass smaller --bounds or a coarser "
+            "--resolution (bounds are in the target CRS's metres)"
+        )
+    # Built directly: rasterio's from_origin uses Affine "*", which affine 3 warns about.
+    transform = Affine(
+        resolution_m, 0.0, left * resolution_m, 0.0, -resolution_m, top * resolution_m
+    )
+    return Grid(crs, transform, width, height)
+
+
+def overlap(boxes: list[tuple[str, Bounds]]) -> Bounds:
+    """The intersection of named boxes; a :class:`BuildError` naming them if it is empty."""
+    minx = max(b[0] for _, b in boxes)
+    miny = max(b[1] for _, b in boxes)
+    maxx = min(b[2] for _, b in boxes)
+    maxy = min(b[3] for _, b in boxes)
+    if not (minx < maxx and miny < maxy):
+        names = ", ".join(name for name, _ in boxes)
+        raise BuildError(
+            f"the inputs {names} do not overlap; pass rasters of the same area or --bounds"
+        )
+    return (minx, miny, maxx, maxy)
+
+
+def union(boxes: list[Bounds]) -> Bounds:
+    return (min(b[0] for b in boxes), min(b[1] for b in boxes),
+            max(b[2] for b in boxes), max(b[3] for b in boxes))
+
+
+def intersects(a: Bounds, b: Bounds) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def target_crs(crs: str | CRS | None, rasters: list[RasterInput]) -> CRS:
+    """``crs`` if given, else the first raster input's if projected in metres, else an error."""
+    if crs is not None:
+        return projected_crs(crs)
+    for raster in rasters:
+        if raster.crs.is_projected and raster.crs.linear_units_factor[1] == 1.0:
+            return raster.crs
+    if rasters:
+        first = rasters[0]
+        raise BuildError(
+            f"{first.what} {first.source} is in {first.crs.to_string()}, not a projected CRS "
+            f"in metres (slope on degrees is wrong); {CRS_HINT}"
+        )
+    raise BuildError(f"vector inputs alone give no projected grid; {CRS_HINT} (EPSG:3067 for "
+                     "Finland)")
+
+
+def target_grid(
+    crs: CRS, resolution_m: float | None, bounds: Bounds | None,
+    rasters: list[RasterInput], layers: list[VectorLayer],
+) -> Grid:
+    """The grid of a build: cell size and extent from the options, else from the inputs."""
+    if resolution_m is None:
+        same = [r for r in rasters if r.crs == crs]
+        if not same:
+            raise BuildError(f"no raster input is in {crs.to_string()} to take the cell size "
+                             "from; pass --resolution METRES")
+        res_x, res_y = same[0].resolution
+        if not np.isclose(res_x, res_y, rtol=1e-9):
+            raise BuildError(f"{same[0].what} {same[0].source} has {res_x:g} x {res_y:g} cells; "
+                             "pass --resolution METRES for square ones")
+        resolution_m = float(res_x)
+    if bounds is None:
+        if rasters:
+            bounds = overlap([(r.source, r.bounds_in(crs)) for r in rasters])
+        else:
+            boxes = [layer.bounds() for layer in layers if len(layer.geometries)]
+            if not boxes:
+                raise BuildError("the vector inputs hold no features to take the extent from; "
+                                 "pass --bounds")
+            bounds = union(boxes)
+    return snapped_grid(crs, tuple(bounds), resolution_m)
