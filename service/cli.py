@@ -15,8 +15,8 @@ from service.errors import RasterLoadError
 def _settings(args: argparse.Namespace):
     from service.config import Settings
 
-    given = {k: v for k, v in (("rasters", args.rasters), ("host", args.host),
-                                ("port", args.port)) if v is not None}
+    given = {k: v for k, v in (("rasters", args.rasters), ("profiles", args.profiles),
+                                ("host", args.host), ("port", args.port)) if v is not None}
     return Settings(**given)
 
 
@@ -30,7 +30,9 @@ def serve(args: argparse.Namespace) -> int:
     settings = _settings(args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
     try:
-        registry = Registry.from_folder(settings.rasters, settings.default_max_cost)
+        registry = Registry.from_folder(
+            settings.rasters, settings.default_max_cost, settings.profiles
+        )
     except RasterLoadError as exc:
         print(f"costrasterkit serve: error: {exc.detail}", file=sys.stderr)
         return 2
@@ -69,12 +71,16 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("serve", help="serve the rasters of a folder over HTTP")
-    s.add_argument("--rasters", type=Path, help="folder of *.tif (env COSTRASTERKIT_RASTERS)")
+    s.add_argument("--rasters", type=Path,
+                   help="folder of *.tif and *.layers stacks (env COSTRASTERKIT_RASTERS)")
+    s.add_argument("--profiles", type=Path, help="unit-class profiles for the stacks "
+                   "(default: RASTERS/profiles; env COSTRASTERKIT_PROFILES)")
     s.add_argument("--host", help="bind address, default 127.0.0.1 (COSTRASTERKIT_HOST)")
     s.add_argument("--port", type=int, help="port, default 8000 (COSTRASTERKIT_PORT)")
     s.set_defaults(func=serve)
 
-    b = sub.add_parser("build", help="build a cost raster from a DEM")
+    b = sub.add_parser("build", help="build cost rasters or a layer stack from a DEM, "
+                       "forest and map vectors")
     from service.build import add_build_arguments
 
     add_build_arguments(b)

@@ -17,6 +17,10 @@ class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="COSTRASTERKIT_", extra="ignore")
 
     rasters: Path = Field(REPO_RASTERS, description="folder whose *.tif files are loaded")
+    profiles: Path | None = Field(
+        None, description="unit-class profiles for the folder's *.layers stacks "
+        "(default: <rasters>/profiles)",
+    )
     host: str = Field("127.0.0.1", description="bind address (loopback by default)")
     port: int = Field(8000, ge=0, le=65535)
     default_max_cost: int = Field(90, ge=1, le=65535, description="when a file has no tag")

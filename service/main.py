@@ -35,7 +35,7 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
     @asynccontextmanager
     async def lifespan(app: FastAPI):
         app.state.registry = registry or Registry.from_folder(
-            settings.rasters, settings.default_max_cost
+            settings.rasters, settings.default_max_cost, settings.profiles
         )
         queries.MAX_PATH_CELLS = settings.max_path_cells
         if settings.warm_kernels:

@@ -231,15 +231,34 @@ class Registry:
         self._rasters = dict(sorted(rasters.items()))
 
     @classmethod
-    def from_folder(cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST) -> Registry:
-        """Load every ``*.tif`` in ``folder``; any bad file stops the load."""
+    def from_folder(
+        cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST,
+        profiles: Path | None = None,
+    ) -> Registry:
+        """Load every ``*.tif`` in ``folder``; any bad file stops the load.
+
+        Layer stacks ``*.layers/`` in it are composed with the profiles of ``profiles``
+        (default ``folder/profiles``) into ``<area>-<profile>`` (see :mod:`service.stacks`).
+        """
         folder = Path(folder)
         if not folder.is_dir():
             raise RasterLoadError(f"raster folder {str(folder)!r} does not exist")
         paths = sorted(folder.glob("*.tif"))
-        if not paths:
-            raise RasterLoadError(f"raster folder {str(folder)!r} holds no *.tif file")
-        return cls({p.stem: load_raster(p, default_max_cost) for p in paths})
+        from service.stacks import load_stacks, stack_paths
+
+        if not paths and not stack_paths(folder):
+            raise RasterLoadError(
+                f"raster folder {str(folder)!r} holds no *.tif file nor *.layers stack"
+            )
+        rasters = {p.stem: load_raster(p, default_max_cost) for p in paths}
+        for name, raster in load_stacks(folder, profiles).items():
+            if name in rasters:
+                raise RasterLoadError(
+                    f"raster folder {str(folder)!r}: {name}.tif and the stack-composed raster "
+                    f"{name} ({raster.source}) share a name; rename one"
+                )
+            rasters[name] = raster
+        return cls(rasters)
 
     def names(self) -> list[str]:
         return list(self._rasters)
