@@ -29,7 +29,7 @@ from service.build import (
     read_stack,
     write_cost_raster,
     write_stack,
-)  # fmt: skip
+)
 
 REPO = Path(__file__).resolve().parents[1]
 DEM = REPO / "rasters" / "source" / "N57E011.hgt.zip"

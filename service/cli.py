@@ -48,10 +48,17 @@ def serve(args: argparse.Namespace) -> int:
 def info(args: argparse.Namespace) -> int:
     """Print the metadata of a raster file, or of every raster in a folder, as JSON."""
     from service.rasters import Registry, load_raster
+    from service.stacks import STACK_SUFFIX, compose_stack, load_profiles
 
     path = Path(args.path)
     try:
-        rasters = list(Registry.from_folder(path)) if path.is_dir() else [load_raster(path)]
+        if path.is_dir() and path.suffix == STACK_SUFFIX:
+            profiles = load_profiles(args.profiles or path.parent / "profiles")
+            rasters = list(compose_stack(path, profiles).values())
+        elif path.is_dir():
+            rasters = list(Registry.from_folder(path, profiles=args.profiles))
+        else:
+            rasters = [load_raster(path)]
     except RasterLoadError as exc:
         print(f"costrasterkit info: error: {exc.detail}", file=sys.stderr)
         return 2
@@ -87,7 +94,8 @@ def parser() -> argparse.ArgumentParser:
     b.set_defaults(func=build)
 
     i = sub.add_parser("info", help="print raster metadata as JSON")
-    i.add_argument("path", help="a cost raster GeoTIFF or a folder of them")
+    i.add_argument("path", help="a cost raster GeoTIFF, an AREA.layers stack, or a folder")
+    i.add_argument("--profiles", type=Path, help="profiles for stacks (default: beside them)")
     i.set_defaults(func=info)
     return p
 

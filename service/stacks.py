@@ -18,6 +18,8 @@ from service.build.profiles import Profile, load_profile
 from service.errors import RasterLoadError
 from service.rasters import NAME_PATTERN, CostRaster
 
+__all__ = ["STACK_SUFFIX", "compose_stack", "load_profiles", "load_stacks", "stack_paths"]
+
 PROFILES_FOLDER = "profiles"
 PROFILE_SUFFIXES = (".toml", ".json")
 

@@ -19,7 +19,7 @@ from tests.build_helpers import (
     write_geojson,
     write_gpkg,
     write_plane_dem,
-)  # fmt: skip
+)
 
 BOUNDS = (WEST, NORTH - ROWS * RES, WEST + COLS * RES, NORTH)
 

@@ -127,3 +127,17 @@ def test_shipped_folder_composes_goteborg_and_helsinki_per_profile():
         differ = compose(stack, THESIS).cost != src.read(1)
     assert differ.sum() <= 2
     assert stack.elevation is not None and stack.sea_level_m == 0.0
+
+
+def test_info_prints_a_stack_per_profile(tmp_path, capsys):
+    from service.cli import main
+
+    folder = make_folder(tmp_path)
+    assert main(["info", str(folder / "area.layers")]) == 0
+    import json
+
+    printed = json.loads(capsys.readouterr().out)
+    assert [r["name"] for r in printed] == ["area-careful", "area-slow"]
+    (folder / "profiles" / "slow.toml").write_text("combine = 3\n")
+    assert main(["info", str(folder)]) == 2
+    assert "slow.toml" in capsys.readouterr().err

@@ -18,8 +18,12 @@ from service.build.dem import DEFAULT_DEM, default_dem_path, horn_slope_deg, rep
 from service.build.grid import MAX_CELLS, BuildError, Grid
 from service.build.layers import FeatureClass, Layers, read_stack, write_stack
 from service.build.pipeline import (
-    BuildReport, build_cost_raster, build_layer_stack, build_layers, write_cost_raster,
-)  # fmt: skip
+    BuildReport,
+    build_cost_raster,
+    build_layer_stack,
+    build_layers,
+    write_cost_raster,
+)
 from service.build.profiles import THESIS, Profile, Response, load_profile, parse_profile
 
 __all__ = [

@@ -9,9 +9,13 @@ from pathlib import Path
 from service.build.grid import BuildError
 from service.build.layers import STACK_SUFFIX, Layers
 from service.build.pipeline import (
-    FOREST_UNITS, BuildReport, build_layer_stack, build_layers, resolve_profile,
+    FOREST_UNITS,
+    BuildReport,
+    build_layer_stack,
+    build_layers,
+    resolve_profile,
     write_cost_raster,
-)  # fmt: skip
+)
 from service.build.profiles import load_profile
 from service.build.progress import Progress
 

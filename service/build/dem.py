@@ -147,7 +147,9 @@ def read_onto_grid(
                 resampling=resampling,
             )
     except RasterioIOError as exc:
-        raise BuildError(f"cannot read {raster.what} {raster.source}: {exc}; {raster.hint}") from exc
+        raise BuildError(
+            f"cannot read {raster.what} {raster.source}: {exc}; {raster.hint}"
+        ) from exc
     if np.isnan(values).all():
         raise BuildError(
             f"the grid {grid.bounds} in {grid.crs_name} does not overlap {raster.what} "

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-
 from affine import Affine
 from rasterio.crs import CRS
 from rasterio.errors import CRSError

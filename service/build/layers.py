@@ -95,7 +95,8 @@ class Layers:
         present = {name: spec[0] for name, spec in LAYER_FILES.items()
                    if getattr(self, _ATTRS[name]) is not None}
         return {
-            "format": FORMAT, "version": FORMAT_VERSION, "created_by": f"costrasterkit {__version__}",
+            "format": FORMAT, "version": FORMAT_VERSION,
+            "created_by": f"costrasterkit {__version__}",
             "crs": self.grid.crs_name, "resolution_m": self.grid.resolution_m,
             "shape": list(self.grid.shape), "bounds": list(self.grid.bounds),
             "layers": present, "sea_level_m": self.sea_level_m,
@@ -154,7 +155,9 @@ def read_stack(folder: Path) -> Layers:
     try:
         classes = tuple(FeatureClass(**c) for c in manifest.get("feature_classes", []))
     except TypeError as exc:
-        raise BuildError(f"layer stack {folder}: bad feature_classes in {MANIFEST} ({exc})") from exc
+        raise BuildError(
+            f"layer stack {folder}: bad feature_classes in {MANIFEST} ({exc})"
+        ) from exc
     _check_classes(classes, folder)
     if classes and "features" not in arrays:
         raise BuildError(f"layer stack {folder}: feature classes listed but no features layer")

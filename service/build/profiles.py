@@ -219,7 +219,9 @@ def _response(table: object, where: str) -> Response:
             isinstance(s, list) and len(s) == 2 for s in steps
         ):
             raise BuildError(f"{where}: steps must be a non-empty list of [x, value] pairs")
-        pairs = tuple((_number(a, f"{where} steps"), _number(b, f"{where} steps")) for a, b in steps)
+        pairs = tuple(
+            (_number(a, f"{where} steps"), _number(b, f"{where} steps")) for a, b in steps
+        )
         if any(b[0] <= a[0] for a, b in zip(pairs, pairs[1:])):
             raise BuildError(f"{where}: step x values must increase, got {[p[0] for p in pairs]}")
         values["steps"] = pairs
