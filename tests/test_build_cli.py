@@ -215,3 +215,17 @@ def test_helsinki_stack_rebuilds_and_profiles_differ(tmp_path, monkeypatch):
     assert all(0.2 < no_go < 0.4 for no_go, _, _ in shares.values())
     assert shares["tracked"][1] < shares["infantry"][1]  # footways do not count for tanks
     assert shares["infantry"][2] < shares["tracked"][2] < shares["wheeled"][2]
+
+
+def test_progress_bars_only_when_enabled(capsys):
+    from service.build.progress import Progress
+
+    for enabled in (True, False):
+        with Progress(enabled).stage("reprojecting DEM", 2) as bar:
+            bar.update(2)
+        with Progress(enabled).stage("reading vectors", 0):
+            pass
+    err = capsys.readouterr().err
+    assert err.count("reprojecting DEM") >= 1 and "2/2" in err
+    assert "reading vectors" not in err  # an empty stage shows no bar
+    assert not Progress.for_terminal(quiet=True).enabled
