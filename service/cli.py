@@ -15,8 +15,8 @@ from service.errors import RasterLoadError
 def _settings(args: argparse.Namespace):
     from service.config import Settings
 
-    given = {k: v for k, v in (("rasters", args.rasters), ("host", args.host),
-                                ("port", args.port)) if v is not None}
+    given = {k: v for k, v in (("rasters", args.rasters), ("profiles", args.profiles),
+                                ("host", args.host), ("port", args.port)) if v is not None}
     return Settings(**given)
 
 
@@ -36,7 +36,7 @@ def serve(args: argparse.Namespace) -> int:
     access.addHandler(handler)
     try:
         registry = Registry.from_folder(settings.rasters, settings.default_max_cost,
-                                        on_bad=settings.on_bad_raster)
+                                        settings.profiles, on_bad=settings.on_bad_raster)
     except RasterLoadError as exc:
         print(f"costrasterkit serve: error: {exc.detail}", file=sys.stderr)
         return 2
@@ -73,10 +73,17 @@ def _warn_if_exposed(settings) -> None:
 def info(args: argparse.Namespace) -> int:
     """Print the metadata of a raster file, or of every raster in a folder, as JSON."""
     from service.rasters import Registry, load_raster
+    from service.stacks import STACK_SUFFIX, compose_stack, load_profiles
 
     path = Path(args.path)
     try:
-        rasters = list(Registry.from_folder(path)) if path.is_dir() else [load_raster(path)]
+        if path.is_dir() and path.suffix == STACK_SUFFIX:
+            profiles = load_profiles(args.profiles or path.parent / "profiles")
+            rasters = list(compose_stack(path, profiles).values())
+        elif path.is_dir():
+            rasters = list(Registry.from_folder(path, profiles=args.profiles))
+        else:
+            rasters = [load_raster(path)]
     except RasterLoadError as exc:
         print(f"costrasterkit info: error: {exc.detail}", file=sys.stderr)
         return 2
@@ -96,19 +103,24 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("serve", help="serve the rasters of a folder over HTTP")
-    s.add_argument("--rasters", type=Path, help="folder of *.tif (env COSTRASTERKIT_RASTERS)")
+    s.add_argument("--rasters", type=Path,
+                   help="folder of *.tif and *.layers stacks (env COSTRASTERKIT_RASTERS)")
+    s.add_argument("--profiles", type=Path, help="unit-class profiles for the stacks "
+                   "(default: RASTERS/profiles; env COSTRASTERKIT_PROFILES)")
     s.add_argument("--host", help="bind address, default 127.0.0.1 (COSTRASTERKIT_HOST)")
     s.add_argument("--port", type=int, help="port, default 8000 (COSTRASTERKIT_PORT)")
     s.set_defaults(func=serve)
 
-    b = sub.add_parser("build", help="build a cost raster from a DEM")
+    b = sub.add_parser("build", help="build cost rasters or a layer stack from a DEM, "
+                       "forest and map vectors")
     from service.build import add_build_arguments
 
     add_build_arguments(b)
     b.set_defaults(func=build)
 
     i = sub.add_parser("info", help="print raster metadata as JSON")
-    i.add_argument("path", help="a cost raster GeoTIFF or a folder of them")
+    i.add_argument("path", help="a cost raster GeoTIFF, an AREA.layers stack, or a folder")
+    i.add_argument("--profiles", type=Path, help="profiles for stacks (default: beside them)")
     i.set_defaults(func=info)
     return p
 

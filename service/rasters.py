@@ -224,6 +224,16 @@ def _max_cost(tags: dict, default: int, where: str) -> int:
     return value
 
 
+def _add_composed(rasters: dict, composed: dict, folder: Path) -> None:
+    for name, raster in composed.items():
+        if name in rasters:
+            raise RasterLoadError(
+                f"raster folder {str(folder)!r}: {name}.tif and the stack-composed raster "
+                f"{name} ({raster.source}) share a name; rename one"
+            )
+    rasters.update(composed)
+
+
 class Registry:
     """The loaded rasters by name; lookups raise :class:`RasterNotFound`."""
 
@@ -234,10 +244,14 @@ class Registry:
         self.problems = dict(problems or {})
 
     @classmethod
-    def from_folder(cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST,
-                    on_bad: str = "refuse") -> Registry:
-        """Load every ``*.tif`` in ``folder``.
+    def from_folder(
+        cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST,
+        profiles: Path | None = None, on_bad: str = "refuse",
+    ) -> Registry:
+        """Load every ``*.tif`` and layer stack in ``folder``.
 
+        Layer stacks ``*.layers/`` are composed with the profiles of ``profiles``
+        (default ``folder/profiles``) into ``<area>-<profile>`` (see :mod:`service.stacks`).
         With ``on_bad="refuse"`` any bad file stops the load; with ``"skip"`` it is left
         out and recorded in :attr:`problems` (but at least one raster must load).
 
@@ -250,16 +264,34 @@ class Registry:
         if not folder.is_dir():
             raise RasterLoadError(f"raster folder {str(folder)!r} does not exist")
         paths = sorted(folder.glob("*.tif"))
-        if not paths:
-            raise RasterLoadError(f"raster folder {str(folder)!r} holds no *.tif file")
-        rasters, problems = {}, {}
-        for path in paths:
+        from service.stacks import compose_stack, load_profiles, stack_paths
+
+        stacks = stack_paths(folder)
+        if not paths and not stacks:
+            raise RasterLoadError(
+                f"raster folder {str(folder)!r} holds no *.tif file nor *.layers stack"
+            )
+        rasters: dict[str, CostRaster] = {}
+        problems: dict[str, str] = {}
+
+        def attempt(what: str, load) -> None:
             try:
-                rasters[path.stem] = load_raster(path, default_max_cost)
+                load()
             except RasterLoadError as exc:
                 if on_bad != "skip":
                     raise
-                problems[path.name] = exc.detail
+                problems[what] = exc.detail
+
+        for path in paths:
+            attempt(path.name, lambda p=path: rasters.__setitem__(
+                p.stem, load_raster(p, default_max_cost)))
+        if stacks:
+            found: list = []
+            attempt("profiles", lambda: found.append(
+                load_profiles(profiles or folder / "profiles")))
+            for path in stacks if found else ():
+                attempt(path.name, lambda p=path: _add_composed(
+                    rasters, compose_stack(p, found[0]), folder))
         if not rasters:
             raise RasterLoadError(
                 f"raster folder {str(folder)!r}: no usable raster; "

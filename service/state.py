@@ -43,7 +43,7 @@ class ServiceState:
     @staticmethod
     def _read(settings: Settings) -> Registry:
         return Registry.from_folder(settings.rasters, settings.default_max_cost,
-                                    on_bad=settings.on_bad_raster)
+                                    settings.profiles, on_bad=settings.on_bad_raster)
 
     def reload(self) -> Registry:
         """Read the folder again and swap it in; on failure keep serving the old set.
