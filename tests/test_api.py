@@ -105,7 +105,8 @@ def test_healthz(api, default_server):
     assert body["status"] == "ok" and body["version"] == service.__version__
     assert body["rasters"] == NAMES
     assert (body["gdal"], body["rasterio"]) == (rasterio.__gdal_version__, rasterio.__version__)
-    assert ok(httpx.get(f"{default_server.url}/healthz"))["rasters"] == ["goteborg"]
+    names = ok(httpx.get(f"{default_server.url}/healthz"))["rasters"]
+    assert "goteborg" in names and "goteborg-infantry" in names and "helsinki" in names
 
 
 def check_meta(body: dict, name: str) -> None:

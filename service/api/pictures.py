@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 
-from service.api.deps import RasterDep, reject_unknown_query
+from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.schemas import ErrorBody, RouteRequest
 from service.render import preview
 from service.render.frame import MAX_SIDE_PX
@@ -15,13 +15,17 @@ from service.render.route import route_png
 
 router = APIRouter(tags=["pictures"], dependencies=[Depends(reject_unknown_query)])
 
-#: The preview of a loaded raster never changes while the process runs; the ETag (from
-#: the raster's content and the request) tells a restarted service's pictures apart.
+#: Browsers may keep a preview for ten minutes, then revalidate: the ETag is a digest of
+#: the raster's content, so a reloaded or replaced raster gets new pictures.
 CACHE_CONTROL = "public, max-age=600"
 
 PNG_RESPONSE: dict[int | str, dict] = {200: {"content": {"image/png": {}},
                       "description": "a PNG; `X-Bbox` (minx,miny,maxx,maxy) and `X-Crs` "
                                      "georeference it"}}
+_BUSY: dict[int | str, dict] = {
+    503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
+    504: {"model": ErrorBody, "description": "timeout"},
+}
 
 
 def png_response(picture: Picture, headers: dict | None = None) -> Response:
@@ -31,21 +35,22 @@ def png_response(picture: Picture, headers: dict | None = None) -> Response:
                     headers={"X-Bbox": bbox, "X-Crs": picture.crs, **(headers or {})})
 
 
-def route_picture(raster: RasterDep, body: RouteRequest, epsilon_m: float | None = None
-                  ) -> Response:
-    """``format: png`` of route (and, with ``epsilon_m``, way points)."""
-    return png_response(route_png(raster, body.start, body.destination, crs=body.crs,
-                                  max_speed_mps=body.max_speed_mps,
-                                  corner_cutting=body.corner_cutting, epsilon_m=epsilon_m))
+async def route_picture(raster: RasterDep, pool: PoolDep, body: RouteRequest,
+                        epsilon_m: float | None = None) -> Response:
+    """``format: png`` of route (and, with ``epsilon_m``, way points), drawn on a worker."""
+    picture = await pool.run(route_png, raster, body.start, body.destination, crs=body.crs,
+                             max_speed_mps=body.max_speed_mps,
+                             corner_cutting=body.corner_cutting, epsilon_m=epsilon_m)
+    return png_response(picture)
 
 
 @router.get(
     "/rasters/{name}/preview.png", response_class=Response, summary="Picture of a raster",
     responses={**PNG_RESPONSE, 304: {"description": "not modified (If-None-Match)"},
-               404: {"model": ErrorBody}, 422: {"model": ErrorBody}},
+               404: {"model": ErrorBody}, 422: {"model": ErrorBody}, **_BUSY},
 )
-def get_preview(
-    raster: RasterDep, request: Request,
+async def get_preview(
+    raster: RasterDep, pool: PoolDep, request: Request,
     width: Annotated[int | None, Query(ge=1, le=MAX_SIDE_PX, description=(
         f"picture width in pixels (1..{MAX_SIDE_PX}); the height follows the bbox and "
         f"must stay <= {MAX_SIDE_PX}; default: the longer side is "
@@ -62,8 +67,9 @@ def get_preview(
     Cacheable: `ETag` + `Cache-Control`; `If-None-Match` gives `304`.
     """
     frame = preview.plan(raster, width, bbox)
-    tag = preview.etag(raster, frame, legend)
+    tag = await pool.run(preview.etag, raster, frame, legend)  # hashes the raster once
     headers = {"ETag": tag, "Cache-Control": CACHE_CONTROL}
     if preview.etag_matches(request.headers.get("if-none-match"), tag):
         return Response(status_code=304, headers=headers)
-    return png_response(preview.render(raster, frame, legend), headers)
+    picture = await pool.run(preview.render, raster, frame, legend)
+    return png_response(picture, headers)
