@@ -21,7 +21,6 @@ from service.rasters import CostRaster
 
 PIXEL = "pixel"
 LONLAT = "EPSG:4326"
-_EDGE_TOLERANCE = 1e-9
 
 
 def normalise_crs(crs: str | None) -> str | None:
@@ -99,7 +98,8 @@ def point_to_cell(
         return row, col
     x, y = to_map(raster, point, crs)
     col_f, row_f = raster.fractional_cell(x, y)
-    col, row = _floor_on_edge(col_f, cols), _floor_on_edge(row_f, rows)
+    col = _floor_on_edge(col_f, cols, _tolerance(x, raster.res_x))
+    row = _floor_on_edge(row_f, rows, _tolerance(y, raster.res_y))
     if not (math.isfinite(col_f) and math.isfinite(row_f)) or not (
         0 <= row < rows and 0 <= col < cols
     ):
@@ -119,11 +119,20 @@ def _floor(value: float) -> int:
     return math.floor(value) if math.isfinite(value) else -1
 
 
-def _floor_on_edge(value: float, size: int) -> int:
-    """Floor, except that a map point on the far edge belongs to the edge cell."""
+def _tolerance(coordinate: float, res: float) -> float:
+    """How far (in cells) rounding of a map coordinate can move a point on an edge."""
+    if not math.isfinite(coordinate):
+        return 0.0
+    return 16 * math.ulp(max(abs(coordinate), 1.0)) / res + 1e-9
+
+
+def _floor_on_edge(value: float, size: int, tolerance: float) -> int:
+    """Floor, except that a map point on an outer edge belongs to the edge cell."""
     if not math.isfinite(value):
         return -1
-    if size <= value <= size + _EDGE_TOLERANCE * max(1, size):
+    if -tolerance <= value < 0:
+        return 0
+    if size <= value <= size + tolerance:
         return size - 1
     return math.floor(value)
 
