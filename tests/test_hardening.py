@@ -45,11 +45,18 @@ def serve(folder: Path, **settings) -> Server:
 # -- access -----------------------------------------------------------------------------
 
 
-def test_token_protects_everything_but_healthz(folder):
+def test_token_protects_every_data_endpoint(folder):
     with serve(folder, token=TOKEN) as s, httpx.Client(base_url=s.url) as c:
-        assert c.get("/healthz").status_code == 200
-        for path in ("/rasters", "/rasters/corridor", "/readyz", "/metrics", "/docs",
-                     "/openapi.json", "/rasters/corridor/line?start=0,0&destination=1,1"):
+        # Liveness, and pages and documents without data, stay open: the map page and
+        # /docs ask for the token themselves.
+        for path in ("/healthz", "/", "/map", "/docs", "/openapi.json", "/static/map.css"):
+            assert c.get(path).status_code == 200, path
+        doc = c.get("/openapi.json").json()
+        assert doc["components"]["securitySchemes"]["bearer"]["scheme"] == "bearer"
+        assert doc["paths"]["/rasters"]["get"]["security"] == [{"bearer": []}]
+        for path in ("/rasters", "/rasters/corridor", "/readyz", "/metrics",
+                     "/rasters/corridor/preview.png",
+                     "/rasters/corridor/line?start=0,0&destination=1,1"):
             resp = c.get(path)
             check_error(resp, 401, "unauthorized", "Authorization: Bearer")
             assert resp.headers["www-authenticate"] == "Bearer"

@@ -261,3 +261,27 @@ def test_browser_pans_and_zooms(browser, default_server):
     assert cy == pytest.approx(before[1] + 100 * zoomed[0], abs=zoomed[0] * 5)
     assert browser.execute_script("return costMap.state.start") is None  # a drag places nothing
     assert "mpp=" in browser.current_url  # the view is in the address, to share or reload
+
+
+def test_browser_asks_for_the_token_when_the_service_needs_one(browser, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    from service.config import Settings
+    from tests.conftest import Server
+
+    folder = tmp_path / "rasters"
+    folder.mkdir()
+    shutil.copy(DEFAULT_RASTERS / "goteborg.tif", folder / "goteborg.tif")
+    with Server(Settings(rasters=folder, token="page-token")) as secured:
+        browser.get("about:blank")
+        browser.get(f"{secured.url}/map#{VIEW}")
+        wait_for(browser, "document.getElementById('error').textContent.includes('unauthorized')")
+        field = browser.find_element(By.ID, "token")
+        field.send_keys("page-token")
+        browser.execute_script("document.getElementById('token').dispatchEvent("
+                               "new Event('change', {bubbles: true}))")
+        wait_for(browser, "costMap.state.ready && costMap.state.previews > 0")
+        state = plan(browser, START, DESTINATION)
+        assert state["results"]["route"]["cost_m"] > 0
+        assert text(browser, "error") == ""
+        browser.execute_script("sessionStorage.clear()")

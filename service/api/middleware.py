@@ -19,8 +19,11 @@ from service.errors import RequestTooLarge, Unauthorized
 access_log = logging.getLogger("costrasterkit.access")
 
 _REQUEST_ID = re.compile(r"^[A-Za-z0-9._:-]{1,128}$")
-#: Paths that need no token even when one is set.
-OPEN_PATHS = frozenset({"/healthz"})
+#: Paths that need no token even when one is set: liveness, and pages and documents that
+#: hold no data (the map page and the API docs ask for the token themselves).
+OPEN_PATHS = frozenset({"/healthz", "/", "/map", "/docs", "/docs/oauth2-redirect", "/redoc",
+                        "/openapi.json"})
+OPEN_PREFIXES = ("/static/",)
 
 
 def _header(scope, name: bytes) -> str | None:
@@ -139,7 +142,9 @@ class BearerAuth:
         self.token = token.encode()
 
     async def __call__(self, scope, receive, send) -> None:
-        if scope["type"] != "http" or scope["path"] in OPEN_PATHS or self.allowed(scope):
+        path = scope.get("path", "")
+        if (scope["type"] != "http" or path in OPEN_PATHS or path.startswith(OPEN_PREFIXES)
+                or self.allowed(scope)):
             await self.app(scope, receive, send)
             return
         given = _header(scope, b"authorization")

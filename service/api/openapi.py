@@ -39,6 +39,10 @@ def install(app: FastAPI, token_required: bool) -> None:
         schemas.pop("HTTPValidationError", None)
         schemas.pop("ValidationError", None)
         schemas["ErrorBody"] = ERROR_SCHEMA
+        if token_required:  # lets the /docs page's "Authorize" button send the token
+            doc["components"]["securitySchemes"] = {
+                "bearer": {"type": "http", "scheme": "bearer",
+                           "description": "the service's COSTRASTERKIT_TOKEN"}}
         for path, item in doc.get("paths", {}).items():
             for operation in item.values():
                 responses = operation.setdefault("responses", {})
@@ -47,6 +51,7 @@ def install(app: FastAPI, token_required: bool) -> None:
                         responses["422"].get("description", "validation_error"))
                 if token_required and path != "/healthz":
                     responses.setdefault("401", _error_response("unauthorized"))
+                    operation["security"] = [{"bearer": []}]
         app.openapi_schema = doc
         return doc
 

@@ -23,8 +23,22 @@ async function failure(response) {
   return new ApiError(response.status, code, detail);
 }
 
+// The bearer token, when the service was started with COSTRASTERKIT_TOKEN. Kept for
+// this browser tab only (sessionStorage), sent only to this page's own service.
+const TOKEN_KEY = 'costrasterkit-token';
+let token = sessionStorage.getItem(TOKEN_KEY) || '';
+
+export function getToken() { return token; }
+
+export function setToken(value) {
+  token = value.trim();
+  if (token) sessionStorage.setItem(TOKEN_KEY, token);
+  else sessionStorage.removeItem(TOKEN_KEY);
+}
+
 async function send(path, options = {}) {
   let response;
+  if (token) options = { ...options, headers: { ...(options.headers || {}), authorization: `Bearer ${token}` } };
   try {
     response = await fetch(path, options);
   } catch (err) {

@@ -250,7 +250,9 @@ async function init() {
     showErrors([err]);
     return;
   }
+  showErrors([]);
   const select = $('raster');
+  select.replaceChildren();
   for (const meta of state.rasters) select.add(new Option(`${meta.name} (${meta.crs})`, meta.name));
   const wanted = state.rasters.some((m) => m.name === hash.get('raster')) ? hash.get('raster')
     : state.rasters[0]?.name;
@@ -302,7 +304,14 @@ $('zoom-fit').addEventListener('click', () => {
   viewChanged();
 });
 $('raster').addEventListener('change', (e) => selectRaster(e.target.value, null));
-$('settings').addEventListener('change', (e) => { if (e.target.id !== 'raster') compute(); });
+$('token').value = api.getToken();
+$('token').addEventListener('change', (e) => {
+  api.setToken(e.target.value);
+  if (state.ready) compute(); else init();
+});
+$('settings').addEventListener('change', (e) => {
+  if (e.target.id !== 'raster' && e.target.id !== 'token') compute();
+});
 $('settings').addEventListener('submit', (e) => { e.preventDefault(); compute(); });
 new ResizeObserver(() => viewChanged()).observe(canvas);
 
