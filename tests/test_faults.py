@@ -81,9 +81,15 @@ def test_client_hanging_up_mid_route_leaks_no_work(folder):
                 sock.sendall(request)
             # closed at once, before the answer
         pool = server.app.state.pool
-        deadline = time.monotonic() + 30
-        while pool.in_flight and time.monotonic() < deadline:
-            time.sleep(0.05)
+        deadline, idle_since = time.monotonic() + 30, None
+        while time.monotonic() < deadline:  # idle for half a second: all hang-ups handled
+            if pool.in_flight:
+                idle_since = None
+            elif idle_since is None:
+                idle_since = time.monotonic()
+            elif time.monotonic() - idle_since > 0.5:
+                break
+            time.sleep(0.02)
         assert pool.in_flight == 0
         with httpx.Client(base_url=server.url, timeout=30) as c:
             assert c.get("/healthz").status_code == 200
