@@ -13,7 +13,7 @@ from functools import lru_cache
 
 import numpy as np
 from rasterio.crs import CRS
-from rasterio.errors import CRSError
+from rasterio.errors import CRSError, RasterioError
 from rasterio.warp import transform as warp_transform
 
 from service.errors import InvalidInput, PointOutsideRaster
@@ -21,7 +21,6 @@ from service.rasters import CostRaster
 
 PIXEL = "pixel"
 LONLAT = "EPSG:4326"
-_EDGE_TOLERANCE = 1e-9
 
 
 def normalise_crs(crs: str | None) -> str | None:
@@ -56,12 +55,24 @@ def _crs(code: str) -> CRS:
     return CRS.from_user_input(code)
 
 
+def _same_crs(raster: CostRaster, crs: str | None) -> bool:
+    return crs is None or _crs(crs) == raster.crs
+
+
 def to_map(raster: CostRaster, point: Sequence[float], crs: str | None) -> tuple[float, float]:
-    """The point in the raster's CRS (``crs`` already normalised, not ``pixel``)."""
+    """The point in the raster's CRS (``crs`` already normalised, not ``pixel``).
+
+    Returns ``(nan, nan)`` where PROJ cannot transform the point (e.g. latitude 95°).
+    """
     x, y = float(point[0]), float(point[1])
-    if crs is None or _crs(crs) == raster.crs:
+    if _same_crs(raster, crs):
         return x, y
-    xs, ys = warp_transform(_crs(crs), raster.crs, [x], [y])
+    if crs == LONLAT and not (-180.0 <= x <= 180.0 and -90.0 <= y <= 90.0):
+        return math.nan, math.nan
+    try:
+        xs, ys = warp_transform(_crs(crs), raster.crs, [x], [y])
+    except RasterioError:
+        return math.nan, math.nan
     return float(xs[0]), float(ys[0])
 
 
@@ -87,13 +98,16 @@ def point_to_cell(
         return row, col
     x, y = to_map(raster, point, crs)
     col_f, row_f = raster.fractional_cell(x, y)
-    col, row = _floor_on_edge(col_f, cols), _floor_on_edge(row_f, rows)
+    col = _floor_on_edge(col_f, cols, _tolerance(x, raster.res_x))
+    row = _floor_on_edge(row_f, rows, _tolerance(y, raster.res_y))
     if not (math.isfinite(col_f) and math.isfinite(row_f)) or not (
         0 <= row < rows and 0 <= col < cols
     ):
         given = f"[{_fmt(point[0])}, {_fmt(point[1])}]"
-        if crs is not None:
-            given += f" ({crs}; [{_fmt(x)}, {_fmt(y)}] in {raster.crs_name})"
+        if not _same_crs(raster, crs):
+            where = (f"[{_fmt(x)}, {_fmt(y)}] in {raster.crs_name}"
+                     if math.isfinite(x) and math.isfinite(y) else "not transformable")
+            given += f" ({crs}; {where})"
         b = ", ".join(_fmt(v) for v in raster.bounds)
         raise PointOutsideRaster(
             f"{what} {given} is outside raster {raster.name!r} bounds [{b}] ({raster.crs_name})"
@@ -105,11 +119,20 @@ def _floor(value: float) -> int:
     return math.floor(value) if math.isfinite(value) else -1
 
 
-def _floor_on_edge(value: float, size: int) -> int:
-    """Floor, except that a map point on the far edge belongs to the edge cell."""
+def _tolerance(coordinate: float, res: float) -> float:
+    """How far (in cells) rounding of a map coordinate can move a point on an edge."""
+    if not math.isfinite(coordinate):
+        return 0.0
+    return 16 * math.ulp(max(abs(coordinate), 1.0)) / res + 1e-9
+
+
+def _floor_on_edge(value: float, size: int, tolerance: float) -> int:
+    """Floor, except that a map point on an outer edge belongs to the edge cell."""
     if not math.isfinite(value):
         return -1
-    if size <= value <= size + _EDGE_TOLERANCE * max(1, size):
+    if -tolerance <= value < 0:
+        return 0
+    if size <= value <= size + tolerance:
         return size - 1
     return math.floor(value)
 

@@ -277,24 +277,84 @@ def _max_cost(tags: dict, default: int, where: str) -> int:
     return value
 
 
+def _add_composed(rasters: dict, composed: dict, folder: Path) -> None:
+    for name, raster in composed.items():
+        if name in rasters:
+            raise RasterLoadError(
+                f"raster folder {str(folder)!r}: {name}.tif and the stack-composed raster "
+                f"{name} ({raster.source}) share a name; rename one"
+            )
+    rasters.update(composed)
+
+
 class Registry:
     """The loaded rasters by name; lookups raise :class:`RasterNotFound`."""
 
-    def __init__(self, rasters: dict[str, CostRaster]) -> None:
+    def __init__(self, rasters: dict[str, CostRaster],
+                 problems: dict[str, str] | None = None) -> None:
         self._rasters = dict(sorted(rasters.items()))
+        #: Files left out (``skip`` policy): file name -> why.
+        self.problems = dict(problems or {})
 
     @classmethod
-    def from_folder(cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST,
-                    lazy_min_cells: int | None = None) -> Registry:
-        """Load every ``*.tif`` in ``folder`` (those of ``lazy_min_cells`` cells or more
-        opened to be read window by window); any bad file stops the load."""
+    def from_folder(
+        cls, folder: Path, default_max_cost: int = DEFAULT_MAX_COST,
+        profiles: Path | None = None, on_bad: str = "refuse",
+        lazy_min_cells: int | None = None,
+    ) -> Registry:
+        """Load every ``*.tif`` and layer stack in ``folder``.
+
+        A ``*.tif`` of ``lazy_min_cells`` cells or more is opened to be read window by
+        window (:mod:`service.lazy`) instead of loaded.
+
+        Layer stacks ``*.layers/`` are composed with the profiles of ``profiles``
+        (default ``folder/profiles``) into ``<area>-<profile>`` (see :mod:`service.stacks`).
+        With ``on_bad="refuse"`` any bad file stops the load; with ``"skip"`` it is left
+        out and recorded in :attr:`problems` (but at least one raster must load).
+
+        Raises
+        ------
+        RasterLoadError
+            Missing or empty folder, a bad file (refuse), or nothing loadable (skip).
+        """
         folder = Path(folder)
         if not folder.is_dir():
             raise RasterLoadError(f"raster folder {str(folder)!r} does not exist")
         paths = sorted(folder.glob("*.tif"))
-        if not paths:
-            raise RasterLoadError(f"raster folder {str(folder)!r} holds no *.tif file")
-        return cls({p.stem: open_raster(p, default_max_cost, lazy_min_cells) for p in paths})
+        from service.stacks import compose_stack, load_profiles, stack_paths
+
+        stacks = stack_paths(folder)
+        if not paths and not stacks:
+            raise RasterLoadError(
+                f"raster folder {str(folder)!r} holds no *.tif file nor *.layers stack"
+            )
+        rasters: dict[str, CostRaster] = {}
+        problems: dict[str, str] = {}
+
+        def attempt(what: str, load) -> None:
+            try:
+                load()
+            except RasterLoadError as exc:
+                if on_bad != "skip":
+                    raise
+                problems[what] = exc.detail
+
+        for path in paths:
+            attempt(path.name, lambda p=path: rasters.__setitem__(
+                p.stem, open_raster(p, default_max_cost, lazy_min_cells)))
+        if stacks:
+            found: list = []
+            attempt("profiles", lambda: found.append(
+                load_profiles(profiles or folder / "profiles")))
+            for path in stacks if found else ():
+                attempt(path.name, lambda p=path: _add_composed(
+                    rasters, compose_stack(p, found[0]), folder))
+        if not rasters:
+            raise RasterLoadError(
+                f"raster folder {str(folder)!r}: no usable raster; "
+                + "; ".join(problems.values())
+            )
+        return cls(rasters, problems)
 
     def names(self) -> list[str]:
         return list(self._rasters)

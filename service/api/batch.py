@@ -5,12 +5,12 @@ from __future__ import annotations
 import logging
 from typing import Any, Literal
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Depends, Request
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from service import queries
-from service.api.deps import RasterDep
+from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.errors import describe_validation
 from service.api.examples import DESTINATION, EXAMPLE, START
 from service.api.schemas import ErrorBody, ResistanceRequest, ResistanceResponse
@@ -18,7 +18,7 @@ from service.errors import BatchTooLarge, CostRasterKitError, InvalidInput
 
 log = logging.getLogger("costrasterkit")
 
-router = APIRouter(tags=["queries"])
+router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)])
 
 
 class ResistanceBatchRequest(BaseModel):
@@ -31,8 +31,8 @@ class ResistanceBatchRequest(BaseModel):
     queries: list[Any] = Field(
         description="resistance request bodies (the schema of POST /rasters/{name}/resistance),"
         " each validated and answered on its own; at most COSTRASTERKIT_MAX_BATCH"
-        " (default 2000) of them",
-        json_schema_extra={"items": {"$ref": "#/components/schemas/ResistanceRequest"}},
+        " (default 2000) of them. Any JSON value is accepted here: an item that is not a"
+        " valid ResistanceRequest fails on its own (ok: false) without failing the batch",
     )
 
 
@@ -63,10 +63,12 @@ class ResistanceBatchResponse(BaseModel):
                                                  "COSTRASTERKIT_MAX_BATCH"},
         422: {"model": ErrorBody, "description": "validation_error: the body is not "
                                                  "{\"queries\": [...]}"},
+        503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
+        504: {"model": ErrorBody, "description": "timeout"},
     },
 )
-def post_resistance_batch(raster: RasterDep, body: ResistanceBatchRequest,
-                          request: Request) -> JSONResponse:
+async def post_resistance_batch(raster: RasterDep, pool: PoolDep, body: ResistanceBatchRequest,
+                                request: Request) -> JSONResponse:
     """Each query is a single resistance request body, answered (`ok: true` plus the
     single response's fields) or refused (`ok: false`, `code`, `detail`) on its own: one
     bad unit does not fail the batch. Results come in the order of the queries.
@@ -78,12 +80,16 @@ def post_resistance_batch(raster: RasterDep, body: ResistanceBatchRequest,
             f"the batch holds {len(body.queries)} queries, more than the limit of {limit} "
             "(COSTRASTERKIT_MAX_BATCH); split it into several requests"
         )
-    results = [_answer(raster, i, item) for i, item in enumerate(body.queries)]
+    results = await pool.run(_answer_all, raster, body.queries)  # one job on a worker
     answered = sum(1 for r in results if r["ok"])
     # Built here from plain floats and ints; skipping response-model re-validation keeps a
     # 1000-unit batch cheap. The schema above documents exactly this shape.
     return JSONResponse({"raster": raster.name, "count": len(results), "answered": answered,
                          "failed": len(results) - answered, "results": results})
+
+
+def _answer_all(raster, items: list) -> list[dict]:
+    return [_answer(raster, i, item) for i, item in enumerate(items)]
 
 
 def _answer(raster, index: int, item: Any) -> dict:

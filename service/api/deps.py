@@ -6,11 +6,18 @@ from typing import Annotated
 
 from fastapi import Depends, Path, Request
 
+from service.errors import InvalidInput
+from service.pool import WorkerPool
 from service.rasters import CostRaster, Registry
 
 
 def get_registry(request: Request) -> Registry:
-    return request.app.state.registry
+    """The registry in service when the request arrived (reloads swap it whole)."""
+    return request.app.state.service.registry
+
+
+def get_pool(request: Request) -> WorkerPool:
+    return request.app.state.pool
 
 
 def get_raster(
@@ -23,3 +30,26 @@ def get_raster(
 
 RegistryDep = Annotated[Registry, Depends(get_registry)]
 RasterDep = Annotated[CostRaster, Depends(get_raster)]
+PoolDep = Annotated[WorkerPool, Depends(get_pool)]
+
+
+def reject_unknown_query(request: Request) -> None:
+    """A query parameter the endpoint does not take is an error, as an unknown body field is."""
+    route = request.scope.get("route")
+    if route is None or not request.query_params:
+        return
+    allowed = set(_query_names(route.dependant))
+    unknown = sorted(set(request.query_params) - allowed)
+    if unknown:
+        raise InvalidInput(
+            f"unknown query parameter(s) {', '.join(unknown)}; this endpoint takes: "
+            f"{', '.join(sorted(allowed)) or 'none'}"
+        )
+
+
+def _query_names(dependant):
+    """Query parameter names of a route and its sub-dependencies."""
+    for param in dependant.query_params:
+        yield param.alias
+    for sub in dependant.dependencies:
+        yield from _query_names(sub)
