@@ -126,7 +126,17 @@ async def worker(url, seed, mix, results, stop_at):
                 results.append((kind, 0, type(exc).__name__, time.perf_counter() - t0))
 
 
-def report(results, seconds, before, after) -> dict:
+async def probe_health(url, stop_at, latencies):
+    """/healthz every 50 ms during the run: the event loop must stay free."""
+    async with httpx.AsyncClient(base_url=url, timeout=10) as client:
+        while time.monotonic() < stop_at:
+            t0 = time.perf_counter()
+            resp = await client.get("/healthz")
+            latencies.append((resp.status_code, time.perf_counter() - t0))
+            await asyncio.sleep(0.05)
+
+
+def report(results, seconds, before, after, health=()) -> dict:
     by_kind = defaultdict(list)
     errors = Counter()
     for kind, status, code, latency in results:
@@ -136,6 +146,12 @@ def report(results, seconds, before, after) -> dict:
     out = {"seconds": seconds, "requests": len(results),
            "throughput_rps": round(len(results) / seconds, 1), "endpoints": {},
            "errors": dict(errors), "rss_kib_before": before, "rss_kib_after": after}
+    if health:
+        lat = sorted(s for _, s in health)
+        out["healthz"] = {"count": len(lat), "p50_ms": round(1000 * statistics.median(lat), 2),
+                          "p99_ms": round(1000 * lat[min(len(lat) - 1, int(0.99 * len(lat)))], 2),
+                          "max_ms": round(1000 * lat[-1], 2),
+                          "not_200": sum(1 for code, _ in health if code != 200)}
     for kind, lat in sorted(by_kind.items()):
         lat.sort()
         out["endpoints"][kind] = {
@@ -149,6 +165,8 @@ def main(argv=None) -> int:
     p.add_argument("--seconds", type=float, default=60.0)
     p.add_argument("--concurrency", type=int, default=16)
     p.add_argument("--url", help="use a running service instead of starting one")
+    p.add_argument("--mix", default="mixed", choices=["mixed", "long-routes"],
+                   help="long-routes: only cross-area routes, to keep both cores busy")
     args = p.parse_args(argv)
     proc = None
     url = args.url
@@ -160,19 +178,24 @@ def main(argv=None) -> int:
         doc = httpx.get(f"{url}/openapi.json", timeout=10).json()
         has_batch = "/rasters/{name}/resistance/batch" in doc["paths"]
         mix = MIX if has_batch else [k for k in MIX if k != "batch"]
+        if args.mix == "long-routes":
+            mix = ["route"]
         before = rss_kib(proc.pid) if proc else -1
         results: list = []
         stop_at = time.monotonic() + args.seconds
 
+        health: list = []
+
         async def run():
-            await asyncio.gather(*(worker(url, i, mix, results, stop_at)
+            await asyncio.gather(probe_health(url, stop_at, health),
+                                 *(worker(url, i, mix, results, stop_at)
                                    for i in range(args.concurrency)))
 
         t0 = time.monotonic()
         asyncio.run(run())
         elapsed = time.monotonic() - t0
         after = rss_kib(proc.pid) if proc else -1
-        print(json.dumps(report(results, elapsed, before, after), indent=2))
+        print(json.dumps(report(results, elapsed, before, after, health), indent=2))
         bad = [r for r in results if r[1] not in (200, 503)]
         return 1 if bad else 0
     finally:

@@ -217,6 +217,7 @@ def test_readyz_and_reload_swap(folder):
     with serve(folder, token=TOKEN) as s, httpx.Client(base_url=s.url, headers=auth) as c:
         ready = c.get("/readyz").json()
         assert ready["status"] == "ready" and ready["rasters"] == ["corridor"]
+        assert ready["preprocessing"]["corridor"] in ("off", "pending", "running", "ready")
         write_raster(folder / "second.tif", np.zeros((3, 3), np.uint8))
         resp = c.post("/admin/reload")
         assert resp.status_code == 200 and resp.json()["rasters"] == ["corridor", "second"]
@@ -273,6 +274,8 @@ def test_metrics_count_requests_and_show_the_pool(folder):
     assert 'endpoint="/rasters/{name}",method="GET",status="404"' in text
     assert "costrasterkit_request_seconds_bucket" in text
     assert "costrasterkit_pool_queue_depth 0.0" in text
+    assert 'costrasterkit_route_cache_hit_ratio{raster="corridor"}' in text
+    assert 'costrasterkit_landmarks_ready{raster="corridor"}' in text
 
 
 def test_access_log_is_one_json_line_per_request(folder, caplog):

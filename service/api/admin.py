@@ -19,6 +19,8 @@ def _describe(state) -> dict:
     last = state.last_reload
     return {
         "rasters": state.registry.names(),
+        "preprocessing": {r.name: r.router.stats()["preprocessing"]["state"]
+                          for r in state.registry if getattr(r, "router", None) is not None},
         "skipped": state.registry.problems,
         "on_bad_raster": state.settings.on_bad_raster,
         "last_reload": None if last.at is None else

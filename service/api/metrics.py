@@ -55,6 +55,35 @@ class _StateCollector:
                          len(state.registry))
             yield _gauge("costrasterkit_rasters_skipped", "raster files left out",
                          len(state.registry.problems))
+            yield from _routing_families(state.registry)
+
+
+def _routing_families(registry):
+    """Per raster: reuse-cache hits, misses, bytes, hit ratio; landmark readiness."""
+    names = ("hits", "misses", "bytes", "evictions")
+    cache = {n: GaugeMetricFamily(f"costrasterkit_route_cache_{n}",
+                                  f"route reuse cache {n} (per raster)", labels=["raster"])
+             for n in names}
+    ratio = GaugeMetricFamily("costrasterkit_route_cache_hit_ratio",
+                              "hits / (hits + misses) of the route reuse cache",
+                              labels=["raster"])
+    ready = GaugeMetricFamily("costrasterkit_landmarks_ready",
+                              "1 when the raster's landmark tables are in use",
+                              labels=["raster"])
+    for raster in registry:
+        router = getattr(raster, "router", None)
+        if router is None:
+            continue
+        stats = router.stats()
+        counts = stats["route_cache"]
+        for n in names:
+            cache[n].add_metric([raster.name], float(counts.get(n, 0)))
+        asked = counts.get("hits", 0) + counts.get("misses", 0)
+        ratio.add_metric([raster.name], counts.get("hits", 0) / asked if asked else 0.0)
+        ready.add_metric([raster.name], float(stats["preprocessing"]["state"] == "ready"))
+    yield from cache.values()
+    yield ratio
+    yield ready
 
 
 def _gauge(name: str, doc: str, value: float) -> GaugeMetricFamily:
