@@ -16,7 +16,11 @@ ENV PATH=/opt/venv/bin:$PATH \
     COSTRASTERKIT_RASTERS=/app/rasters \
     COSTRASTERKIT_HOST=0.0.0.0 \
     COSTRASTERKIT_PORT=8000 \
-    NUMBA_CACHE_DIR=/tmp/numba-cache
+    NUMBA_CACHE_DIR=/opt/numba-cache
+# Compile the numba kernels once into the image, so a container's first start and first
+# request do not wait for the compiler (a cold cache costs tens of seconds).
+RUN python -c "from service.engine.warm import warm_up; warm_up()" \
+    && chown -R costrasterkit /opt/numba-cache
 WORKDIR /app
 USER costrasterkit
 EXPOSE 8000
