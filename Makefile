@@ -14,6 +14,10 @@ test: $(VENV)/.installed-test
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check service tests bench
 
+# Every benchmark side by side with scikit-image (tens of minutes; see bench/run.py).
+bench: $(VENV)/.installed-test
+	$(BIN)/python -m bench.run
+
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -c 'import sys; sys.exit("costrasterkit needs Python 3.10+, this is " + sys.version.split()[0]) if sys.version_info < (3, 10) else None'
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -27,3 +31,4 @@ $(VENV)/.installed-test: $(VENV)/.installed pyproject.toml
 
 clean:
 	rm -rf $(VENV) *.egg-info .pytest_cache .hypothesis
+	find . -name "*.nbi" -delete -o -name "*.nbc" -delete  # numba caches (see service/engine)

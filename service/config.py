@@ -34,7 +34,7 @@ class Settings(BaseSettings):
         "successive time steps toward the same destination (0 = no reuse cache)"
     )
     landmarks: int = Field(
-        8, ge=0, le=64, description="landmarks for ALT route search (0 = no preprocessing)"
+        16, ge=0, le=64, description="landmarks for ALT route search (0 = no preprocessing)"
     )
     landmark_max_bytes: int = Field(
         1024 * MIB, ge=0, description="largest landmark tables per raster (4 bytes a cell "

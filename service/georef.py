@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 
 
@@ -41,8 +43,9 @@ class Georeferenced:
         t = self.transform
         return (x - t.c) / t.a, (y - t.f) / t.e
 
-    @property
+    @cached_property
     def crs_name(self) -> str:
+        """``EPSG:<code>`` if the CRS has one, else its WKT (looked up once: PROJ is slow)."""
         epsg = self.crs.to_epsg()
         return f"EPSG:{epsg}" if epsg else self.crs.to_string()
 

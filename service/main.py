@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
@@ -49,9 +50,12 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
         # Landmark tables are built in the background; queries use plain A* until then.
         app.state.preprocessor = Preprocessor(
             (r.name, r.router) for r in loaded if r.storage == "memory").start()
+        app.state.search_pool = ThreadPoolExecutor(settings.search_workers,
+                                                   thread_name_prefix="costrasterkit-search")
         log.info("serving rasters: %s", ", ".join(loaded.names()))
         yield
         app.state.preprocessor.stop()
+        app.state.search_pool.shutdown(wait=True, cancel_futures=True)
 
     app = FastAPI(title="costrasterkit", version=__version__, description=DESCRIPTION,
                   lifespan=lifespan)

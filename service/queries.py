@@ -21,6 +21,7 @@ from service.engine.route import path_length
 from service.engine.waypoints import safe_waypoints
 from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
 from service.rasters import CostRaster
+from service.routing import SearchNeeded
 
 Point = Sequence[float]
 
@@ -90,12 +91,15 @@ def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool):
     return cells + view.offset, cost
 
 
-def least_cost_view(raster, ends: Endpoints, corner_cutting: bool):
+def least_cost_view(raster, ends: Endpoints, corner_cutting: bool, search: bool = True):
     """``(view, cells, cost)``: the least-cost path in the cells of the view it lies in.
 
     Raises ``EndpointNoGo``, ``NoRoute``, and for a lazily read raster
-    ``RequestTooLarge`` if the route needs more than its search window limit.
+    ``RequestTooLarge`` if the route needs more than its search window limit;
+    ``SearchNeeded`` if ``search`` is false and the reuse cache cannot answer.
     """
+    if not search and _lazy(raster):
+        raise SearchNeeded
     view, local = _view_around(raster, ends)
     _require_passable(view, local.start, "start")
     _require_passable(view, local.dest, "destination")
@@ -109,7 +113,7 @@ def least_cost_view(raster, ends: Endpoints, corner_cutting: bool):
             "separated by NO-GO cells"
             + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)")
         )
-    found = raster.router.path(ends.start, ends.dest, corner_cutting)
+    found = raster.router.path(ends.start, ends.dest, corner_cutting, search)
     return raster, found.cells, found.cost
 
 
@@ -169,8 +173,15 @@ def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=No
 
 
 def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
-               crs=None, corner_cutting=False) -> dict:
-    """The time-step walk along the straight line or the least-cost path."""
+               crs=None, corner_cutting=False, search=True) -> dict:
+    """The time-step walk along the straight line or the least-cost path.
+
+    ``search=False`` answers only what needs no search and no disk read (a straight
+    line, a cached route) and raises ``SearchNeeded`` otherwise: cheap enough to run
+    on the server's event loop.
+    """
+    if not search and _lazy(raster):
+        raise SearchNeeded
     ends = locate(raster, start, dest, crs)
     view, local = _view_around(raster, ends)
     if path == "straight":
@@ -178,7 +189,7 @@ def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_c
     elif view.no_go[local.start]:
         cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
     else:
-        view, cells, _ = least_cost_view(raster, ends, corner_cutting)
+        view, cells, _ = least_cost_view(raster, ends, corner_cutting, search)
         local = ends.within(view)
     step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps,
                           time_step_s, corner_cutting)
@@ -242,4 +253,4 @@ def _feature(raster: CostRaster, xy: np.ndarray, properties: dict) -> dict:
     }
 
 
-__all__ = ["route", "waypoints", "resistance", "line", "locate", "NoRoute"]
+__all__ = ["route", "waypoints", "resistance", "line", "locate", "NoRoute", "SearchNeeded"]

@@ -21,10 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.engine import astar
+from service.engine import route as engine_route
 from service.engine.grid import Grid
-from service.engine.landmarks import Landmarks, build_landmarks, table_bytes
+from service.engine.landmarks import Landmarks, build_landmarks, plan, table_bytes
 from service.engine.reuse import SearchTree, TreeCache
-from service.engine.route import NO_TABLES, search
 
 log = logging.getLogger("costrasterkit")
 
@@ -37,11 +37,15 @@ class RoutingOptions:
 
     workers: int = 2
     cache_bytes: int = 256 * MIB
-    landmarks: int = 8
+    landmarks: int = 16
     landmark_max_bytes: int = 1024 * MIB
     landmark_min_cells: int = 1_000_000
     landmark_min_region: int = 1000
     window_max_cells: int = 36_000_000
+
+
+class SearchNeeded(Exception):
+    """Raised by ``path(..., search=False)`` when the route is not in the reuse cache."""
 
 
 @dataclass(frozen=True)
@@ -88,13 +92,17 @@ class Router:
     # -- queries ------------------------------------------------------------------------
 
     def path(self, start: tuple[int, int], dest: tuple[int, int],
-             corner_cutting: bool) -> Route:
+             corner_cutting: bool, search: bool = True) -> Route:
         """The least-cost path from ``start`` to ``dest`` (both passable).
+
+        With ``search=False`` only a cached tree may answer (in microseconds).
 
         Raises
         ------
         NoRoute
             If ``dest`` cannot be reached from ``start``.
+        SearchNeeded
+            If ``search`` is false and no cached tree holds the answer.
         """
         cols = self.grid.shape[1]
         start_id = int(start[0]) * cols + int(start[1])
@@ -102,29 +110,29 @@ class Router:
         key = (dest_id, bool(corner_cutting))
         tree = self.cache.get(key) if self.cache.max_bytes > 0 else None
         if tree is not None:
-            index = tree.settled_index(start_id)
-            if index >= 0:
+            found = tree.lookup(start_id, cols)
+            if found is not None:
                 self.cache.count(hit=True)
-                cells, cost = tree.path_from(index, cols)
-                return Route(cells, cost, 0, "reuse")
+                return Route(found[0], found[1], 0, "reuse")
+        if not search:
+            raise SearchNeeded
         landmarks = self.landmarks
-        tables = NO_TABLES if landmarks is None else landmarks.tables
+        bounds = astar.NO_BOUNDS if landmarks is None else landmarks.bounds
         resume = tree if tree is not None and tree.resumable else None
         with self._workspace() as ws:
-            cost, expanded = search(self.grid, ws, start_id, dest_id, self.sampling,
-                                    corner_cutting, self.grid.min_slowness, tables, resume)
-            ids = astar.trace_ids(ws.flag, start_id, cols)
-            saved = self._tree_of(ws, dest_id, ids) if self.cache.max_bytes > 0 else None
-        if saved is not None:
-            self.cache.put(key, saved)
+            cost, expanded = engine_route.search(
+                self.grid, ws, start_id, dest_id, self.sampling, corner_cutting,
+                self.grid.min_slowness, bounds, resume)
+            ids = astar.trace_ids(ws, start_id, cols)
+            cells = np.column_stack((ids // cols, ids % cols))
+            if self.cache.max_bytes > 0:
+                saved = SearchTree(dest_id, *ws.saved(), ids, cells, ws.g[ids])
+                if saved.nbytes > self.cache.entry_limit:
+                    saved = saved.path_only()
+                self.cache.put(key, saved)
         self.cache.count(hit=False, resumed=resume is not None)
         method = "astar" if landmarks is None else "alt"
-        cells = np.column_stack((ids // cols, ids % cols))
         return Route(cells, cost, expanded, method, resumed=resume is not None)
-
-    def _tree_of(self, ws: astar.Workspace, dest_id: int, path_ids: np.ndarray) -> SearchTree:
-        tree = SearchTree(dest_id, *ws.state())
-        return tree if tree.nbytes <= self.cache.entry_limit else tree.path_only(path_ids)
 
     @contextmanager
     def _workspace(self):
@@ -148,7 +156,8 @@ class Router:
         return self.options.landmarks > 0 and rows * cols >= self.options.landmark_min_cells
 
     def landmark_count(self) -> int:
-        """Landmarks the memory budget allows (up to the configured number)."""
+        """Landmarks the memory budget allows with dense tables (up to the configured
+        number); compact tables, chosen when most cells are NO-GO, may allow more."""
         rows, cols = self.grid.shape
         per = table_bytes(rows * cols, 1)
         return int(min(self.options.landmarks, self.options.landmark_max_bytes // per))
@@ -157,17 +166,19 @@ class Router:
         """Build the landmark tables (run by the background thread)."""
         if not self.wants_landmarks() or self.landmarks is not None:
             return
-        count = self.landmark_count()
+        self.preprocessing_state = "running"
+        began = time.perf_counter()
+        labels = self._labels(True)  # tables on the corner-cutting graph serve both modes
+        opts = self.options
+        count, compact = plan(labels, opts.landmarks, opts.landmark_min_region,
+                              opts.landmark_max_bytes)
         if count < 1:
             self.preprocessing_state = "off"
             self._preprocessing_info = {"reason": "landmark_max_bytes is below one table"}
             return
-        self.preprocessing_state = "running"
-        began = time.perf_counter()
-        labels = self._labels(True)  # tables on the corner-cutting graph serve both modes
         landmarks = build_landmarks(self.grid, self.sampling, labels, count,
-                                    self.options.landmark_min_region, should_stop,
-                                    self._set_progress)
+                                    opts.landmark_min_region, should_stop,
+                                    self._set_progress, compact)
         if landmarks is None:
             self.preprocessing_state = "queued" if should_stop() else "off"
             if not should_stop():
@@ -177,7 +188,8 @@ class Router:
             return
         self.landmarks = landmarks
         self._preprocessing_info = {"seconds": round(time.perf_counter() - began, 3),
-                                    "kappa": landmarks.kappa}
+                                    "kappa": landmarks.kappa,
+                                    "compact": landmarks.row_of.size > 0}
         self.preprocessing_state = "ready"
 
     def _set_progress(self, done: int) -> None:

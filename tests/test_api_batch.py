@@ -80,8 +80,8 @@ def test_preprocessing_becomes_ready_and_routes_stay_the_same(served):
             break
         time.sleep(0.05)
     prep = info["preprocessing"]
-    assert prep["state"] == "ready" and prep["landmarks"] == 8
-    assert prep["bytes"] == 10 * 12 * 8 * 4
+    assert prep["state"] == "ready" and prep["landmarks"] == 16
+    assert prep["bytes"] == 10 * 12 * 16 * 4  # dense: most of the corridor is passable
     after = served.post("/rasters/corridor/route", json={"start": A, "destination": B}).json()
     assert after["cost_m"] == pytest.approx(before["cost_m"], rel=1e-12)
     cache = served.get("/rasters/corridor").json()["route_cache"]

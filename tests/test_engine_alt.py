@@ -43,15 +43,22 @@ def skimage_cost(s, start, dest, res) -> float:
 
 
 @settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(rasters(max_side=18), st.booleans(), st.integers(1, 8))
-def test_alt_and_dijkstra_equal_the_references(case, corner_cutting, count):
+@given(rasters(max_side=18), st.booleans(), st.integers(1, 8), st.booleans(),
+       st.sampled_from([1, 6]))
+def test_alt_and_dijkstra_equal_the_references(case, corner_cutting, count, compact,
+                                               min_region):
     s, start, dest, res = case
     grid = grid_from_slowness(s)
-    marks = build_landmarks(grid, res, labels_of(s), count, min_region=1)
-    assert marks is not None and marks.count == count
-    assert lipschitz_violations(marks.tables, grid, res) == 0
+    marks = build_landmarks(grid, res, labels_of(s), count, min_region, compact=compact)
+    if marks is None:  # no region as large as min_region
+        assert (np.bincount(labels_of(s).ravel())[1:] < min_region).all()
+        marks_kwargs = []
+    else:
+        assert marks.count == count and (marks.row_of.size > 0) == compact
+        assert lipschitz_violations(marks.tables, grid, res, marks.row_of) == 0
+        marks_kwargs = [{"landmarks": marks}]
     expected = reference_least_cost(s, start, dest, res, corner_cutting)
-    for kwargs in ({"tables": marks.tables}, {"heuristic": False}, {}):
+    for kwargs in (*marks_kwargs, {"heuristic": False}, {}):
         if math.isinf(expected):
             with pytest.raises(NoRoute):
                 find_path(grid, start, dest, res, corner_cutting, **kwargs)
@@ -66,11 +73,25 @@ def test_alt_and_dijkstra_equal_the_references(case, corner_cutting, count):
 def test_lipschitz_check_catches_a_bad_table():
     s = np.ones((6, 6))
     grid = grid_from_slowness(s)
-    marks = build_landmarks(grid, (1.0, 1.0), labels_of(s), 2, min_region=1)
+    marks = build_landmarks(grid, (1.0, 1.0), labels_of(s), 2, min_region=1, compact=False)
     tables = marks.tables.copy()
     assert lipschitz_violations(tables, grid, (1.0, 1.0)) == 0
     tables[14, 1] += 1.5  # one cell claims to be farther than a step allows
     assert lipschitz_violations(tables, grid, (1.0, 1.0)) > 0
+
+
+def test_compact_tables_skip_sea_and_small_islands():
+    s = np.full((30, 30), math.inf)
+    s[2:20, 2:20] = 1.0  # a big island
+    s[25, 25] = 1.0  # a one-cell islet: no landmarks
+    grid = grid_from_slowness(s)
+    marks = build_landmarks(grid, (1.0, 1.0), labels_of(s), 4, min_region=10)
+    assert marks.row_of.size == 900 and marks.tables.shape == (18 * 18, 4)
+    assert marks.row_of[25 * 30 + 25] == -1 and marks.row_of[0] == -1
+    assert marks.nbytes < 4 * 900 * 4
+    found = find_path(grid, (2, 2), (19, 19), (1.0, 1.0), False, landmarks=marks)
+    assert found.cost == pytest.approx(17 * math.sqrt(2))
+    assert find_path(grid, (25, 25), (25, 25), (1.0, 1.0), False, landmarks=marks).cost == 0
 
 
 def test_landmarks_spread_around_the_rim():
@@ -97,7 +118,7 @@ def test_landmarks_serve_the_default_mode_despite_diagonal_gaps():
     grid = grid_from_slowness(s)
     marks = build_landmarks(grid, (1.0, 1.0), labels_of(s), 4, min_region=1)
     for cut in (False, True):
-        found = find_path(grid, (0, 0), (8, 8), (1.0, 1.0), cut, tables=marks.tables)
+        found = find_path(grid, (0, 0), (8, 8), (1.0, 1.0), cut, landmarks=marks)
         assert found.cost == pytest.approx(reference_least_cost(s, (0, 0), (8, 8),
                                                                 corner_cutting=cut))
 
@@ -252,3 +273,27 @@ def test_window_finds_an_enclosed_destination_without_reading_the_raster():
         windowed_path(reader(grid, windows), s.shape, (200, 200), (10, 10), (1.0, 1.0),
                       False, 1.0)
     assert len(windows) == 1
+
+
+def test_over_budget_trees_are_cut_to_their_paths_before_any_is_dropped():
+    rng = np.random.default_rng(8)
+    s = 1.0 + rng.random((40, 40)) * 3
+    dests = [(39, 39 - c) for c in range(8)]
+    probe = router_for(s, (1.0, 1.0))
+    sizes = []
+    for c, dest in enumerate(dests):
+        probe.path((0, c), dest, False)
+        sizes.append(probe.cache.get((dest[0] * 40 + dest[1], False)).nbytes)
+    budget = int(0.75 * sum(sizes))
+    assert max(sizes) <= budget // 4  # each fits its share whole; all eight do not
+    router = router_for(s, (1.0, 1.0), cache_bytes=budget)
+    firsts = [router.path((0, c), dest, False) for c, dest in enumerate(dests)]
+    stats = router.cache.stats()
+    assert stats["demotions"] > 0 and stats["evictions"] == 0
+    assert stats["bytes"] <= budget
+    oldest = router.cache.get((39 * 40 + 39, False))
+    assert oldest is not None and not oldest.resumable
+    on_route = tuple(firsts[0].cells[4])
+    step = router.path(on_route, (39, 39), False)  # a unit walking its route
+    assert step.method == "reuse"
+    assert step.cost == pytest.approx(reference_least_cost(s, on_route, (39, 39)))

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from service.engine.line import blocked_steps, straight_line_cells
+from service.engine.reference import reference_rdp
 from service.engine.route import least_cost_path
 from service.engine.waypoints import safe_waypoints, simplify
 
@@ -31,6 +32,14 @@ def test_zero_epsilon_keeps_every_bend():
 def test_short_paths_are_kept_whole():
     assert simplify(np.zeros((1, 2)), 5.0).tolist() == [0]
     assert simplify(np.zeros((2, 2)), 5.0).tolist() == [0, 1]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 60), st.floats(0.0, 30.0))
+def test_simplify_equals_the_textbook_recursion(seed, n, epsilon):
+    rng = np.random.default_rng(seed)
+    xy = np.cumsum(rng.normal(0, 10, size=(n, 2)), axis=0)
+    assert simplify(xy, epsilon).tolist() == reference_rdp(xy.tolist(), epsilon)
 
 
 def test_leg_that_would_cut_a_no_go_corner_is_split():

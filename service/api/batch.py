@@ -6,13 +6,14 @@ import logging
 from typing import Any, Literal
 
 from fastapi import APIRouter, Request
-from fastapi.responses import JSONResponse
+from fastapi.responses import Response
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from service import queries
 from service.api.deps import RasterDep
 from service.api.errors import describe_validation
 from service.api.examples import DESTINATION, EXAMPLE, START
+from service.api.fastjson import json_response
 from service.api.schemas import ErrorBody, ResistanceRequest, ResistanceResponse
 from service.errors import BatchTooLarge, CostRasterKitError, InvalidInput
 
@@ -66,7 +67,7 @@ class ResistanceBatchResponse(BaseModel):
     },
 )
 def post_resistance_batch(raster: RasterDep, body: ResistanceBatchRequest,
-                          request: Request) -> JSONResponse:
+                          request: Request) -> Response:
     """Each query is a single resistance request body, answered (`ok: true` plus the
     single response's fields) or refused (`ok: false`, `code`, `detail`) on its own: one
     bad unit does not fail the batch. Results come in the order of the queries.
@@ -78,30 +79,51 @@ def post_resistance_batch(raster: RasterDep, body: ResistanceBatchRequest,
             f"the batch holds {len(body.queries)} queries, more than the limit of {limit} "
             "(COSTRASTERKIT_MAX_BATCH); split it into several requests"
         )
-    results = [_answer(raster, i, item) for i, item in enumerate(body.queries)]
+    parsed = [_parse(i, item) for i, item in enumerate(body.queries)]
+    # Units whose route is cached are answered at once; the rest need a search each and
+    # go to the search pool, where the compiled searches run on every core.
+    results = [_answer(raster, i, q, search=False) for i, q in enumerate(parsed)]
+    pending = [i for i, r in enumerate(results) if r is None]
+    if pending:
+        pool = request.app.state.search_pool
+        for i, r in zip(pending, pool.map(lambda i: _answer(raster, i, parsed[i]), pending)):
+            results[i] = r
     answered = sum(1 for r in results if r["ok"])
     # Built here from plain floats and ints; skipping response-model re-validation keeps a
     # 1000-unit batch cheap. The schema above documents exactly this shape.
-    return JSONResponse({"raster": raster.name, "count": len(results), "answered": answered,
-                         "failed": len(results) - answered, "results": results})
+    return json_response({"raster": raster.name, "count": len(results), "answered": answered,
+                          "failed": len(results) - answered, "results": results})
 
 
-def _answer(raster, index: int, item: Any) -> dict:
+def _parse(index: int, item: Any) -> ResistanceRequest | dict:
+    """The query, or its error entry."""
+    if not isinstance(item, dict):
+        return _error(InvalidInput.code, f"queries[{index}] must be a JSON object, got "
+                                         f"{type(item).__name__}")
     try:
-        if not isinstance(item, dict):
-            raise InvalidInput(f"queries[{index}] must be a JSON object, got "
-                               f"{type(item).__name__}")
-        q = ResistanceRequest.model_validate(item)
+        return ResistanceRequest.model_validate(item)
+    except ValidationError as exc:
+        return _error(InvalidInput.code,
+                      f"queries[{index}]: {describe_validation(exc.errors())}")
+
+
+def _error(code: str, detail: str) -> dict:
+    return {"ok": False, "code": code, "detail": detail}
+
+
+def _answer(raster, index: int, q: ResistanceRequest | dict, search: bool = True):
+    """The entry for one query; ``None`` if ``search`` is false and it needs one."""
+    if isinstance(q, dict):
+        return q
+    try:
         return {"ok": True, **queries.resistance(
             raster, q.start, q.destination, time_step_s=q.time_step_s,
             max_speed_mps=q.max_speed_mps, path=q.path, crs=q.crs,
-            corner_cutting=q.corner_cutting)}
-    except ValidationError as exc:
-        detail = f"queries[{index}]: {describe_validation(exc.errors())}"
-        return {"ok": False, "code": InvalidInput.code, "detail": detail}
+            corner_cutting=q.corner_cutting, search=search)}
+    except queries.SearchNeeded:
+        return None
     except CostRasterKitError as exc:
-        return {"ok": False, "code": exc.code, "detail": exc.detail}
+        return _error(exc.code, exc.detail)
     except Exception:  # one unit's failure must not fail the others
         log.exception("unhandled error on batch query %d for raster %r", index, raster.name)
-        return {"ok": False, "code": "internal_error",
-                "detail": "internal error; the server log has details"}
+        return _error("internal_error", "internal error; the server log has details")

@@ -9,16 +9,18 @@ from fastapi import Depends, Path, Request
 from service.rasters import CostRaster, Registry
 
 
-def get_registry(request: Request) -> Registry:
+# Both are async on purpose: a plain dict lookup, and FastAPI would otherwise run each
+# sync dependency through the thread pool (a measurable share of a cheap request).
+async def get_registry(request: Request) -> Registry:
     return request.app.state.registry
 
 
-def get_raster(
+async def get_raster(
     request: Request,
     name: Annotated[str, Path(description="raster name (file stem)", examples=["goteborg"],
                               max_length=128)],
 ) -> CostRaster:
-    return get_registry(request).get(name)
+    return request.app.state.registry.get(name)
 
 
 RegistryDep = Annotated[Registry, Depends(get_registry)]

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Query
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import Response
 
 from service import queries
 from service.api.deps import RasterDep
 from service.api.examples import QUERY_DESTINATION, QUERY_START
+from service.api.fastjson import json_response
 from service.api.schemas import (
     ErrorBody,
     LineRequest,
@@ -51,20 +55,29 @@ def _common(start: str, destination: str, crs: str | None) -> dict:
 
 @router.post("/rasters/{name}/resistance", response_model=ResistanceResponse,
              responses=_ERRORS, summary="Terrain resistance over one time step")
-def post_resistance(raster: RasterDep, body: ResistanceRequest) -> dict:
+async def post_resistance(raster: RasterDep, body: ResistanceRequest) -> Response:
     """Walk the least-cost (or straight) path for one time step.
 
     `resistance = 1 - speed_factor`, where `speed_factor = mean_speed / max_speed`:
     the simulator multiplies the unit's speed by `1 - resistance`.
     """
-    return queries.resistance(raster, body.start, body.destination,
-                              time_step_s=body.time_step_s, max_speed_mps=body.max_speed_mps,
-                              path=body.path, crs=body.crs, corner_cutting=body.corner_cutting)
+    # A time step toward a destination already searched is answered from the reuse
+    # cache in microseconds, right here; a step that needs a search goes to the thread
+    # pool so the event loop keeps serving others. The dict is built from plain floats
+    # and ints: it leaves as JSON without a second validation (the model documents it).
+    args = (raster, body.start, body.destination)
+    kwargs = {"time_step_s": body.time_step_s, "max_speed_mps": body.max_speed_mps,
+              "path": body.path, "crs": body.crs, "corner_cutting": body.corner_cutting}
+    try:
+        result = queries.resistance(*args, **kwargs, search=False)
+    except queries.SearchNeeded:
+        result = await run_in_threadpool(partial(queries.resistance, *args, **kwargs))
+    return json_response(result)
 
 
 @router.get("/rasters/{name}/resistance", response_model=ResistanceResponse,
             responses=_ERRORS, summary="Resistance over one time step (query string)")
-def get_resistance(
+async def get_resistance(
     raster: RasterDep, start: StartQ, destination: DestQ,
     time_step_s: Annotated[float, Query(examples=[60.0])],
     max_speed_mps: Annotated[float, Query(examples=[4.0])],
@@ -75,7 +88,7 @@ def get_resistance(
         **_common(start, destination, crs), "time_step_s": time_step_s,
         "max_speed_mps": max_speed_mps, "path": path, "corner_cutting": corner_cutting,
     })
-    return post_resistance(raster, body)
+    return await post_resistance(raster, body)
 
 
 @router.post("/rasters/{name}/route", response_model=RouteResponse | RouteFeature,

@@ -99,6 +99,7 @@ class RouteCache(BaseModel):
     hits: int = Field(description="routes read off a kept tree")
     misses: int = Field(description="routes that needed a search")
     resumed: int = Field(description="misses that grew a kept tree instead of starting anew")
+    demotions: int = Field(description="trees cut to their path to stay within the budget")
     evictions: int
 
 

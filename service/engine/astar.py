@@ -14,8 +14,8 @@ the step costs (:mod:`service.engine.landmarks`), which makes ``|F(t) - F(v)|``
 consistent; the maximum of consistent bounds is consistent.
 
 Scratch arrays live in a :class:`Workspace` reused across searches: a cell's entries
-count only when its ``stamp`` equals the search's generation, so a search costs what
-it touches, not the raster's size. The queue is a 4-ary heap with lazy deletion (an
+count only when the generation in its ``state`` word equals the search's, so a search
+costs what it touches, not the raster's size. The queue is a 4-ary heap with lazy deletion (an
 improved cell is pushed again; stale entries are skipped when popped), which avoids
 the random writes of a decrease-key position table.
 """
@@ -33,22 +33,27 @@ FOUND, EXHAUSTED, BORDER = 0, 1, 2
 ROOT = 8  # ``flag & DIRECTION`` of a root: no parent
 DIRECTION = 15
 CLOSED = 16  # ``flag`` bit of a settled cell
-_STAMP_LIMIT = np.iinfo(np.uint32).max - 1
+
+#: No landmark bounds: empty ``(tables, row_of)``.
+NO_BOUNDS = (np.zeros((0, 1), dtype=np.float32), np.zeros(0, dtype=np.int32))
+FLAG_BITS = 5  # a cell's state word: generation << FLAG_BITS | flag
+FLAG_MASK = (1 << FLAG_BITS) - 1
+_GEN_LIMIT = (1 << (32 - FLAG_BITS)) - 1
 
 
 class Workspace:
-    """Scratch arrays for searches on a grid of ``n`` cells (13 bytes a cell, lazily paged).
+    """Scratch arrays for searches on a grid of ``n`` cells (12 bytes a cell, lazily paged).
 
-    ``g`` (cost to the root) and ``flag`` (direction of the step from the parent, or
-    :data:`ROOT`; plus the :data:`CLOSED` bit) are valid for a cell only when
-    ``stamp`` equals the current generation. ``visited[:nvis]`` lists those cells.
+    ``state[v]`` packs the generation that last touched cell ``v`` and its flag (the
+    direction of the step from its parent, or :data:`ROOT`; plus :data:`CLOSED`);
+    ``g`` (cost to the root) and the flag are valid only when that generation is the
+    current one. ``visited[:nvis]`` lists those cells.
     """
 
     def __init__(self, n: int) -> None:
         self.n = n
         self.g = np.empty(n, dtype=np.float64)
-        self.stamp = np.zeros(n, dtype=np.uint32)
-        self.flag = np.empty(n, dtype=np.int8)
+        self.state = np.zeros(n, dtype=np.uint32)
         self.hkey = np.empty(4096, dtype=np.float64)
         self.hnode = np.empty(4096, dtype=np.int32)
         self.size = 0
@@ -58,47 +63,59 @@ class Workspace:
 
     @property
     def nbytes(self) -> int:
-        arrays = (self.g, self.stamp, self.flag, self.hkey, self.hnode, self.visited)
+        arrays = (self.g, self.state, self.hkey, self.hnode, self.visited)
         return int(sum(a.nbytes for a in arrays))
 
     def begin(self) -> int:
-        """Start a new search generation (clears the stamps once every 4 billion)."""
+        """Start a new search generation (clears the states once every 134 million)."""
         self.gen += 1
-        if self.gen >= _STAMP_LIMIT:
-            self.stamp[:] = 0
+        if self.gen >= _GEN_LIMIT:
+            self.state[:] = 0
             self.gen = 1
         self.size = 0
         self.nvis = 0
         return self.gen
 
-    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def saved(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The search so far: visited cell ids (sorted), their ``g`` and ``flag``."""
         ids = np.sort(self.visited[: self.nvis])
-        return ids, self.g[ids], self.flag[ids]
+        return ids, self.g[ids], (self.state[ids] & FLAG_MASK).astype(np.int8)
+
+    @property
+    def flag(self) -> np.ndarray:
+        """Flags of every cell (meaningful for this generation's cells only)."""
+        return (self.state & FLAG_MASK).astype(np.int8)
 
 
 def seed_roots(ws: Workspace, roots: np.ndarray, target: int, cols: int, res_y: float,
-               res_x: float, hscale: float, tables: np.ndarray) -> None:
-    """Start a fresh generation with the roots (cost 0) in the queue."""
+               res_x: float, hscale: float, bounds: tuple = NO_BOUNDS) -> None:
+    """Start a fresh generation with the roots (cost 0) in the queue.
+
+    ``bounds`` is ``(tables, row_of)`` of landmark potentials
+    (:attr:`~service.engine.landmarks.Landmarks.bounds`), or :data:`NO_BOUNDS`.
+    """
     ws.begin()
+    tables, row_of = bounds
     ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = _seed(
-        roots, target, cols, res_y, res_x, hscale, tables, ws.g, ws.stamp, ws.flag, ws.gen,
+        roots, target, cols, res_y, res_x, hscale, tables, row_of, ws.g, ws.state, ws.gen,
         ws.hkey, ws.hnode, ws.visited)
 
 
 def resume(ws: Workspace, ids: np.ndarray, g: np.ndarray, flag: np.ndarray, target: int,
-           cols: int, res_y: float, res_x: float, hscale: float, tables: np.ndarray) -> None:
-    """Restore a saved search (from :meth:`Workspace.state`) toward a new target."""
+           cols: int, res_y: float, res_x: float, hscale: float,
+           bounds: tuple = NO_BOUNDS) -> None:
+    """Restore a saved search (from :meth:`Workspace.saved`) toward a new target."""
     ws.begin()
+    tables, row_of = bounds
     ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = _restore(
-        ids, g, flag, target, cols, res_y, res_x, hscale, tables, ws.g, ws.stamp, ws.flag,
+        ids, g, flag, target, cols, res_y, res_x, hscale, tables, row_of, ws.g, ws.state,
         ws.gen, ws.hkey, ws.hnode, ws.visited)
 
 
 def run(ws: Workspace, codes: np.ndarray, lut: np.ndarray, target: int,
         window: tuple[int, int, int, int], open_sides: tuple[bool, bool, bool, bool],
         res_y: float, res_x: float, corner_cutting: bool, hscale: float,
-        tables: np.ndarray) -> tuple[int, float, int]:
+        bounds: tuple = NO_BOUNDS) -> tuple[int, float, int]:
     """Continue the search until ``target`` settles; ``(status, cost, cells expanded)``.
 
     ``status`` is :data:`FOUND`, :data:`EXHAUSTED` (the target, if any, is unreachable
@@ -107,22 +124,23 @@ def run(ws: Workspace, codes: np.ndarray, lut: np.ndarray, target: int,
     """
     r0, r1, c0, c1 = window
     top, bottom, left, right = open_sides
+    tables, row_of = bounds
     status, cost, expanded, ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = _run(
         codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, res_x,
-        corner_cutting, hscale, tables, ws.g, ws.stamp, ws.flag, ws.gen, ws.hkey, ws.hnode,
+        corner_cutting, hscale, tables, row_of, ws.g, ws.state, ws.gen, ws.hkey, ws.hnode,
         ws.size, ws.visited, ws.nvis)
     return int(status), float(cost), int(expanded)
 
 
-def trace(flag: np.ndarray, start: int, cols: int) -> np.ndarray:
-    """The path of cells ``(n, 2)`` from ``start`` along the tree to its root."""
-    ids = trace_ids(flag, start, cols)
+def trace(ws: Workspace, start: int, cols: int) -> np.ndarray:
+    """The path of cells ``(n, 2)`` from ``start`` along the search tree to its root."""
+    ids = trace_ids(ws, start, cols)
     return np.column_stack((ids // cols, ids % cols))
 
 
-def trace_ids(flag: np.ndarray, start: int, cols: int) -> np.ndarray:
-    """The flat ids of the path from ``start`` along the tree to its root."""
-    return _trace(flag, start, cols)
+def trace_ids(ws: Workspace, start: int, cols: int) -> np.ndarray:
+    """The flat ids of the path from ``start`` along the search tree to its root."""
+    return _trace(ws.state, start, cols)
 
 
 # -- compiled kernels -------------------------------------------------------------------
@@ -136,13 +154,19 @@ def _octile(a, b, hy, hx, hd):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, tt, k_count):  # pragma: no cover
+def _heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, row_of, tt,
+               k_count):  # pragma: no cover
     if tr < 0:
         return 0.0
     h = _octile(abs(vr - tr), abs(vc - tc), hy, hx, hd)
+    if k_count == 0:
+        return h
+    row = v if row_of.size == 0 else row_of[v]
+    if row < 0:
+        return h
     for k in range(k_count):
         t = tt[k]
-        f = tables[v, k]
+        f = tables[row, k]
         if t != np.inf and f != np.inf:
             d = t - f if t > f else f - t
             if d > h:
@@ -151,7 +175,7 @@ def _heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, tt, k_count):  # pragma: n
 
 
 @numba.njit(cache=True, nogil=True)
-def _target_row(target, cols, res_y, res_x, hscale, tables):  # pragma: no cover
+def _target_row(target, cols, res_y, res_x, hscale, tables, row_of):  # pragma: no cover
     """Per-search heuristic constants: target row/col, scaled step lengths, table row."""
     k_count = tables.shape[1] if tables.shape[0] > 0 else 0
     tt = np.empty(max(k_count, 1), dtype=np.float64)
@@ -160,8 +184,11 @@ def _target_row(target, cols, res_y, res_x, hscale, tables):  # pragma: no cover
     if target >= 0:
         tr = target // cols
         tc = target - tr * cols
+        row = target if row_of.size == 0 or k_count == 0 else row_of[target]
+        if row < 0:
+            k_count = 0  # the target's region has no landmarks
         for k in range(k_count):
-            tt[k] = tables[target, k]
+            tt[k] = tables[row, k]
     hy = res_y * hscale
     hx = res_x * hscale
     hd = np.hypot(res_y, res_x) * hscale
@@ -178,9 +205,10 @@ def _grow(a, need):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
-def _seed(roots, target, cols, res_y, res_x, hscale, tables, g, stamp, flag, gen, hkey,
+def _seed(roots, target, cols, res_y, res_x, hscale, tables, row_of, g, state, gen, hkey,
           hnode, visited):  # pragma: no cover
-    tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables)
+    tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables,
+                                                  row_of)
     hkey = _grow(hkey, roots.size)
     hnode = _grow(hnode, roots.size)
     visited = _grow(visited, roots.size)
@@ -188,23 +216,24 @@ def _seed(roots, target, cols, res_y, res_x, hscale, tables, g, stamp, flag, gen
     nvis = 0
     for i in range(roots.size):
         v = roots[i]
-        if stamp[v] == gen:
+        if state[v] >> FLAG_BITS == gen:
             continue
-        stamp[v] = gen
+        state[v] = (gen << FLAG_BITS) | ROOT
         g[v] = 0.0
-        flag[v] = ROOT
         visited[nvis] = v
         nvis += 1
-        h = _heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, tt, k_count)
+        h = _heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, row_of, tt,
+                       k_count)
         _push(hkey, hnode, size, h, v)
         size += 1
     return hkey, hnode, visited, size, nvis
 
 
 @numba.njit(cache=True, nogil=True)
-def _restore(ids, gs, flags, target, cols, res_y, res_x, hscale, tables, g, stamp, flag, gen,
+def _restore(ids, gs, flags, target, cols, res_y, res_x, hscale, tables, row_of, g, state, gen,
              hkey, hnode, visited):  # pragma: no cover
-    tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables)
+    tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables,
+                                                  row_of)
     n = ids.size
     hkey = _grow(hkey, n)
     hnode = _grow(hnode, n)
@@ -212,12 +241,12 @@ def _restore(ids, gs, flags, target, cols, res_y, res_x, hscale, tables, g, stam
     size = 0
     for i in range(n):
         v = ids[i]
-        stamp[v] = gen
+        state[v] = (gen << FLAG_BITS) | flags[i]
         g[v] = gs[i]
-        flag[v] = flags[i]
         visited[i] = v
         if not flags[i] & CLOSED:
-            h = _heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, tt, k_count)
+            h = _heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, row_of, tt,
+                       k_count)
             _push(hkey, hnode, size, gs[i] + h, v)
             size += 1
     return hkey, hnode, visited, size, n
@@ -225,25 +254,27 @@ def _restore(ids, gs, flags, target, cols, res_y, res_x, hscale, tables, g, stam
 
 @numba.njit(cache=True, nogil=True)
 def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, res_x,
-         corner_cutting, hscale, tables, g, stamp, flag, gen, hkey, hnode, size, visited,
+         corner_cutting, hscale, tables, row_of, g, state, gen, hkey, hnode, size, visited,
          nvis):  # pragma: no cover
     cols = codes.shape[1]
     flat = codes.ravel()
-    tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables)
+    tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables,
+                                                  row_of)
     half = np.empty(8, dtype=np.float64)
     for k in range(8):
         half[k] = np.hypot(DR[k] * res_y, DC[k] * res_x) / 2.0
     off = DR * cols + DC
+    stamp = np.uint32(gen << FLAG_BITS)
     expanded = 0
     while size > 0:
         u = hnode[0]
         size -= 1
         if size > 0:
             _sift_down(hkey, hnode, size, hkey[size], hnode[size])
-        fu = flag[u]
-        if fu & CLOSED:
+        su_state = state[u]
+        if su_state & CLOSED:
             continue  # a stale entry: u was settled through a cheaper one
-        flag[u] = fu | CLOSED
+        state[u] = su_state | CLOSED
         expanded += 1
         gu = g[u]
         found = u == target
@@ -251,7 +282,7 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
         uc = u - ur * cols
         if not found and ((top and ur == r0) or (bottom and ur == r1 - 1)
                           or (left and uc == c0) or (right and uc == c1 - 1)):
-            flag[u] = fu  # not settled after all: a resumed search must expand it
+            state[u] = su_state  # not settled after all: a resumed search must expand it
             return BORDER, gu, expanded, hkey, hnode, visited, size, nvis
         inner = r0 < ur < r1 - 1 and c0 < uc < c1 - 1
         if size + 8 > hkey.size:
@@ -264,8 +295,9 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
             if not inner and (vr < r0 or vr >= r1 or vc < c0 or vc >= c1):
                 continue
             v = u + off[k]
-            fresh = stamp[v] != gen
-            if not fresh and flag[v] & CLOSED:
+            sv_state = state[v]
+            fresh = sv_state >> FLAG_BITS != gen
+            if not fresh and sv_state & CLOSED:
                 continue
             sv = lut[flat[v]]
             if sv == np.inf:
@@ -275,7 +307,6 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
                     continue
             nd = gu + half[k] * (su + sv)
             if fresh:
-                stamp[v] = gen
                 if nvis == visited.size:
                     visited = _grow(visited, nvis + 1)
                 visited[nvis] = v
@@ -283,8 +314,9 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
             elif nd >= g[v]:
                 continue
             g[v] = nd
-            flag[v] = k
-            h = _heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, tt, k_count)
+            state[v] = stamp | k
+            h = _heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, row_of, tt,
+                       k_count)
             _push(hkey, hnode, size, nd + h, v)
             size += 1
         if found:
@@ -333,11 +365,11 @@ def _sift_down(key, node, size, value, v):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
-def _trace(flag, start, cols):  # pragma: no cover
+def _trace(state, start, cols):  # pragma: no cover
     n = 0
     node = start
-    while flag[node] & DIRECTION != ROOT:
-        k = flag[node] & DIRECTION
+    while state[node] & DIRECTION != ROOT:
+        k = state[node] & DIRECTION
         node = (node // cols - DR[k]) * cols + (node % cols - DC[k])
         n += 1
     out = np.empty(n + 1, dtype=np.int64)
@@ -345,6 +377,6 @@ def _trace(flag, start, cols):  # pragma: no cover
     for i in range(n + 1):
         out[i] = node
         if i < n:
-            k = flag[node] & DIRECTION
+            k = state[node] & DIRECTION
             node = (node // cols - DR[k]) * cols + (node % cols - DC[k])
     return out

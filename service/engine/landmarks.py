@@ -32,9 +32,16 @@ from service.engine.grid import Grid
 
 @dataclass(frozen=True, eq=False)
 class Landmarks:
-    """Landmark potentials ``tables[cell, slot]`` (float32, ``inf`` outside any region)."""
+    """Landmark potentials: ``tables[row_of[cell], slot]`` (float32).
+
+    ``row_of`` maps a cell to its table row (``-1``: no landmarks in its region, or
+    NO-GO); it is empty when every cell has its own row (``tables[cell, slot]``).
+    Rows exist only for cells of regions with landmarks when that saves memory, as on
+    a coast where most cells are sea.
+    """
 
     tables: np.ndarray
+    row_of: np.ndarray
     cells: np.ndarray  # (slots, regions, 2) landmark cells
     kappa: float
     seconds: float
@@ -45,12 +52,33 @@ class Landmarks:
 
     @property
     def nbytes(self) -> int:
-        return int(self.tables.nbytes)
+        return int(self.tables.nbytes + self.row_of.nbytes)
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """What the search kernel takes: ``(tables, row_of)``."""
+        return self.tables, self.row_of
 
 
-def table_bytes(cells: int, count: int) -> int:
-    """Bytes the tables of ``count`` landmarks take on ``cells`` cells."""
-    return 4 * cells * count
+def table_bytes(cells: int, count: int, rows: int | None = None) -> int:
+    """Bytes of ``count`` landmarks on ``cells`` cells, dense or with ``rows`` rows."""
+    if rows is None:
+        return 4 * cells * count
+    return 4 * rows * count + 4 * cells
+
+
+def plan(labels: np.ndarray, count: int, min_region: int, max_bytes: int) -> tuple[int, bool]:
+    """``(landmarks that fit in max_bytes, compact?)`` for these region labels."""
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    covered = int(sizes[sizes >= max(min_region, 1)].sum())
+    cells = labels.size
+    compact = table_bytes(cells, count, covered) < 0.75 * table_bytes(cells, count)
+    if compact:
+        fit = (max_bytes - 4 * cells) // max(4 * covered, 1)
+    else:
+        fit = max_bytes // (4 * cells)
+    return int(max(min(count, fit), 0)), compact
 
 
 def choose_landmarks(labels: np.ndarray, count: int, min_region: int) -> np.ndarray:
@@ -123,6 +151,7 @@ def build_landmarks(
     min_region: int = 1000,
     should_stop: Callable[[], bool] | None = None,
     progress: Callable[[int], None] | None = None,
+    compact: bool | None = None,
 ) -> Landmarks | None:
     """Compute the tables (``None`` if stopped early or no region is large enough).
 
@@ -138,6 +167,9 @@ def build_landmarks(
         Landmarks per region, and the smallest region that gets them.
     should_stop, progress : callables, optional
         Polled between slots; ``progress`` gets the number of slots done.
+    compact : bool, optional
+        Rows only for cells of regions with landmarks (default: when that saves a
+        quarter of the memory, see :func:`plan`).
 
     Raises
     ------
@@ -152,7 +184,19 @@ def build_landmarks(
         return None
     rows, cols = grid.shape
     res_y, res_x = float(sampling[0]), float(sampling[1])
-    tables = np.empty((rows * cols, count), dtype=np.float32)
+    if compact is None:
+        compact = plan(labels, count, min_region, 1 << 62)[1]
+    if compact:
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        covered = np.flatnonzero((sizes >= max(min_region, 1))[labels.ravel()])
+        row_of = np.full(rows * cols, -1, dtype=np.int32)
+        row_of[covered] = np.arange(covered.size, dtype=np.int32)
+    else:
+        covered = None
+        row_of = np.zeros(0, dtype=np.int32)
+    tables = np.empty((rows * cols if covered is None else covered.size, count),
+                      dtype=np.float32)
     dist = np.empty(rows * cols, dtype=np.float64)
     finite = grid.lut[np.isfinite(grid.lut)]
     smin = float(finite.min()) if finite.size else 1.0
@@ -164,38 +208,45 @@ def build_landmarks(
             return None
         top = _dial(grid.codes, grid.lut, roots[j], res_y, res_x, width,
                     np.hypot(res_y, res_x) * smax, dist)
-        column, kappa_j = _lipschitz_column(dist, top, width, grid, res_y, res_x)
+        column, kappa_j = _lipschitz_column(dist, top, width, grid, res_y, res_x, covered,
+                                            row_of)
         tables[:, j] = column
         kappa = max(kappa, kappa_j)
         if progress is not None:
             progress(j + 1)
     cells = np.stack((roots // cols, roots % cols), axis=-1)
-    return Landmarks(tables, cells, kappa, time.perf_counter() - began)
+    return Landmarks(tables, row_of, cells, kappa, time.perf_counter() - began)
 
 
-def _lipschitz_column(dist, top, width, grid, res_y, res_x):
+def _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of):
     """``float32(dist * (1 - kappa))`` with the smallest tried ``kappa`` that checks out."""
     # Rounding moves each value by at most half an ulp of the largest distance; a
     # shrink of kappa turns the lightest step's slack into twice that.
     kappa = min(max(4.0 * top * 2.0**-24 / max(width, 1e-300), 1e-7), 0.05)
+    values = dist if covered is None else dist[covered]
     while True:
-        column = (dist * (1.0 - kappa)).astype(np.float32)
-        if lipschitz_violations(column[:, None], grid, (res_y, res_x)) == 0:
+        column = (values * (1.0 - kappa)).astype(np.float32)
+        if lipschitz_violations(column[:, None], grid, (res_y, res_x), row_of) == 0:
             return column, kappa
         if kappa >= 0.5:  # pragma: no cover - cannot happen with finite costs
             return np.zeros_like(column), 1.0
         kappa *= 4.0
 
 
-def lipschitz_violations(tables: np.ndarray, grid: Grid, sampling: tuple[float, float]) -> int:
+def lipschitz_violations(tables: np.ndarray, grid: Grid, sampling: tuple[float, float],
+                         row_of: np.ndarray | None = None) -> int:
     """How many (edge, slot) pairs break ``|F(u) - F(v)| <= w(u, v)`` on the
-    corner-cutting graph (0 means the tables are safe lower bounds in both modes)."""
-    return int(_violations(grid.codes, grid.lut, tables, float(sampling[0]),
+    corner-cutting graph (0 means the tables are safe lower bounds in both modes).
+
+    ``row_of`` as in :class:`Landmarks` (``None`` or empty: a row per cell).
+    """
+    rows = np.zeros(0, dtype=np.int32) if row_of is None else row_of
+    return int(_violations(grid.codes, grid.lut, tables, rows, float(sampling[0]),
                            float(sampling[1])))
 
 
 @numba.njit(cache=True, nogil=True)
-def _violations(codes, lut, tables, res_y, res_x):  # pragma: no cover - compiled
+def _violations(codes, lut, tables, row_of, res_y, res_x):  # pragma: no cover - compiled
     rows, cols = codes.shape
     count = tables.shape[1]
     bad = 0
@@ -215,9 +266,16 @@ def _violations(codes, lut, tables, res_y, res_x):  # pragma: no cover - compile
                     continue
                 w = np.hypot(DR[k] * res_y, DC[k] * res_x) / 2.0 * (su + sv)
                 v = vr * cols + vc
+                ru = u if row_of.size == 0 else row_of[u]
+                rv = v if row_of.size == 0 else row_of[v]
+                if ru < 0 and rv < 0:
+                    continue  # a region without landmarks
+                if ru < 0 or rv < 0:
+                    bad += count  # neighbours always share a region: a broken index
+                    continue
                 for j in range(count):
-                    a = np.float64(tables[u, j])
-                    b = np.float64(tables[v, j])
+                    a = np.float64(tables[ru, j])
+                    b = np.float64(tables[rv, j])
                     if a == np.inf and b == np.inf:
                         continue
                     if not abs(a - b) <= w:

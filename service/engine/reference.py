@@ -73,3 +73,28 @@ def reference_time_step(cells, slowness, sampling, vmax, time_step, corner_cutti
             clock += need
             distance += half
     return distance, clock, False, True
+
+
+def reference_rdp(points, epsilon):
+    """Indices Ramer–Douglas–Peucker keeps, by the textbook recursion."""
+    n = len(points)
+    if n <= 2:
+        return list(range(n))
+
+    def distance(p, a, b):
+        (px, py), (ax, ay), (bx, by) = p, a, b
+        dx, dy = bx - ax, by - ay
+        length2 = dx * dx + dy * dy
+        t = 0.0 if length2 == 0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy)
+                                                  / length2))
+        return math.hypot(px - (ax + t * dx), py - (ay + t * dy))
+
+    def keep(i, j):
+        if j - i < 2:
+            return []
+        far, k = max((distance(points[m], points[i], points[j]), m) for m in range(i + 1, j))
+        if far <= epsilon:
+            return []
+        return keep(i, k) + [k] + keep(k, j)
+
+    return [0, *keep(0, n - 1), n - 1]

@@ -81,7 +81,7 @@ def time_step_walk(
     grid = as_grid(slowness)
     cells = np.ascontiguousarray(cells, dtype=np.int64)
     start = (int(cells[0, 0]), int(cells[0, 1]))
-    start_slowness = float(grid.lut[grid.codes[start]])
+    start_slowness = float(grid.lut[grid.codes[start[0], start[1]]])
     if not np.isfinite(start_slowness):
         return _stuck_at_start(start, time_step_s)
     vmax, limit = float(max_speed_mps), float(time_step_s)
@@ -146,11 +146,10 @@ def _walk(cells, codes, lut, res_y, res_x, vmax, limit, corner_cutting):  # prag
 def _position(cells: np.ndarray, half: int, fraction: float) -> tuple[float, float]:
     """Fractional cell indices at ``fraction`` through half-step number ``half``."""
     step, second = divmod(half, 2)
-    a = cells[step].astype(np.float64)
-    b = cells[step + 1].astype(np.float64)
+    ra, ca = float(cells[step, 0]), float(cells[step, 1])
+    rb, cb = float(cells[step + 1, 0]), float(cells[step + 1, 1])
     t = (second + fraction) / 2.0
-    p = a + t * (b - a)
-    return (float(p[0]), float(p[1]))
+    return (ra + t * (rb - ra), ca + t * (cb - ca))
 
 
 def _result(distance, time_used, start_slowness, vmax, position, *, reached,

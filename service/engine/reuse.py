@@ -9,9 +9,10 @@ settled cells stay settled, queued cells are re-keyed for the new start, and the
 search goes on until the new start settles (A*'s invariant does not depend on the
 heuristic, so this is exact too), growing the tree lazily.
 
-A tree too large for the cache's per-entry share keeps only its path cells (each with
-its exact cost): still a hit for starts on the path (a unit walking its route), but
-not resumable.
+Each tree also keeps the path of the search that made it, as cells: a unit walking that
+route finds its start on it, and its answer is a slice of that path (no walking at all).
+A tree too large for the cache's per-entry share keeps only that path (each cell with
+its exact cost): still a hit for starts on the path, but not resumable.
 """
 
 from __future__ import annotations
@@ -27,21 +28,53 @@ from service.engine.astar import CLOSED, DC, DIRECTION, DR, ROOT
 
 #: Bytes a saved cell takes: id (int64), cost (float64), flag (int8).
 CELL_BYTES = 17
+#: Bytes a cell of the saved path takes: id, row and col (int64), cost (float64).
+PATH_BYTES = 32
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(eq=False)
 class SearchTree:
-    """A finished search rooted at ``root``: its cells (sorted ids), costs and flags."""
+    """A finished search rooted at ``root``: its cells (sorted ids), costs and flags, and
+    the path it was made for (``path_ids`` and ``path_cells`` start to root, and each
+    one's cost to the root)."""
 
     root: int
     ids: np.ndarray
     g: np.ndarray
     flag: np.ndarray
+    path_ids: np.ndarray
+    path_cells: np.ndarray
+    path_cost: np.ndarray
     resumable: bool = True
+    _hint: int = 0
 
     @property
     def nbytes(self) -> int:
-        return int(self.ids.size * CELL_BYTES)
+        return int(self.ids.size * CELL_BYTES + self.path_ids.size * PATH_BYTES)
+
+    def lookup(self, cell_id: int, cols: int) -> tuple[np.ndarray, float] | None:
+        """The exact path ``(n, 2)`` from ``cell_id`` to the root and its cost, or ``None``
+        if the tree did not settle that cell."""
+        k = self._on_path(cell_id)
+        if k >= 0:
+            return self.path_cells[k:], float(self.path_cost[k])
+        i = self.settled_index(cell_id)
+        return None if i < 0 else self.path_from(i, cols)
+
+    def _on_path(self, cell_id: int) -> int:
+        """Where ``cell_id`` is on the saved path (``-1`` if it is not): looked for just
+        after the last hit first, where a unit walking the path will be."""
+        near = self.path_ids[self._hint: self._hint + 256]
+        found = np.flatnonzero(near == cell_id)
+        if found.size:
+            k = self._hint + int(found[0])
+        else:
+            found = np.flatnonzero(self.path_ids == cell_id)
+            if not found.size:
+                return -1
+            k = int(found[0])
+        self._hint = k
+        return k
 
     def settled_index(self, cell_id: int) -> int:
         """Index of ``cell_id`` if the tree settled it, else ``-1``."""
@@ -56,13 +89,11 @@ class SearchTree:
         ids = _walk(self.ids, self.flag, int(self.ids[index]), cols)
         return np.column_stack((ids // cols, ids % cols)), float(self.g[index])
 
-    def path_only(self, path_ids: np.ndarray) -> SearchTree:
-        """The same tree cut down to the cells of one path (not resumable)."""
-        index = np.searchsorted(self.ids, path_ids)
-        order = np.argsort(path_ids)
-        keep = index[order]
+    def path_only(self) -> SearchTree:
+        """The same tree cut down to the cells of its path (not resumable)."""
+        keep = np.searchsorted(self.ids, np.sort(self.path_ids))
         return SearchTree(self.root, self.ids[keep], self.g[keep], self.flag[keep],
-                          resumable=False)
+                          self.path_ids, self.path_cells, self.path_cost, resumable=False)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -84,10 +115,12 @@ def _walk(ids, flag, start, cols):  # pragma: no cover - compiled
 
 
 class TreeCache:
-    """Search trees by key (destination cell, mode), least recently used evicted first.
+    """Search trees by key (destination cell, mode), least recently used shed first.
 
     ``max_bytes`` bounds the sum of the trees' sizes; a tree larger than
-    ``max_bytes / 4`` is cut to its path before it is stored. Thread-safe.
+    ``max_bytes / 4`` is cut to its path before it is stored. Over budget, the least
+    recently used whole trees are first cut to their paths (a hundredth of the bytes,
+    still exact for units walking them), and only then are trees dropped. Thread-safe.
     """
 
     def __init__(self, max_bytes: int) -> None:
@@ -99,6 +132,7 @@ class TreeCache:
         self.misses = 0
         self.resumed = 0
         self.evictions = 0
+        self.demotions = 0
 
     @property
     def entry_limit(self) -> int:
@@ -128,10 +162,23 @@ class TreeCache:
                 self.bytes -= old.nbytes
             self._trees[key] = tree
             self.bytes += tree.nbytes
-            while self.bytes > self.max_bytes:
-                _, dropped = self._trees.popitem(last=False)
-                self.bytes -= dropped.nbytes
-                self.evictions += 1
+            if self.bytes > self.max_bytes:
+                self._shed()
+
+    def _shed(self) -> None:
+        for old_key in list(self._trees):  # least recently used first
+            if self.bytes <= self.max_bytes:
+                return
+            old = self._trees[old_key]
+            if old.resumable:
+                cut = old.path_only()
+                self._trees[old_key] = cut
+                self.bytes += cut.nbytes - old.nbytes
+                self.demotions += 1
+        while self.bytes > self.max_bytes and self._trees:
+            _, dropped = self._trees.popitem(last=False)
+            self.bytes -= dropped.nbytes
+            self.evictions += 1
 
     def clear(self) -> None:
         with self._lock:
@@ -143,5 +190,6 @@ class TreeCache:
             return {
                 "entries": len(self._trees), "bytes": self.bytes,
                 "max_bytes": self.max_bytes, "hits": self.hits, "misses": self.misses,
-                "resumed": self.resumed, "evictions": self.evictions,
+                "resumed": self.resumed, "demotions": self.demotions,
+                "evictions": self.evictions,
             }

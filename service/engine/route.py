@@ -20,9 +20,8 @@ import numpy as np
 
 from service.engine import astar
 from service.engine.grid import Grid, as_grid
+from service.engine.landmarks import Landmarks
 from service.errors import NoRoute
-
-NO_TABLES = np.zeros((0, 1), dtype=np.float32)
 
 
 @dataclass(frozen=True)
@@ -86,7 +85,7 @@ def find_path(
     sampling: tuple[float, float],
     corner_cutting: bool,
     *,
-    tables: np.ndarray | None = None,
+    landmarks: Landmarks | None = None,
     heuristic: bool = True,
     workspace: astar.Workspace | None = None,
 ) -> PathResult:
@@ -94,8 +93,8 @@ def find_path(
 
     Parameters
     ----------
-    tables : (rows * cols, k) float32 array, optional
-        Landmark potentials (:class:`~service.engine.landmarks.Landmarks`).
+    landmarks : Landmarks, optional
+        Landmark potentials (:func:`~service.engine.landmarks.build_landmarks`).
     heuristic : bool
         ``False`` runs plain Dijkstra (no lower bound at all).
     workspace : Workspace, optional
@@ -111,18 +110,18 @@ def find_path(
     start_id = int(start[0]) * cols + int(start[1])
     dest_id = int(dest[0]) * cols + int(dest[1])
     hscale = grid.min_slowness if heuristic else 0.0
-    tables = NO_TABLES if tables is None or not heuristic else tables
+    bounds = landmarks.bounds if landmarks is not None and heuristic else astar.NO_BOUNDS
     cost, expanded = search(grid, ws, start_id, dest_id, sampling, corner_cutting, hscale,
-                            tables)
-    return PathResult(astar.trace(ws.flag, start_id, cols), cost, expanded)
+                            bounds)
+    return PathResult(astar.trace(ws, start_id, cols), cost, expanded)
 
 
 def search(grid: Grid, ws: astar.Workspace, start_id: int, dest_id: int,
            sampling: tuple[float, float], corner_cutting: bool, hscale: float,
-           tables: np.ndarray, tree=None) -> tuple[float, int]:
+           bounds: tuple = astar.NO_BOUNDS, tree=None) -> tuple[float, int]:
     """Search from ``dest_id`` (or resume ``tree``) until ``start_id`` settles in ``ws``.
 
-    Returns ``(cost, cells expanded)``; the path is ``astar.trace(ws.flag, start_id, cols)``.
+    Returns ``(cost, cells expanded)``; the path is ``astar.trace(ws, start_id, cols)``.
 
     Raises
     ------
@@ -138,13 +137,13 @@ def search(grid: Grid, ws: astar.Workspace, start_id: int, dest_id: int,
                       f"{divmod(dest_id, cols)}: an endpoint is NO-GO")
     if tree is not None:
         astar.resume(ws, tree.ids, tree.g, tree.flag, start_id, cols, res_y, res_x, hscale,
-                     tables)
+                     bounds)
     else:
         astar.seed_roots(ws, np.array([dest_id], dtype=np.int64), start_id, cols, res_y,
-                         res_x, hscale, tables)
+                         res_x, hscale, bounds)
     status, cost, expanded = astar.run(ws, codes, lut, start_id, (0, rows, 0, cols),
                                        (False, False, False, False), res_y, res_x,
-                                       bool(corner_cutting), hscale, tables)
+                                       bool(corner_cutting), hscale, bounds)
     if status != astar.FOUND:
         raise NoRoute(f"no route from cell {divmod(start_id, cols)} to cell "
                       f"{divmod(dest_id, cols)}: it is closed off by NO-GO")

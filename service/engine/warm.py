@@ -23,11 +23,13 @@ def warm_up() -> None:
         labels = (codes != 2).astype(np.int32)
         marks = build_landmarks(grid, (1.0, 1.0), labels, 2, 1)
         assert marks is not None
-        for tables in (None, marks.tables):
+        compact = build_landmarks(grid, (1.0, 1.0), labels, 2, 1, compact=True)
+        for landmarks in (None, marks, compact):
             ws = astar.Workspace(codes.size)
-            found = find_path(grid, (0, 0), (3, 3), (1.0, 1.0), False, tables=tables,
+            found = find_path(grid, (0, 0), (3, 3), (1.0, 1.0), False, landmarks=landmarks,
                               workspace=ws)
-            tree = SearchTree(15, *ws.state())
+            ids = astar.trace_ids(ws, 0, 4)
+            tree = SearchTree(15, *ws.saved(), ids, found.cells, ws.g[ids])
             tree.path_from(tree.settled_index(0), 4)
         time_step_walk(found.cells, grid, (1.0, 1.0), 1.0, 2.0)
     xy = found.cells[:, ::-1].astype(np.float64)

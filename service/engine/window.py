@@ -109,15 +109,14 @@ def windowed_path(
         d_id = (dest[0] - r0) * cols + (dest[1] - c0)
         open_sides = (r0 > 0, r1 < shape[0], c0 > 0, c1 < shape[1])
         ws = astar.Workspace(size)
-        tables = np.zeros((0, 1), dtype=np.float32)
         astar.seed_roots(ws, np.array([d_id], dtype=np.int64), s_id, cols, res_y, res_x,
-                         min_slowness, tables)
+                         min_slowness)
         status, cost, expanded = astar.run(ws, grid.codes, grid.lut, s_id,
                                            (0, r1 - r0, 0, cols), open_sides, res_y, res_x,
-                                           bool(corner_cutting), min_slowness, tables)
+                                           bool(corner_cutting), min_slowness)
         expanded_total += expanded
         if status == astar.FOUND:
-            return WindowedPath(astar.trace(ws.flag, s_id, cols), cost, expanded_total,
+            return WindowedPath(astar.trace(ws, s_id, cols), cost, expanded_total,
                                 window, grid, attempts, cells_read)
         if status == astar.EXHAUSTED:
             raise NoRoute(f"no route from cell {tuple(start)} to cell {tuple(dest)}: "
