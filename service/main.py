@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import signal
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
@@ -55,12 +56,16 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
 
             await asyncio.to_thread(warm_up)
         state.start_routing()  # landmark tables build in the background; plain A* until then
+        # Searches inside one batch run side by side here (compiled, the GIL released).
+        app.state.search_pool = ThreadPoolExecutor(settings.search_workers,
+                                                   thread_name_prefix="costrasterkit-search")
         _reload_on_sighup(state)
         log.info("serving rasters: %s", ", ".join(state.registry.names()))
         try:
             yield
         finally:
             app.state.pool.shutdown()
+            app.state.search_pool.shutdown(wait=True, cancel_futures=True)
             state.stop_routing()
 
     app = FastAPI(title="costrasterkit", version=__version__, description=DESCRIPTION,

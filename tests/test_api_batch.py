@@ -63,10 +63,11 @@ def test_batch_limit_and_bad_bodies(served):
 def test_openapi_documents_the_batch(served):
     spec = served.get("/openapi.json").json()
     op = spec["paths"]["/rasters/{name}/resistance/batch"]["post"]
-    assert {"200", "404", "413", "422"} <= set(op["responses"])
+    assert {"200", "404", "413", "422", "503", "504"} <= set(op["responses"])
     schemas = spec["components"]["schemas"]
-    items = schemas["ResistanceBatchRequest"]["properties"]["queries"]["items"]
-    assert items == {"$ref": "#/components/schemas/ResistanceRequest"}
+    queries = schemas["ResistanceBatchRequest"]["properties"]["queries"]
+    # Any item is accepted (a bad one fails on its own); the description says what to send.
+    assert queries["items"] == {} and "ResistanceRequest" in queries["description"]
     assert schemas["BatchError"]["required"] == ["ok", "code", "detail"]
     assert "ok" in schemas["BatchResult"]["properties"]
 
@@ -80,8 +81,8 @@ def test_preprocessing_becomes_ready_and_routes_stay_the_same(served):
             break
         time.sleep(0.05)
     prep = info["preprocessing"]
-    assert prep["state"] == "ready" and prep["landmarks"] == 8
-    assert prep["bytes"] == 10 * 12 * 8 * 4
+    assert prep["state"] == "ready" and prep["landmarks"] == 16
+    assert prep["bytes"] == 10 * 12 * 16 * 4  # dense: most of the corridor is passable
     after = served.post("/rasters/corridor/route", json={"start": A, "destination": B}).json()
     assert after["cost_m"] == pytest.approx(before["cost_m"], rel=1e-12)
     cache = served.get("/rasters/corridor").json()["route_cache"]

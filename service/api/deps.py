@@ -11,21 +11,23 @@ from service.pool import WorkerPool
 from service.rasters import CostRaster, Registry
 
 
-def get_registry(request: Request) -> Registry:
+# Async on purpose: plain lookups, and FastAPI would otherwise run each sync
+# dependency through the thread pool (a measurable share of a cheap request).
+async def get_registry(request: Request) -> Registry:
     """The registry in service when the request arrived (reloads swap it whole)."""
     return request.app.state.service.registry
 
 
-def get_pool(request: Request) -> WorkerPool:
+async def get_pool(request: Request) -> WorkerPool:
     return request.app.state.pool
 
 
-def get_raster(
+async def get_raster(
     request: Request,
     name: Annotated[str, Path(description="raster name (file stem)", examples=["goteborg"],
                               max_length=128)],
 ) -> CostRaster:
-    return get_registry(request).get(name)
+    return request.app.state.service.registry.get(name)
 
 
 RegistryDep = Annotated[Registry, Depends(get_registry)]

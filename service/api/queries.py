@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Query, Response
@@ -9,6 +10,7 @@ from fastapi import APIRouter, Depends, Query, Response
 from service import queries
 from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.examples import QUERY_DESTINATION, QUERY_START
+from service.api.fastjson import json_response
 from service.api.pictures import PNG_RESPONSE, route_picture
 from service.api.schemas import (
     ErrorBody,
@@ -56,15 +58,24 @@ def _common(start: str, destination: str, crs: str | None) -> dict:
 
 @router.post("/rasters/{name}/resistance", response_model=ResistanceResponse,
              responses=_ERRORS, summary="Terrain resistance over one time step")
-async def post_resistance(raster: RasterDep, pool: PoolDep, body: ResistanceRequest) -> dict:
+async def post_resistance(raster: RasterDep, pool: PoolDep, body: ResistanceRequest) -> Response:
     """Walk the least-cost (or straight) path for one time step.
 
     `resistance = 1 - speed_factor`, where `speed_factor = mean_speed / max_speed`:
     the simulator multiplies the unit's speed by `1 - resistance`.
     """
-    return await pool.run(queries.resistance, raster, body.start, body.destination,
-                              time_step_s=body.time_step_s, max_speed_mps=body.max_speed_mps,
-                              path=body.path, crs=body.crs, corner_cutting=body.corner_cutting)
+    # A time step toward a destination already searched is answered from the reuse
+    # cache in microseconds, right here; a step that needs a search goes to the bounded
+    # worker pool so the event loop keeps serving others (503/504 apply there). The dict
+    # is built from plain floats and ints: it leaves as JSON without a second validation.
+    args = (raster, body.start, body.destination)
+    kwargs = {"time_step_s": body.time_step_s, "max_speed_mps": body.max_speed_mps,
+              "path": body.path, "crs": body.crs, "corner_cutting": body.corner_cutting}
+    try:
+        result = queries.resistance(*args, **kwargs, search=False)
+    except queries.SearchNeeded:
+        result = await pool.run(partial(queries.resistance, *args, **kwargs))
+    return json_response(result)
 
 
 @router.get("/rasters/{name}/resistance", response_model=ResistanceResponse,
