@@ -122,21 +122,28 @@ def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
     return raster.cell_centres(cells[:, 0], cells[:, 1])
 
 
-def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
+def route_fields(raster, cells, cost, max_speed_mps) -> dict:
+    """Cost, travel time, length, mean resistance and cell count of a cell path."""
     length = path_length(cells, raster.sampling)
     if cost > 0:
         mean_resistance = 1.0 - length / cost
     else:
         mean_resistance = float(raster.resistance_at(cells[:1, 0], cells[:1, 1])[0])
     return {
-        "raster": raster.name,
-        "crs": raster.crs_name,
-        "corner_cutting": corner_cutting,
         "cost_m": cost,
         "travel_time_s": None if max_speed_mps is None else cost / max_speed_mps,
         "length_m": length,
         "mean_resistance": mean_resistance,
         "cell_count": int(len(cells)),
+    }
+
+
+def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
+    return {
+        "raster": raster.name,
+        "crs": raster.crs_name,
+        "corner_cutting": corner_cutting,
+        **route_fields(raster, cells, cost, max_speed_mps),
         "start_cell": cell_echo(raster, ends.start),
         "destination_cell": cell_echo(raster, ends.dest),
     }

@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Depends, Query, Response
 
 from service import queries
+from service.alternatives import route_alternatives
 from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.examples import QUERY_DESTINATION, QUERY_START
 from service.api.pictures import PNG_RESPONSE, route_picture
@@ -17,12 +18,16 @@ from service.api.schemas import (
     LineResponse,
     ResistanceRequest,
     ResistanceResponse,
+    RouteAlternativesResponse,
     RouteFeature,
+    RouteFeatureCollection,
     RouteRequest,
     RouteResponse,
+    WaypointsAlternativesResponse,
     WaypointsRequest,
     WaypointsResponse,
 )
+from service.errors import InvalidInput
 
 router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)])
 
@@ -54,6 +59,32 @@ def _common(start: str, destination: str, crs: str | None) -> dict:
     return {"start": _pair(start), "destination": _pair(destination), "crs": crs}
 
 
+# -- alternatives (issue 7, item 1) -------------------------------------------------
+AltQ = Annotated[int, Query(description="routes wanted, 1..5", examples=[3])]
+StretchQ = Annotated[float, Query(description="largest cost / optimum", examples=[1.3])]
+SharedQ = Annotated[float, Query(description="largest shared share of length, 0..1")]
+CorridorQ = Annotated[int, Query(description="cells either side counted as shared")]
+ROUTE_MODELS = RouteAlternativesResponse | RouteResponse | RouteFeature | RouteFeatureCollection
+WAYPOINT_MODELS = (WaypointsAlternativesResponse | WaypointsResponse | RouteFeature
+                   | RouteFeatureCollection)
+
+
+def _alternatives_query(alternatives, max_stretch, max_shared, corridor_cells) -> dict:
+    return {"alternatives": alternatives, "max_stretch": max_stretch,
+            "max_shared": max_shared, "corridor_cells": corridor_cells}
+
+
+async def _alternatives(raster, pool, body, epsilon_m=None) -> dict:
+    if body.format == "png":
+        raise InvalidInput("alternatives > 1 cannot be drawn as png; ask for json or geojson")
+    return await pool.run(
+        route_alternatives, raster, body.start, body.destination,
+        alternatives=body.alternatives, max_stretch=body.max_stretch,
+        max_shared=body.max_shared, corridor_cells=body.corridor_cells, crs=body.crs,
+        max_speed_mps=body.max_speed_mps, corner_cutting=body.corner_cutting,
+        geojson=body.format == "geojson", epsilon_m=epsilon_m)
+
+
 @router.post("/rasters/{name}/resistance", response_model=ResistanceResponse,
              responses=_ERRORS, summary="Terrain resistance over one time step")
 async def post_resistance(raster: RasterDep, pool: PoolDep, body: ResistanceRequest) -> dict:
@@ -83,11 +114,15 @@ async def get_resistance(
     return await post_resistance(raster, pool, body)
 
 
-@router.post("/rasters/{name}/route", response_model=RouteResponse | RouteFeature,
+@router.post("/rasters/{name}/route", response_model=ROUTE_MODELS,
              responses={**_ERRORS, **PNG_RESPONSE}, summary="Least-cost route")
 async def post_route(raster: RasterDep, pool: PoolDep, body: RouteRequest) -> dict | Response:
     """The optimal 8-connected route; `format: geojson` gives a GeoJSON Feature (lon/lat),
-    `format: png` a picture of it over the raster."""
+    `format: png` a picture of it over the raster. `alternatives: k` adds up to k routes
+    (the optimum first) within `max_stretch` of the optimum that share at most
+    `max_shared` of their length; geojson is then a FeatureCollection."""
+    if body.alternatives > 1:
+        return await _alternatives(raster, pool, body)
     if body.format == "png":
         return await route_picture(raster, pool, body)
     return await pool.run(queries.route, raster, body.start, body.destination, crs=body.crs,
@@ -95,27 +130,31 @@ async def post_route(raster: RasterDep, pool: PoolDep, body: RouteRequest) -> di
                          geojson=body.format == "geojson")
 
 
-@router.get("/rasters/{name}/route", response_model=RouteResponse | RouteFeature,
+@router.get("/rasters/{name}/route", response_model=ROUTE_MODELS,
             responses={**_ERRORS, **PNG_RESPONSE}, summary="Least-cost route (query string)")
 async def get_route(
     raster: RasterDep, pool: PoolDep, start: StartQ, destination: DestQ,
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
-    format: FormatQ = "json",
+    format: FormatQ = "json", alternatives: AltQ = 1, max_stretch: StretchQ = 1.3,
+    max_shared: SharedQ = 0.5, corridor_cells: CorridorQ = 3,
 ) -> dict | Response:
     body = RouteRequest.model_validate({
         **_common(start, destination, crs), "max_speed_mps": max_speed_mps,
         "corner_cutting": corner_cutting, "format": format,
+        **_alternatives_query(alternatives, max_stretch, max_shared, corridor_cells),
     })
     return await post_route(raster, pool, body)
 
 
-@router.post("/rasters/{name}/waypoints", response_model=WaypointsResponse | RouteFeature,
+@router.post("/rasters/{name}/waypoints", response_model=WAYPOINT_MODELS,
              responses={**_ERRORS, **PNG_RESPONSE},
              summary="Way points of the least-cost route")
 async def post_waypoints(raster: RasterDep, pool: PoolDep,
                          body: WaypointsRequest) -> dict | Response:
     """Ramer–Douglas–Peucker way points; no straight leg between them crosses NO-GO.
-    `format: png` draws them on the route over the raster."""
+    `format: png` draws them on the route over the raster; `alternatives: k` as on route."""
+    if body.alternatives > 1:
+        return await _alternatives(raster, pool, body, body.epsilon_m)
     if body.format == "png":
         return await route_picture(raster, pool, body, body.epsilon_m)
     return await pool.run(queries.waypoints, raster, body.start, body.destination, crs=body.crs,
@@ -124,17 +163,19 @@ async def post_waypoints(raster: RasterDep, pool: PoolDep,
                              geojson=body.format == "geojson")
 
 
-@router.get("/rasters/{name}/waypoints", response_model=WaypointsResponse | RouteFeature,
+@router.get("/rasters/{name}/waypoints", response_model=WAYPOINT_MODELS,
             responses={**_ERRORS, **PNG_RESPONSE}, summary="Way points (query string)")
 async def get_waypoints(
     raster: RasterDep, pool: PoolDep, start: StartQ, destination: DestQ,
     epsilon_m: Annotated[float, Query(examples=[12.5])] = 12.5,
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
-    format: FormatQ = "json",
+    format: FormatQ = "json", alternatives: AltQ = 1, max_stretch: StretchQ = 1.3,
+    max_shared: SharedQ = 0.5, corridor_cells: CorridorQ = 3,
 ) -> dict | Response:
     body = WaypointsRequest.model_validate({
         **_common(start, destination, crs), "epsilon_m": epsilon_m,
         "max_speed_mps": max_speed_mps, "corner_cutting": corner_cutting, "format": format,
+        **_alternatives_query(alternatives, max_stretch, max_shared, corridor_cells),
     })
     return await post_waypoints(raster, pool, body)
 

@@ -52,7 +52,25 @@ class LineRequest(_Request):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["line"]]})
 
 
-class RouteRequest(_Request):
+# -- alternatives (issue 7, item 1) -------------------------------------------------
+MAX_ALTERNATIVES = 5
+
+
+class AlternativesOptions(BaseModel):
+    alternatives: int = Field(1, ge=1, le=MAX_ALTERNATIVES,
+                              description="routes wanted (1..5): the optimum and up to "
+                                          "k - 1 others, cheapest first")
+    max_stretch: Finite = Field(1.3, ge=1.0, le=10.0,
+                                description="largest cost of an alternative / optimum")
+    max_shared: Finite = Field(0.5, ge=0.0, le=1.0,
+                               description="largest share of length two routes may have "
+                                           "in common")
+    corridor_cells: int = Field(3, ge=0, le=50,
+                                description="cells either side of a route within which "
+                                            "another route's steps count as shared")
+
+
+class RouteRequest(_Request, AlternativesOptions):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["route"]]})
 
     max_speed_mps: Speed | None = None
@@ -216,3 +234,49 @@ class LineResponse(BaseModel):
     first_no_go: Cell | None
     start_cell: Cell
     destination_cell: Cell
+
+
+# -- alternatives (issue 7, item 1) -------------------------------------------------
+class _AlternativeFields(BaseModel):
+    cost_m: float = Field(description="cost on the real raster (never a penalised one)")
+    travel_time_s: float | None
+    length_m: float
+    mean_resistance: float
+    cell_count: int
+    shared_share: float = Field(description="largest share of length in common with a "
+                                            "cheaper route (0 for the optimum)")
+
+
+class RouteAlternative(_AlternativeFields):
+    path: list[tuple[float, float]]
+
+
+class WaypointsAlternative(_AlternativeFields):
+    waypoints: list[tuple[float, float]]
+
+
+class _AlternativesSummary(BaseModel):
+    alternatives_requested: int
+    max_stretch: float
+    max_shared: float
+    corridor_cells: int
+    alternatives_note: str | None = Field(
+        description="why fewer routes than requested came back (null if all did)")
+    searches: int = Field(description="searches run (the optimum's included)")
+
+
+class RouteAlternativesResponse(RouteResponse, _AlternativesSummary):
+    alternatives: list[RouteAlternative] = Field(description="every route, cheapest first")
+
+
+class WaypointsAlternativesResponse(WaypointsResponse, _AlternativesSummary):
+    alternatives: list[WaypointsAlternative] = Field(description="every route, cheapest "
+                                                                 "first")
+
+
+class RouteFeatureCollection(BaseModel):
+    type: Literal["FeatureCollection"]
+    features: list[RouteFeature] = Field(description="one per route, cheapest first; "
+                                                     "properties carry rank and costs")
+    properties: dict = Field(description="the optimum's summary and the alternatives' "
+                                         "options and note")
