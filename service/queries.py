@@ -175,10 +175,8 @@ def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=No
     return {**summary, "waypoints": xy[keep].tolist()}
 
 
-def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
-               crs=None, corner_cutting=False) -> dict:
-    """The time-step walk along the straight line or the least-cost path."""
-    ends = locate(raster, start, dest, crs)
+def walk_leg(raster, ends: Endpoints, *, time_step_s, max_speed_mps, path, corner_cutting):
+    """``(view, ends in it, cells, TimeStep)``: one time step along one leg."""
     view, local = _view_around(raster, ends)
     if path == "straight":
         cells = straight_line_cells(local.start, local.dest)
@@ -189,6 +187,21 @@ def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_c
         local = ends.within(view)
     step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps,
                           time_step_s, corner_cutting)
+    return view, local, cells, step
+
+
+def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
+               crs=None, corner_cutting=False) -> dict:
+    """The time-step walk along the straight line or the least-cost path."""
+    ends = locate(raster, start, dest, crs)
+    view, local, cells, step = walk_leg(raster, ends, time_step_s=time_step_s,
+                                        max_speed_mps=max_speed_mps, path=path,
+                                        corner_cutting=corner_cutting)
+    return step_answer(raster, view, local, cells, step, path, corner_cutting)
+
+
+def step_answer(raster, view, local: Endpoints, cells, step, path, corner_cutting) -> dict:
+    """The resistance response for a time step walked along ``cells`` in ``view``."""
     pos = view.cell_centre(*step.position)
     blocked_at = None
     if step.blocked_cell is not None:

@@ -9,12 +9,12 @@ from fastapi import APIRouter, Depends, Request
 from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from service import queries
 from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.errors import describe_validation
 from service.api.examples import DESTINATION, EXAMPLE, START
 from service.api.schemas import ErrorBody, ResistanceRequest, ResistanceResponse
 from service.errors import BatchTooLarge, CostRasterKitError, InvalidInput
+from service.legs import resistance_along
 
 log = logging.getLogger("costrasterkit")
 
@@ -98,9 +98,9 @@ def _answer(raster, index: int, item: Any) -> dict:
             raise InvalidInput(f"queries[{index}] must be a JSON object, got "
                                f"{type(item).__name__}")
         q = ResistanceRequest.model_validate(item)
-        return {"ok": True, **queries.resistance(
+        return {"ok": True, **resistance_along(
             raster, q.start, q.destination, time_step_s=q.time_step_s,
-            max_speed_mps=q.max_speed_mps, path=q.path, crs=q.crs,
+            max_speed_mps=q.max_speed_mps, then=q.then, path=q.path, crs=q.crs,
             corner_cutting=q.corner_cutting)}
     except ValidationError as exc:
         detail = f"queries[{index}]: {describe_validation(exc.errors())}"

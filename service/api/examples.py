@@ -15,6 +15,8 @@ EXAMPLE = {
     "route": {"start": START, "destination": DESTINATION, "max_speed_mps": 4},
     "waypoints": {"start": START, "destination": DESTINATION, "epsilon_m": 12.5},
     "line": {"start": START, "destination": DESTINATION},
+    "path_check": {"waypoints": [START, [317000.0, 6400000.0], DESTINATION],
+                   "max_speed_mps": 4},
 }
 
 #: Query-string forms of the same, for the GET endpoints.

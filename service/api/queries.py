@@ -28,6 +28,7 @@ from service.api.schemas import (
     WaypointsResponse,
 )
 from service.errors import InvalidInput
+from service.legs import resistance_along
 
 router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)])
 
@@ -57,6 +58,11 @@ def _pair(text: str) -> list[str]:
 
 def _common(start: str, destination: str, crs: str | None) -> dict:
     return {"start": _pair(start), "destination": _pair(destination), "crs": crs}
+
+
+def _points(text: str | None) -> list[list[str]]:
+    """``"x,y;x,y"`` -> ``[["x", "y"], ["x", "y"]]`` (empty for none)."""
+    return [_pair(p) for p in text.split(";") if p.strip()] if text else []
 
 
 # -- alternatives (issue 7, item 1) -------------------------------------------------
@@ -91,11 +97,14 @@ async def post_resistance(raster: RasterDep, pool: PoolDep, body: ResistanceRequ
     """Walk the least-cost (or straight) path for one time step.
 
     `resistance = 1 - speed_factor`, where `speed_factor = mean_speed / max_speed`:
-    the simulator multiplies the unit's speed by `1 - resistance`.
+    the simulator multiplies the unit's speed by `1 - resistance`. With `then` (the way
+    points after `destination`) the step goes on along the next legs once a way point is
+    reached; `waypoints_passed` counts the way points reached.
     """
-    return await pool.run(queries.resistance, raster, body.start, body.destination,
-                              time_step_s=body.time_step_s, max_speed_mps=body.max_speed_mps,
-                              path=body.path, crs=body.crs, corner_cutting=body.corner_cutting)
+    return await pool.run(resistance_along, raster, body.start, body.destination,
+                          time_step_s=body.time_step_s, max_speed_mps=body.max_speed_mps,
+                          then=body.then, path=body.path, crs=body.crs,
+                          corner_cutting=body.corner_cutting)
 
 
 @router.get("/rasters/{name}/resistance", response_model=ResistanceResponse,
@@ -106,10 +115,13 @@ async def get_resistance(
     max_speed_mps: Annotated[float, Query(examples=[4.0])],
     path: Literal["least_cost", "straight"] = "least_cost",
     crs: CrsQ = None, corner_cutting: CutQ = False,
+    then: Annotated[str | None, Query(description="way points after destination: "
+                                      "x,y;x,y;...", max_length=20_000)] = None,
 ) -> dict:
     body = ResistanceRequest.model_validate({
         **_common(start, destination, crs), "time_step_s": time_step_s,
         "max_speed_mps": max_speed_mps, "path": path, "corner_cutting": corner_cutting,
+        "then": _points(then),
     })
     return await post_resistance(raster, pool, body)
 

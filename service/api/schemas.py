@@ -29,6 +29,8 @@ Format = Literal["json", "geojson", "png"]
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.001, 1000.0
 #: A time step up to ~11.6 days.
 MAX_TIME_STEP_S = 1_000_000.0
+#: Way points a resistance request may list after its destination.
+MAX_THEN = 1000
 Speed = Annotated[float, Field(ge=MIN_SPEED_MPS, le=MAX_SPEED_MPS, allow_inf_nan=False,
                                description="unit top speed on GO ground (m/s)")]
 
@@ -92,6 +94,11 @@ class ResistanceRequest(_Request):
     max_speed_mps: Speed
     path: Literal["least_cost", "straight"] = "least_cost"
     corner_cutting: CornerCutting = False
+    # issue 7, item 6: the whole remaining path in one time step
+    then: list[Coordinate] = Field(
+        default_factory=list, max_length=MAX_THEN,
+        description="way points after destination (same crs), walked in order once the "
+                    "destination is reached within the step")
 
 
 class ErrorBody(BaseModel):
@@ -212,7 +219,7 @@ class ResistanceResponse(BaseModel):
     distance_m: float = Field(description="distance covered during the time step")
     time_s: float = Field(description="time used: the step, or less if the path ended")
     position: tuple[float, float] = Field(description="point reached, raster CRS")
-    reached_destination: bool
+    reached_destination: bool = Field(description="the last way point was reached")
     blocked: bool = Field(description="a NO-GO cell stopped the unit during this step")
     blocked_at: Cell | None = Field(
         description="the cell the unit could not enter: NO-GO, or (diagonal_squeeze) the "
@@ -221,6 +228,9 @@ class ResistanceResponse(BaseModel):
     path_cells: int
     start_cell: Cell
     destination_cell: Cell
+    waypoints_passed: int = Field(
+        description="way points reached during the step: destination, then then[0], ...")
+    waypoints_total: int = Field(description="1 + len(then)")
 
 
 class LineResponse(BaseModel):
@@ -280,3 +290,83 @@ class RouteFeatureCollection(BaseModel):
                                                      "properties carry rank and costs")
     properties: dict = Field(description="the optimum's summary and the alternatives' "
                                          "options and note")
+
+
+# -- path check (issue 7, item 7) ---------------------------------------------------
+class PathCheckRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        EXAMPLE["path_check"]]})
+
+    waypoints: list[Coordinate] = Field(min_length=2, max_length=MAX_THEN,
+                                        description="the instructor's way points, in order")
+    max_speed_mps: Speed
+    crs: CrsField = None
+    corner_cutting: CornerCutting = False
+    epsilon_m: Finite = Field(12.5, ge=0, description="way-point tolerance of detours (m)")
+    format: Literal["json", "geojson"] = "json"
+
+    @field_validator("crs")
+    @classmethod
+    def _crs_known(cls, value: str | None) -> str | None:
+        return _Request._crs_known(value)
+
+
+class NoGoHit(BaseModel):
+    point: tuple[float, float] = Field(description="where the unit is stopped: the edge "
+                                                   "shared with the cell it cannot enter")
+    cell: Cell
+    reason: Literal["no_go_cell", "diagonal_squeeze"]
+    distance_m: float = Field(description="distance along the straight cells to the point")
+
+
+class Detour(BaseModel):
+    cost_m: float
+    travel_time_s: float
+    length_m: float
+    mean_resistance: float
+    cell_count: int
+    waypoints: list[tuple[float, float]]
+
+
+class LegError(BaseModel):
+    code: str
+    detail: str
+
+
+class LegCheck(BaseModel):
+    leg: int = Field(description="index: from waypoints[leg] to waypoints[leg + 1]")
+    start_cell: Cell
+    destination_cell: Cell
+    passable: bool = Field(description="the straight line meets no NO-GO cell or squeeze")
+    straight_length_m: float
+    straight_time_s: float | None = Field(description="walk time of the straight cells at "
+                                                      "max_speed_mps, if passable")
+    first_no_go: NoGoHit | None
+    detour: Detour | None = Field(description="least-cost route between the leg's ends, "
+                                              "for a blocked leg")
+    detour_error: LegError | None = Field(description="why a blocked leg has no detour")
+
+
+class _PathCheckSummary(BaseModel):
+    raster: str
+    crs: str
+    corner_cutting: bool
+    max_speed_mps: float
+    epsilon_m: float
+    leg_count: int
+    all_passable: bool
+    blocked_legs: list[int]
+    straight_time_s: float = Field(description="summed straight time of passable legs")
+    total_time_s: float | None = Field(description="passable legs straight plus blocked "
+                                                   "legs' detours (null if one has none)")
+
+
+class PathCheckResponse(_PathCheckSummary):
+    legs: list[LegCheck]
+
+
+class PathCheckFeatureCollection(BaseModel):
+    type: Literal["FeatureCollection"]
+    properties: _PathCheckSummary
+    features: list[RouteFeature] = Field(description="each leg (role leg, its straight "
+                                                     "segment) then its detour (role detour)")
