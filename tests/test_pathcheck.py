@@ -1,0 +1,101 @@
+"""Path check on hand-made rasters: passability, first NO-GO point, straight time, detours."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import ORIGIN, write_raster
+
+from service.engine.line import straight_line_cells
+from service.engine.reference import reference_least_cost
+from service.pathcheck import path_check
+from service.rasters import load_raster
+
+X0, Y0 = ORIGIN
+
+
+def centre(row, col):
+    return (X0 + (col + 0.5) * 10.0, Y0 - (row + 0.5) * 10.0)
+
+
+@pytest.fixture(scope="module")
+def rasters(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("check")
+    wall = np.zeros((8, 10), dtype=np.uint8)
+    wall[:7, 5] = 90  # a wall with a gap in the bottom row
+    half = np.full((8, 10), 45, dtype=np.uint8)  # r = 0.5 everywhere
+    chain = np.zeros((6, 6), dtype=np.uint8)
+    for i in range(6):
+        chain[i, 5 - i] = 90  # passable only by corner cutting
+    return {name: load_raster(write_raster(folder / f"{name}.tif", a))
+            for name, a in (("wall", wall), ("half", half), ("chain", chain))}
+
+
+def test_open_leg_time_and_blocked_leg_with_detour(rasters):
+    raster = rasters["wall"]
+    out = path_check(raster, [centre(2, 0), centre(2, 9), centre(7, 9), centre(7, 0)],
+                     max_speed_mps=2.0)
+    blocked, down, along = out["legs"]
+    assert not blocked["passable"] and blocked["straight_time_s"] is None
+    hit = blocked["first_no_go"]
+    assert (hit["cell"]["col"], hit["cell"]["row"], hit["reason"]) == (5, 2, "no_go_cell")
+    assert hit["point"] == [X0 + 50.0, centre(2, 0)[1]]  # the edge of the wall cell
+    assert hit["distance_m"] == pytest.approx(45.0)
+    detour = blocked["detour"]
+    slowness = raster.grid.slowness()
+    want = reference_least_cost(slowness, (2, 0), (2, 9), (10.0, 10.0))
+    assert detour["cost_m"] == pytest.approx(want)
+    assert detour["travel_time_s"] == pytest.approx(detour["cost_m"] / 2.0)
+    assert detour["waypoints"][0] == list(centre(2, 0))
+    assert detour["waypoints"][-1] == list(centre(2, 9))
+    for a, b in zip(detour["waypoints"], detour["waypoints"][1:]):  # no leg crosses NO-GO
+        cells = straight_line_cells(cell_of(a), cell_of(b))
+        assert not raster.no_go[cells[:, 0], cells[:, 1]].any()
+    assert (down["passable"], along["passable"]) == (True, True)
+    assert down["straight_time_s"] == pytest.approx(50.0 / 2.0)
+    assert along["straight_time_s"] == pytest.approx(90.0 / 2.0)
+    assert (out["all_passable"], out["blocked_legs"], out["leg_count"]) == (False, [0], 3)
+    assert out["straight_time_s"] == pytest.approx(70.0)
+    assert out["total_time_s"] == pytest.approx(70.0 + detour["travel_time_s"])
+
+
+def cell_of(xy):
+    return (int((Y0 - xy[1]) // 10), int((xy[0] - X0) // 10))
+
+
+def test_straight_time_is_the_walk_time_of_the_straight_cells(rasters):
+    out = path_check(rasters["half"], [centre(0, 0), centre(3, 7)], max_speed_mps=1.0)
+    cells = straight_line_cells((0, 0), (3, 7))
+    steps = np.hypot(*(np.diff(cells, axis=0) * 10.0).T)
+    assert out["all_passable"] and out["legs"][0]["first_no_go"] is None
+    assert out["straight_time_s"] == pytest.approx(steps.sum() * 2.0)  # half speed
+    assert out["total_time_s"] == out["straight_time_s"]
+
+
+@pytest.mark.parametrize("cut, passable", [(False, False), (True, True)])
+def test_diagonal_squeeze_blocks_unless_corner_cutting(rasters, cut, passable):
+    out = path_check(rasters["chain"], [centre(0, 0), centre(5, 5)], max_speed_mps=1.0,
+                     corner_cutting=cut)
+    leg = out["legs"][0]
+    assert leg["passable"] is passable
+    if not passable:
+        assert leg["first_no_go"]["reason"] == "diagonal_squeeze"
+        assert leg["detour"] is None and leg["detour_error"]["code"] == "no_route"
+        assert out["total_time_s"] is None
+
+
+def test_a_way_point_on_no_go_has_no_detour(rasters):
+    out = path_check(rasters["wall"], [centre(0, 0), centre(0, 5)], max_speed_mps=1.0)
+    leg = out["legs"][0]
+    assert not leg["passable"] and leg["first_no_go"]["cell"]["col"] == 5
+    assert leg["detour_error"]["code"] == "endpoint_no_go"
+
+
+def test_geojson_has_a_feature_per_leg_and_detour(rasters):
+    out = path_check(rasters["wall"], [centre(2, 0), centre(2, 9), centre(7, 9)],
+                     max_speed_mps=1.0, geojson=True)
+    assert out["type"] == "FeatureCollection"
+    roles = [(f["properties"]["role"], f["properties"]["leg"]) for f in out["features"]]
+    assert roles == [("leg", 0), ("detour", 0), ("leg", 1)]
+    assert out["properties"]["blocked_legs"] == [0]
+    assert out["features"][0]["properties"]["detour"]["cost_m"] > 0
