@@ -221,28 +221,52 @@ class Client(object):
         return self._call(_raster_path(name))
 
     def resistance(self, raster, start, destination, time_step_s, max_speed_mps,
-                   path=None, crs=None, corner_cutting=None):
+                   path=None, crs=None, corner_cutting=None, then=None):
         """``POST /rasters/{raster}/resistance``: one time step along ``path``.
 
-        ``path``: ``"least_cost"`` (the service's default) or ``"straight"``.
+        ``path``: ``"least_cost"`` (the service's default) or ``"straight"``; ``then``:
+        the way points after ``destination``, walked on once it is reached in the step
+        (the answer's ``waypoints_passed`` counts the way points reached).
         """
         return self._query(raster, "resistance", start, destination, crs,
                            time_step_s=time_step_s, max_speed_mps=max_speed_mps,
-                           path=path, corner_cutting=corner_cutting)
+                           path=path, corner_cutting=corner_cutting, then=_points(then))
 
     def route(self, raster, start, destination, max_speed_mps=None, crs=None,
-              corner_cutting=None, format=None):
-        """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``)."""
+              corner_cutting=None, format=None, alternatives=None, max_stretch=None,
+              max_shared=None, corridor_cells=None):
+        """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``).
+
+        ``alternatives=k`` (1..5) adds ``alternatives``: up to k routes, cheapest first,
+        within ``max_stretch`` of the optimum, sharing at most ``max_shared`` of length.
+        """
         return self._query(raster, "route", start, destination, crs,
                            max_speed_mps=max_speed_mps, corner_cutting=corner_cutting,
-                           format=format)
+                           format=format, **_alternatives(alternatives, max_stretch,
+                                                          max_shared, corridor_cells))
 
     def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
-                  crs=None, corner_cutting=None, format=None):
-        """``POST /rasters/{raster}/waypoints``: the route's way points and its summary."""
+                  crs=None, corner_cutting=None, format=None, alternatives=None,
+                  max_stretch=None, max_shared=None, corridor_cells=None):
+        """``POST /rasters/{raster}/waypoints``: the route's way points and its summary
+        (``alternatives`` as in :meth:`route`)."""
         return self._query(raster, "waypoints", start, destination, crs,
                            epsilon_m=epsilon_m, max_speed_mps=max_speed_mps,
-                           corner_cutting=corner_cutting, format=format)
+                           corner_cutting=corner_cutting, format=format,
+                           **_alternatives(alternatives, max_stretch, max_shared,
+                                           corridor_cells))
+
+    def path_check(self, raster, waypoints, max_speed_mps, crs=None, corner_cutting=None,
+                   epsilon_m=None, format=None):
+        """``POST /rasters/{raster}/path/check``: each leg's straight passability, first
+        NO-GO point, straight time, and the least-cost detour of a blocked leg."""
+        body = {"waypoints": _points(waypoints), "max_speed_mps": max_speed_mps}
+        options = {"crs": crs, "corner_cutting": corner_cutting, "epsilon_m": epsilon_m,
+                   "format": format}
+        for key, value in options.items():
+            if value is not None:
+                body[key] = value
+        return self._call(_raster_path(raster) + "/path/check", body)
 
     def line(self, raster, start, destination, crs=None):
         """``POST /rasters/{raster}/line``: the straight line's cells and their resistance."""
@@ -373,6 +397,18 @@ def _point(point, what):
     raise TypeError("%s must be a pair of numbers such as (x, y), got %r" % (what, point))
 
 
+def _points(points):
+    """A list of ``(x, y)`` as JSON lists of floats (``None`` stays ``None``)."""
+    if points is None:
+        return None
+    return [_point(p, "way point %d" % i) for i, p in enumerate(points)]
+
+
+def _alternatives(alternatives, max_stretch, max_shared, corridor_cells):
+    return {"alternatives": alternatives, "max_stretch": max_stretch,
+            "max_shared": max_shared, "corridor_cells": corridor_cells}
+
+
 # -- the thesis' interface --------------------------------------------------------------
 
 
@@ -435,6 +471,27 @@ class costRaster(object):  # the thesis' name
         if crs == "pixel":  # the service answers cell centres; it also knows their cells
             return [self._cell_of(point) for point in points]
         return points
+
+    def alternative_routes(self, start, dest, k, coordinates=None):
+        """Up to ``k`` good routes, cheapest first, each as way points ``[(x, y), ...]``
+        (the first is :meth:`shortest_path_waypoints`); fewer if no more differ enough."""
+        crs = self._crs(coordinates)
+        answer = self.client.waypoints(self.name, start, dest, epsilon_m=self.epsilon,
+                                       crs=crs, alternatives=k)
+        routes = _field(answer, "alternatives", self.client.url) if k > 1 else [answer]
+        found = []
+        for route in routes:
+            points = [(float(x), float(y))
+                      for x, y in _field(route, "waypoints", self.client.url)]
+            found.append([self._cell_of(p) for p in points] if crs == "pixel" else points)
+        return found
+
+    def check_path(self, waypoints, unitRawSpeed=1.0, coordinates=None):
+        """The service's check of a path of way points (times at ``unitRawSpeed`` m/s):
+        a dict with ``all_passable``, ``straight_time_s``, ``total_time_s`` and ``legs``,
+        each with ``passable``, ``first_no_go`` and, if blocked, ``detour`` way points."""
+        return self.client.path_check(self.name, waypoints, unitRawSpeed,
+                                      crs=self._crs(coordinates), epsilon_m=self.epsilon)
 
     def _crs(self, coordinates):
         return _crs_of(coordinates or self.coordinates)

@@ -37,7 +37,7 @@ def path_check(raster, waypoints, *, max_speed_mps, crs=None, corner_cutting=Fal
             for i, (a, b) in enumerate(zip(cells[:-1], cells[1:]))]
     passable = [leg for leg, _ in legs if leg["passable"]]
     blocked = [leg for leg, _ in legs if not leg["passable"]]
-    straight = sum(leg["straight_time_s"] for leg in passable)
+    straight = sum((leg["straight_time_s"] for leg in passable), 0.0)
     detoured = all(leg["detour"] is not None for leg in blocked)
     summary = {
         "raster": raster.name, "crs": raster.crs_name, "corner_cutting": corner_cutting,

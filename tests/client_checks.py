@@ -211,6 +211,64 @@ def check_costraster_waypoints(urls):
     assert all(type(c) is int for cell in cells for c in cell), cells
 
 
+# -- issue 7: alternatives, several legs, path check -----------------------------------
+
+
+def check_route_alternatives(urls):
+    client = ck.Client(urls["server"])
+    main = client.route("corridor", (6, 2), (10, 2), crs="pixel")
+    many = client.route("corridor", (6, 2), (10, 2), crs="pixel", alternatives=3,
+                        max_stretch=3)
+    routes = many["alternatives"]
+    assert 1 <= len(routes) <= 3 and routes[0]["path"] == main["path"], many
+    costs = [r["cost_m"] for r in routes]
+    assert costs == sorted(costs) and costs[-1] <= 3 * main["cost_m"] * (1 + 1e-9), costs
+    assert (many["alternatives_note"] is None) == (len(routes) == 3), many
+    error = raises(ck.InvalidRequest, client.route, "corridor", (0, 5), (7, 5), crs="pixel",
+                   alternatives=9)
+    assert "alternatives" in error.detail, error.detail
+
+
+def check_costraster_alternative_routes(urls):
+    terrain = ck.costRaster("corridor", 90, 12.5, url=urls["server"])
+    routes = terrain.alternative_routes(centre(6, 2), centre(10, 2), 2)
+    assert 1 <= len(routes) <= 2, routes
+    assert routes[0] == terrain.shortest_path_waypoints(centre(6, 2), centre(10, 2)), routes
+    for points in routes:
+        assert points[0] == centre(6, 2) and points[-1] == centre(10, 2), points
+        assert all(type(x) is float and type(y) is float for x, y in points), points
+    assert terrain.alternative_routes(centre(0, 5), centre(7, 5), 1) == [
+        [centre(0, 5), centre(7, 5)]]
+
+
+def check_resistance_then(urls):
+    client = ck.Client(urls["server"])
+    out = client.resistance("corridor", (0, 5), (3, 5), 1000, 1, crs="pixel",
+                            then=[(6, 5), (2, 5)])
+    assert (out["waypoints_passed"], out["waypoints_total"]) == (3, 3), out
+    assert out["reached_destination"] is True, out
+    close(out["distance_m"], 100.0)  # 30 + 30 + 40 m along the cheap row
+    close(out["resistance"], 0.0)
+    short = client.resistance("corridor", (0, 5), (3, 5), 45, 1, crs="pixel", then=[(6, 5)])
+    assert short["waypoints_passed"] == 1 and short["reached_destination"] is False, short
+    close(short["distance_m"], 45.0)
+
+
+def check_path_check(urls):
+    client = ck.Client(urls["server"])
+    out = client.path_check("corridor", [(6, 2), (10, 2), (10, 5)], 2, crs="pixel")
+    assert out["all_passable"] is False and out["blocked_legs"] == [0], out
+    wall, down = out["legs"]
+    assert (wall["first_no_go"]["cell"]["col"], wall["first_no_go"]["cell"]["row"]) == (8, 2)
+    assert wall["detour"]["waypoints"][0] == list(centre(6, 2)), wall
+    close(down["straight_time_s"], 80.0 / 2)  # 10 m * (3+3)/2 twice, 10 m * (3+1)/2; 2 m/s
+    close(out["total_time_s"], down["straight_time_s"] + wall["detour"]["travel_time_s"])
+    terrain = ck.costRaster("walled", 90, 12.5, url=urls["server"])
+    checked = terrain.check_path([(0, 0), (7, 0)], 1.0, coordinates="pixel")
+    assert checked["legs"][0]["detour_error"]["code"] == "no_route", checked
+    assert checked["total_time_s"] is None, checked
+
+
 def check_costraster_filename_is_a_path(urls):
     assert ck.costRaster("/home/olof/geodata/corridor.tif", 90, 12.5, urls["server"]).name \
         == "corridor"

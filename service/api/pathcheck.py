@@ -33,7 +33,7 @@ async def get_path_check(
     raster: RasterDep, pool: PoolDep,
     waypoints: Annotated[str, Query(description="x,y;x,y;... (at least two)",
                                     examples=["314575,6405775;319575,6395775"],
-                                    max_length=20_000)],
+                                    max_length=2000)],
     max_speed_mps: Annotated[float, Query(examples=[4.0])],
     crs: CrsQ = None, corner_cutting: CutQ = False,
     epsilon_m: Annotated[float, Query(examples=[12.5])] = 12.5,

@@ -116,7 +116,7 @@ async def get_resistance(
     path: Literal["least_cost", "straight"] = "least_cost",
     crs: CrsQ = None, corner_cutting: CutQ = False,
     then: Annotated[str | None, Query(description="way points after destination: "
-                                      "x,y;x,y;...", max_length=20_000)] = None,
+                                      "x,y;x,y;...", max_length=2000)] = None,
 ) -> dict:
     body = ResistanceRequest.model_validate({
         **_common(start, destination, crs), "time_step_s": time_step_s,
