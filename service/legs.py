@@ -31,11 +31,12 @@ def resistance_along(raster, start, dest, *, time_step_s, max_speed_mps, then=()
     distance, used, passed, path_cells = step.distance_m, step.time_s, 0, len(cells)
     while step.reached_destination:
         passed += 1
-        if passed == len(legs) or used >= time_step_s:
+        if passed == len(legs):
             break
-        try:
+        try:  # with no time left, a leg of zero length is still passed
             view, local, cells, step = walk_leg(raster, legs[passed],
-                                                time_step_s=time_step_s - used, **options)
+                                                time_step_s=max(time_step_s - used, 0.0),
+                                                **options)
         except (EndpointNoGo, NoRoute) as exc:
             raise type(exc)(f"leg {passed + 1} (to then[{passed - 1}]): {exc.detail}") from None
         distance, used = distance + step.distance_m, used + step.time_s

@@ -153,3 +153,25 @@ def test_path_check_errors(served):
     refused(api.post("/rasters/nope/path/check", json=CHECK), 404, "raster_not_found")
     refused(api.get("/rasters/ring/path/check", params={"waypoints": "1,2", "bogus": 1}),
             422, "validation_error", "bogus")
+
+
+def test_a_raster_read_window_by_window_answers_the_same(served, tmp_path):
+    from tests.test_lazy import write_tiled
+
+    api, _ = served
+    folder = tmp_path / "rasters"
+    folder.mkdir()
+    write_tiled(folder / "ring.tif", ring(), tile=16, overviews=False)
+    with Server(Settings(rasters=folder, lazy_min_cells=500)) as server, \
+            httpx.Client(base_url=server.url, timeout=30) as lazy:
+        assert ok(lazy.get("/rasters/ring"))["storage"] == "lazy"
+        body = {**RING, "alternatives": 3, "max_stretch": 3.0}
+        memory, windowed = (ok(c.post("/rasters/ring/route", json=body)) for c in (api, lazy))
+        assert windowed["cost_m"] == pytest.approx(memory["cost_m"], rel=1e-12)
+        costs = [a["cost_m"] for a in windowed["alternatives"]]
+        assert costs == sorted(costs) and costs[-1] <= 3.0 * costs[0] * (1 + 1e-12)
+        assert costs[0] == pytest.approx(memory["cost_m"], rel=1e-12)
+        for endpoint, q in (("resistance", STEP), ("path/check", CHECK)):
+            want = ok(api.post(f"/rasters/ring/{endpoint}", json=q))
+            got = ok(lazy.post(f"/rasters/ring/{endpoint}", json=q))
+            assert got == want, endpoint

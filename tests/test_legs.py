@@ -113,3 +113,14 @@ def test_bad_later_way_points_are_named(rasters):
     with pytest.raises(EndpointNoGo, match=r"leg 2 \(to then\[0\]\)"):
         resistance_along(raster, centre(start), centre(start), then=[centre(no_go)],
                          time_step_s=1e6, max_speed_mps=1)
+
+
+def test_way_points_in_the_same_cell_are_passed_even_with_no_time(rasters):
+    raster = rasters["open"]
+    a = centre((3, 3))
+    out = resistance_along(raster, a, a, then=[a, a], time_step_s=0.0, max_speed_mps=1)
+    assert (out["waypoints_passed"], out["reached_destination"]) == (3, True)
+    b = centre((3, 4))
+    out = resistance_along(raster, a, a, then=[b, b], time_step_s=0.0, max_speed_mps=1)
+    assert (out["waypoints_passed"], out["reached_destination"]) == (1, False)
+    assert out["distance_m"] == 0.0
