@@ -126,21 +126,28 @@ def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
     return raster.cell_centres(cells[:, 0], cells[:, 1])
 
 
-def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
+def route_fields(raster, cells, cost, max_speed_mps) -> dict:
+    """Cost, travel time, length, mean resistance and cell count of a cell path."""
     length = path_length(cells, raster.sampling)
     if cost > 0:
         mean_resistance = 1.0 - length / cost
     else:
         mean_resistance = float(raster.resistance_at(cells[:1, 0], cells[:1, 1])[0])
     return {
-        "raster": raster.name,
-        "crs": raster.crs_name,
-        "corner_cutting": corner_cutting,
         "cost_m": cost,
         "travel_time_s": None if max_speed_mps is None else cost / max_speed_mps,
         "length_m": length,
         "mean_resistance": mean_resistance,
         "cell_count": int(len(cells)),
+    }
+
+
+def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
+    return {
+        "raster": raster.name,
+        "crs": raster.crs_name,
+        "corner_cutting": corner_cutting,
+        **route_fields(raster, cells, cost, max_speed_mps),
         "start_cell": cell_echo(raster, ends.start),
         "destination_cell": cell_echo(raster, ends.dest),
     }
@@ -172,17 +179,15 @@ def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=No
     return {**summary, "waypoints": xy[keep].tolist()}
 
 
-def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
-               crs=None, corner_cutting=False, search=True) -> dict:
-    """The time-step walk along the straight line or the least-cost path.
+def walk_leg(raster, ends: Endpoints, *, time_step_s, max_speed_mps, path, corner_cutting,
+             search=True):
+    """``(view, ends in it, cells, TimeStep)``: one time step along one leg.
 
-    ``search=False`` answers only what needs no search and no disk read (a straight
-    line, a cached route) and raises ``SearchNeeded`` otherwise: cheap enough to run
-    on the server's event loop.
+    ``search=False`` walks only what needs no search and no disk read (a straight line,
+    a cached route) and raises ``SearchNeeded`` otherwise: cheap enough for the event loop.
     """
     if not search and _lazy(raster):
         raise SearchNeeded
-    ends = locate(raster, start, dest, crs)
     view, local = _view_around(raster, ends)
     if path == "straight":
         cells = straight_line_cells(local.start, local.dest)
@@ -193,6 +198,22 @@ def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_c
         local = ends.within(view)
     step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps,
                           time_step_s, corner_cutting)
+    return view, local, cells, step
+
+
+def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
+               crs=None, corner_cutting=False, search=True) -> dict:
+    """The time-step walk along the straight line or the least-cost path (see
+    :func:`walk_leg` for ``search``)."""
+    ends = locate(raster, start, dest, crs)
+    view, local, cells, step = walk_leg(raster, ends, time_step_s=time_step_s,
+                                        max_speed_mps=max_speed_mps, path=path,
+                                        corner_cutting=corner_cutting, search=search)
+    return step_answer(raster, view, local, cells, step, path, corner_cutting)
+
+
+def step_answer(raster, view, local: Endpoints, cells, step, path, corner_cutting) -> dict:
+    """The resistance response for a time step walked along ``cells`` in ``view``."""
     pos = view.cell_centre(*step.position)
     blocked_at = None
     if step.blocked_cell is not None:

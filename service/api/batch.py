@@ -16,6 +16,7 @@ from service.api.examples import DESTINATION, EXAMPLE, START
 from service.api.fastjson import json_response
 from service.api.schemas import ErrorBody, ResistanceRequest, ResistanceResponse
 from service.errors import BatchTooLarge, CostRasterKitError, InvalidInput
+from service.legs import resistance_along
 
 log = logging.getLogger("costrasterkit")
 
@@ -123,6 +124,13 @@ def _answer(raster, index: int, q: ResistanceRequest | dict, search: bool = True
     if isinstance(q, dict):
         return q
     try:
+        if q.then:  # several legs: walked in full, off the event loop
+            if not search:
+                return None
+            return {"ok": True, **resistance_along(
+                raster, q.start, q.destination, time_step_s=q.time_step_s,
+                max_speed_mps=q.max_speed_mps, then=q.then, path=q.path, crs=q.crs,
+                corner_cutting=q.corner_cutting)}
         return {"ok": True, **queries.resistance(
             raster, q.start, q.destination, time_step_s=q.time_step_s,
             max_speed_mps=q.max_speed_mps, path=q.path, crs=q.crs,

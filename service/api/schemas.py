@@ -29,6 +29,8 @@ Format = Literal["json", "geojson", "png"]
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.001, 1000.0
 #: A time step up to ~11.6 days.
 MAX_TIME_STEP_S = 1_000_000.0
+#: Way points a resistance request may list after its destination.
+MAX_THEN = 1000
 Speed = Annotated[float, Field(ge=MIN_SPEED_MPS, le=MAX_SPEED_MPS, allow_inf_nan=False,
                                description="unit top speed on GO ground (m/s)")]
 
@@ -52,7 +54,25 @@ class LineRequest(_Request):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["line"]]})
 
 
-class RouteRequest(_Request):
+# -- alternatives (issue 7, item 1) -------------------------------------------------
+MAX_ALTERNATIVES = 5
+
+
+class AlternativesOptions(BaseModel):
+    alternatives: int = Field(1, ge=1, le=MAX_ALTERNATIVES,
+                              description="routes wanted (1..5): the optimum and up to "
+                                          "k - 1 others, cheapest first")
+    max_stretch: Finite = Field(1.3, ge=1.0, le=10.0,
+                                description="largest cost of an alternative / optimum")
+    max_shared: Finite = Field(0.5, ge=0.0, le=1.0,
+                               description="largest share of length two routes may have "
+                                           "in common")
+    corridor_cells: int = Field(3, ge=0, le=50,
+                                description="cells either side of a route within which "
+                                            "another route's steps count as shared")
+
+
+class RouteRequest(_Request, AlternativesOptions):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["route"]]})
 
     max_speed_mps: Speed | None = None
@@ -74,6 +94,11 @@ class ResistanceRequest(_Request):
     max_speed_mps: Speed
     path: Literal["least_cost", "straight"] = "least_cost"
     corner_cutting: CornerCutting = False
+    # issue 7, item 6: the whole remaining path in one time step
+    then: list[Coordinate] = Field(
+        default_factory=list, max_length=MAX_THEN,
+        description="way points after destination (same crs), walked in order once the "
+                    "destination is reached within the step")
 
 
 class ErrorBody(BaseModel):
@@ -195,7 +220,7 @@ class ResistanceResponse(BaseModel):
     distance_m: float = Field(description="distance covered during the time step")
     time_s: float = Field(description="time used: the step, or less if the path ended")
     position: tuple[float, float] = Field(description="point reached, raster CRS")
-    reached_destination: bool
+    reached_destination: bool = Field(description="the last way point was reached")
     blocked: bool = Field(description="a NO-GO cell stopped the unit during this step")
     blocked_at: Cell | None = Field(
         description="the cell the unit could not enter: NO-GO, or (diagonal_squeeze) the "
@@ -204,6 +229,9 @@ class ResistanceResponse(BaseModel):
     path_cells: int
     start_cell: Cell
     destination_cell: Cell
+    waypoints_passed: int = Field(
+        description="way points reached during the step: destination, then then[0], ...")
+    waypoints_total: int = Field(description="1 + len(then)")
 
 
 class LineResponse(BaseModel):
@@ -217,3 +245,49 @@ class LineResponse(BaseModel):
     first_no_go: Cell | None
     start_cell: Cell
     destination_cell: Cell
+
+
+# -- alternatives (issue 7, item 1) -------------------------------------------------
+class _AlternativeFields(BaseModel):
+    cost_m: float = Field(description="cost on the real raster (never a penalised one)")
+    travel_time_s: float | None
+    length_m: float
+    mean_resistance: float
+    cell_count: int
+    shared_share: float = Field(description="largest share of length in common with a "
+                                            "cheaper route (0 for the optimum)")
+
+
+class RouteAlternative(_AlternativeFields):
+    path: list[tuple[float, float]]
+
+
+class WaypointsAlternative(_AlternativeFields):
+    waypoints: list[tuple[float, float]]
+
+
+class _AlternativesSummary(BaseModel):
+    alternatives_requested: int
+    max_stretch: float
+    max_shared: float
+    corridor_cells: int
+    alternatives_note: str | None = Field(
+        description="why fewer routes than requested came back (null if all did)")
+    searches: int = Field(description="searches run (the optimum's included)")
+
+
+class RouteAlternativesResponse(RouteResponse, _AlternativesSummary):
+    alternatives: list[RouteAlternative] = Field(description="every route, cheapest first")
+
+
+class WaypointsAlternativesResponse(WaypointsResponse, _AlternativesSummary):
+    alternatives: list[WaypointsAlternative] = Field(description="every route, cheapest "
+                                                                 "first")
+
+
+class RouteFeatureCollection(BaseModel):
+    type: Literal["FeatureCollection"]
+    features: list[RouteFeature] = Field(description="one per route, cheapest first; "
+                                                     "properties carry rank and costs")
+    properties: dict = Field(description="the optimum's summary and the alternatives' "
+                                         "options and note")
