@@ -59,6 +59,10 @@ class Settings(BaseSettings):
     landmark_min_region: int = Field(
         1000, ge=1, description="connected regions smaller than this get no landmarks"
     )
+    cost_distance_max_cells: int = Field(
+        16_000_000, ge=1, description="most cells a cost-distance or isochrone window may "
+        "hold (about 10 bytes a cell while it searches); beyond: 413 cost_distance_too_large"
+    )
     max_batch: int = Field(
         2000, ge=1, description="most queries one batch request may hold"
     )

@@ -10,6 +10,7 @@ Tree::
     ├── NoRoute               (ValueError)   no_route
     ├── InvalidInput          (ValueError)   validation_error
     ├── RequestTooLarge       (ValueError)   request_too_large
+    │   └── CostDistanceTooLarge             cost_distance_too_large
     ├── BatchTooLarge         (ValueError)   batch_too_large
     ├── Overloaded            (RuntimeError) overloaded        (carries retry_after_s)
     ├── RequestTimeout        (TimeoutError) timeout
@@ -62,6 +63,12 @@ class RequestTooLarge(CostRasterKitError, ValueError):
     code = "request_too_large"
 
 
+class CostDistanceTooLarge(RequestTooLarge):
+    """A cost-distance / isochrone window past ``COSTRASTERKIT_COST_DISTANCE_MAX_CELLS``."""
+
+    code = "cost_distance_too_large"
+
+
 class BatchTooLarge(CostRasterKitError, ValueError):
     code = "batch_too_large"
 
@@ -100,6 +107,7 @@ HTTP_STATUS: dict[str, int] = {
     InvalidInput.code: 422,
     RequestTooLarge.code: 413,
     BatchTooLarge.code: 413,
+    CostDistanceTooLarge.code: 413,
     Overloaded.code: 503,
     Unauthorized.code: 401,
     AdminDisabled.code: 403,

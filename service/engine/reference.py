@@ -73,3 +73,35 @@ def reference_time_step(cells, slowness, sampling, vmax, time_step, corner_cutti
             clock += need
             distance += half
     return distance, clock, False, True
+
+
+def reference_cost_distance(slowness, sources, sampling=(1.0, 1.0), corner_cutting=False):
+    """Accumulated cost from the nearest source to every cell (``inf`` if unreachable)."""
+    rows, cols = slowness.shape
+    res_y, res_x = sampling
+    cost = [[math.inf] * cols for _ in range(rows)]
+    queue = []
+    for r, c in sources:
+        if not math.isinf(slowness[r, c]):
+            cost[r][c] = 0.0
+            queue.append((0.0, (r, c)))
+    heapq.heapify(queue)
+    done = set()
+    while queue:
+        d, (r, c) = heapq.heappop(queue)
+        if (r, c) in done:
+            continue
+        done.add((r, c))
+        for dr, dc in _MOVES:
+            vr, vc = r + dr, c + dc
+            if not (0 <= vr < rows and 0 <= vc < cols) or math.isinf(slowness[vr, vc]):
+                continue
+            if dr and dc and not corner_cutting:
+                if math.isinf(slowness[r, vc]) and math.isinf(slowness[vr, c]):
+                    continue
+            s = math.hypot(dr * res_y, dc * res_x)
+            nd = d + s * (slowness[r, c] + slowness[vr, vc]) / 2.0
+            if nd < cost[vr][vc]:
+                cost[vr][vc] = nd
+                heapq.heappush(queue, (nd, (vr, vc)))
+    return cost
