@@ -73,7 +73,7 @@ def cost_distance(
     --------
     >>> cost, back = cost_distance(np.array([[1.0, 3.0], [np.inf, 1.0]]), [(0, 0)])
     >>> cost.round(6).tolist(), back.tolist()
-    [[0.0, 2.0], [inf, 1.414214]], [[0, 5], [255, 6]]
+    ([[0.0, 2.0], [inf, 1.414214]], [[0, 5], [255, 6]])
     """
     grid = as_grid(slowness)
     rows, cols = grid.shape
