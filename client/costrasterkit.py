@@ -173,6 +173,7 @@ _ERROR_CLASSES = {
     "no_route": NoRoute,
     "validation_error": InvalidRequest,
     "request_too_large": RequestTooLarge,
+    "cost_distance_too_large": RequestTooLarge,
 }
 
 
@@ -248,6 +249,29 @@ class Client(object):
         """``POST /rasters/{raster}/line``: the straight line's cells and their resistance."""
         return self._query(raster, "line", start, destination, crs)
 
+    def cost_distance(self, raster, sources, max_cost_m=None, corner_cutting=None,
+                      output=None, crs=None):
+        """``POST /rasters/{raster}/cost-distance``: the GeoTIFF's bytes.
+
+        ``sources``: one or more points; ``output``: ``"cost"`` (float32 accumulated cost,
+        the default) or ``"direction"`` (uint8 back-link codes, 1 = east clockwise to
+        8 = north-east, 0 = source, 255 = unreached).
+        """
+        body = {"sources": [_point(p, "source") for p in sources]}
+        _put(body, max_cost_m=max_cost_m, corner_cutting=corner_cutting, output=output,
+             crs=crs)
+        return self._call(_raster_path(raster) + "/cost-distance", body, tiff=True)
+
+    def isochrone(self, raster, point, max_speed_mps, times_s, generalize_m=None,
+                  corner_cutting=None, format=None, crs=None):
+        """``POST /rasters/{raster}/isochrone``: a GeoJSON FeatureCollection (one polygon per
+        budget in ``times_s``), or with ``format="geotiff"`` the travel-time GeoTIFF's bytes."""
+        body = {"point": _point(point, "point"), "max_speed_mps": max_speed_mps,
+                "times_s": list(times_s)}
+        _put(body, generalize_m=generalize_m, corner_cutting=corner_cutting, format=format,
+             crs=crs)
+        return self._call(_raster_path(raster) + "/isochrone", body, tiff=format == "geotiff")
+
     # -- HTTP ---------------------------------------------------------------------------
 
     def _query(self, raster, endpoint, start, destination, crs, **options):
@@ -259,10 +283,11 @@ class Client(object):
                 body[key] = value
         return self._call(_raster_path(raster) + "/" + endpoint, body)
 
-    def _call(self, path, body=None):
-        """Send one request; the decoded JSON answer, or one of this module's errors."""
+    def _call(self, path, body=None, tiff=False):
+        """Send one request; the decoded JSON answer (with ``tiff``: the GeoTIFF's bytes),
+        or one of this module's errors."""
         url = self.url + path
-        headers = {"Accept": "application/json",
+        headers = {"Accept": "image/tiff, application/json" if tiff else "application/json",
                    "User-Agent": "costrasterkit-client/%s (Python %s)"
                                  % (__version__, sys.version.split()[0])}
         data = None
@@ -273,6 +298,7 @@ class Client(object):
         error = None  # raised after the except blocks, so Python 3 shows no chained trace
         try:
             response = self._opener.open(Request(url, data, headers), timeout=self.timeout)
+            kind = response.info().get("Content-Type", "")
             raw = _read(response, where, url)
         except HTTPError as exc:
             error = self._refusal(exc, where, url)
@@ -285,6 +311,11 @@ class Client(object):
                                 "%s)" % (where, type(exc).__name__, exc), url)
         except socket.error as exc:
             error = self._unreachable(exc, where, url)
+        if error is None and tiff:
+            if kind.startswith("image/tiff"):
+                return raw
+            error = BadResponse("the answer to %s is not a GeoTIFF (Content-Type %r): %s"
+                                % (where, kind, _excerpt(raw)), url, 200)
         if error is None:
             answer, error = _decode(raw, where, url, 200)
         if error is not None:
@@ -324,6 +355,13 @@ class Client(object):
                                % (exc.code, where, _excerpt(raw)), url, exc.code)
         cls = _ERROR_CLASSES.get(answer["code"], APIError)
         return cls(exc.code, answer["code"], answer["detail"], url, where)
+
+
+def _put(body, **options):
+    """Copy the options that are not ``None`` into ``body``."""
+    for key, value in options.items():
+        if value is not None:
+            body[key] = value
 
 
 def _read(response, where, url):

@@ -56,10 +56,9 @@ class _Field:
                 f"({r1 - r0} x {c1 - c0}), more than the limit of {max_cells}; "
                 "give a smaller max cost (or shorter times) to bound it")
         if raster.storage == "lazy":
-            piece = raster.piece((r0, r1, c0, c1))
-            self.grid = piece.grid
+            self.grid = raster.piece((r0, r1, c0, c1)).grid
         else:
-            self.grid = Grid(raster.codes[r0:r1, c0:c1], raster.lut)
+            self.grid = Grid(np.ascontiguousarray(raster.codes[r0:r1, c0:c1]), raster.lut)
         self.raster = raster
         self.offset = (r0, c0)
         self.sources = cells - np.array([r0, c0])

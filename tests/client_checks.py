@@ -138,6 +138,50 @@ def check_line(urls):
     assert (wall["first_no_go"]["col"], wall["first_no_go"]["row"]) == (8, 2), wall
 
 
+def tiff_size(data):
+    """``(width, height)`` from a little-endian GeoTIFF's first directory (stdlib only)."""
+    import struct
+
+    assert data[:4] == b"II*\x00", data[:8]
+    (first,) = struct.unpack("<I", data[4:8])
+    (count,) = struct.unpack("<H", data[first:first + 2])
+    size = {}
+    for i in range(count):
+        tag, kind, _, value = struct.unpack("<HHII", data[first + 2 + 12 * i:
+                                                          first + 14 + 12 * i])
+        if tag in (256, 257):  # ImageWidth, ImageLength (SHORT or LONG)
+            size[tag] = value & 0xFFFF if kind == 3 else value
+    return size[256], size[257]
+
+
+def check_cost_distance(urls):
+    client = ck.Client(urls["server"])
+    data = client.cost_distance("corridor", [centre(0, 5)])
+    assert isinstance(data, bytes) and tiff_size(data) == (12, 10), len(data)
+    back = client.cost_distance("corridor", [centre(0, 5), centre(11, 0)], output="direction",
+                                corner_cutting=True)
+    assert tiff_size(back) == (12, 10)
+    cropped = client.cost_distance("corridor", [(0, 5)], max_cost_m=45, crs="pixel")
+    assert tiff_size(cropped) == (7, 10), tiff_size(cropped)
+    exc = raises(ck.EndpointNoGo, client.cost_distance, "corridor", [centre(8, 0)])
+    assert exc.code == "endpoint_no_go" and exc.status == 422, exc
+    raises(ck.InvalidRequest, client.cost_distance, "corridor", [])
+
+
+def check_isochrone(urls):
+    client = ck.Client(urls["server"])
+    answer = client.isochrone("corridor", centre(0, 5), 2.0, [40, 10])
+    assert answer["type"] == "FeatureCollection", answer
+    times = [f["properties"]["time_s"] for f in answer["features"]]
+    assert times == [10.0, 40.0], times
+    cells = [f["properties"]["cells"] for f in answer["features"]]
+    assert cells[0] < cells[1], cells
+    assert answer["features"][0]["geometry"]["type"] == "Polygon", answer
+    data = client.isochrone("corridor", (0, 5), 2.0, [30], crs="pixel", format="geotiff")
+    assert isinstance(data, bytes) and data[:4] == b"II*\x00"
+    raises(ck.InvalidRequest, client.isochrone, "corridor", centre(0, 5), 2.0, [])
+
+
 def check_url_from_argument_env_default(urls):
     saved = os.environ.pop(ck.URL_ENV, None)
     try:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from service.engine import astar
+from service.engine.costdistance import cost_distance
 from service.engine.grid import Grid
 from service.engine.landmarks import build_landmarks
 from service.engine.resistance import time_step_walk
@@ -30,5 +31,6 @@ def warm_up() -> None:
             tree = SearchTree(15, *ws.state())
             tree.path_from(tree.settled_index(0), 4)
         time_step_walk(found.cells, grid, (1.0, 1.0), 1.0, 2.0)
+        cost_distance(grid, [(0, 0)], (1.0, 1.0), False, 3.0)
     xy = found.cells[:, ::-1].astype(np.float64)
     safe_waypoints(found.cells, xy, 0.5, np.isinf(lut)[codes])
