@@ -105,3 +105,78 @@ def reference_cost_distance(slowness, sources, sampling=(1.0, 1.0), corner_cutti
                 cost[vr][vc] = nd
                 heapq.heappush(queue, (nd, (vr, vc)))
     return cost
+
+
+_KNIGHT_MOVES = [(-1, -2), (-1, 2), (1, -2), (1, 2), (-2, -1), (-2, 1), (2, -1), (2, 1)]
+
+
+def _pieces(ra, ca, rb, cb):
+    """The cells a step's segment runs through, in order (each for an equal share)."""
+    if abs(rb - ra) <= 1 and abs(cb - ca) <= 1:
+        return [(ra, ca), (rb, cb)]
+    if abs(cb - ca) == 2:
+        mid = ca + (cb - ca) // 2
+        return [(ra, ca), (ra, mid), (rb, mid), (rb, cb)]
+    mid = ra + (rb - ra) // 2
+    return [(ra, ca), (mid, ca), (mid, cb), (rb, cb)]
+
+
+def reference_least_cost16(slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False):
+    """Cost of the cheapest 16-neighbour path (king's and knight's moves), by Dijkstra.
+
+    A knight's move costs its length times the mean slowness of the four cells its
+    segment crosses, and is impossible if any of them is NO-GO.
+    """
+    rows, cols = slowness.shape
+    best = {start: 0.0}
+    queue = [(0.0, start)]
+    done = set()
+    while queue:
+        d, (r, c) = heapq.heappop(queue)
+        if (r, c) in done:
+            continue
+        if (r, c) == dest:
+            return d
+        done.add((r, c))
+        for dr, dc in _MOVES + _KNIGHT_MOVES:
+            vr, vc = r + dr, c + dc
+            if not (0 <= vr < rows and 0 <= vc < cols):
+                continue
+            cells = _pieces(r, c, vr, vc)
+            if any(math.isinf(slowness[p]) for p in cells):
+                continue
+            if len(cells) == 2 and dr and dc and not corner_cutting:
+                if math.isinf(slowness[r, vc]) and math.isinf(slowness[vr, c]):
+                    continue
+            s = math.hypot(dr * sampling[0], dc * sampling[1])
+            nd = d + s * sum(slowness[p] for p in cells) / len(cells)
+            if nd < best.get((vr, vc), math.inf):
+                best[(vr, vc)] = nd
+                heapq.heappush(queue, (nd, (vr, vc)))
+    return math.inf
+
+
+def reference_time_step16(cells, slowness, sampling, vmax, time_step, corner_cutting=False):
+    """:func:`reference_time_step` for paths that may hold knight's moves: each step is
+    walked in equal pieces through the cells its segment crosses (two, or four)."""
+    cells = [tuple(int(v) for v in cell) for cell in cells]
+    if math.isinf(slowness[cells[0]]):
+        return 0.0, time_step, True, False
+    distance, clock = 0.0, 0.0
+    for (ra, ca), (rb, cb) in zip(cells[:-1], cells[1:]):
+        pieces = _pieces(ra, ca, rb, cb)
+        part = math.hypot((rb - ra) * sampling[0], (cb - ca) * sampling[1]) / len(pieces)
+        squeeze = (
+            len(pieces) == 2 and ra != rb and ca != cb and not corner_cutting
+            and math.isinf(slowness[rb, ca]) and math.isinf(slowness[ra, cb])
+        )
+        for i, cell in enumerate(pieces):
+            if math.isinf(slowness[cell]) or (squeeze and i == 1):
+                return distance, time_step, True, False
+            speed = vmax / slowness[cell]
+            need = part / speed
+            if clock + need > time_step:
+                return distance + (time_step - clock) * speed, time_step, False, False
+            clock += need
+            distance += part
+    return distance, clock, False, True

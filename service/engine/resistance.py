@@ -85,6 +85,9 @@ def time_step_walk(
     if not np.isfinite(start_slowness):
         return _stuck_at_start(start, time_step_s)
     vmax, limit = float(max_speed_mps), float(time_step_s)
+    if len(cells) > 1 and np.abs(np.diff(cells, axis=0)).max() > 1:
+        return _walk_with_knight_steps(cells, grid, sampling, vmax, limit, corner_cutting,
+                                       start_slowness)
     kind, distance, time_used, half, fraction = _walk(
         cells, grid.codes, grid.lut, float(sampling[0]), float(sampling[1]), vmax, limit,
         bool(corner_cutting))
@@ -141,6 +144,87 @@ def _walk(cells, codes, lut, res_y, res_x, vmax, limit, corner_cutting):  # prag
         clock += need
         distance += half
     return _REACHED, distance, clock, 0, 0.0
+
+
+def _walk_with_knight_steps(cells, grid, sampling, vmax, limit, corner_cutting,
+                            start_slowness) -> TimeStep:
+    """The walk of a 16-neighbour path: a knight's move is walked a quarter in each of
+    the four cells its segment crosses (:mod:`.knight`), a king's move half in each."""
+    kind, distance, time_used, step, piece, pieces, fraction = _walk_pieces(
+        cells, grid.codes, grid.lut, float(sampling[0]), float(sampling[1]), vmax, limit,
+        bool(corner_cutting))
+    if kind == _REACHED:
+        end = (float(cells[-1, 0]), float(cells[-1, 1]))
+        return _result(distance, time_used, start_slowness, vmax, end, reached=True,
+                       cells_passed=len(cells) - 1)
+    a = cells[step].astype(np.float64)
+    b = cells[step + 1].astype(np.float64)
+    t = (piece + fraction) / pieces
+    position = (float(a[0] + t * (b[0] - a[0])), float(a[1] + t * (b[1] - a[1])))
+    if kind == _PARTIAL:
+        return _result(distance, limit, start_slowness, vmax, position, reached=False,
+                       cells_passed=step + int(piece == pieces - 1),
+                       constant=step == 0 and piece == 0)
+    cell = _piece_cell(cells[step], cells[step + 1], piece, pieces)
+    squeeze = np.isfinite(grid.lut[grid.codes[cell]])
+    return _result(distance, limit, start_slowness, vmax, position, reached=False,
+                   blocked_cell=cell, reason=DIAGONAL_SQUEEZE if squeeze else NO_GO_CELL,
+                   cells_passed=step)
+
+
+def _piece_cell(a, b, piece: int, pieces: int) -> tuple[int, int]:
+    ra, ca, rb, cb = int(a[0]), int(a[1]), int(b[0]), int(b[1])
+    if pieces == 2:
+        return (rb, cb) if piece else (ra, ca)
+    if abs(cb - ca) == 2:
+        mid = ca + (cb - ca) // 2
+        return [(ra, ca), (ra, mid), (rb, mid), (rb, cb)][piece]
+    mid = ra + (rb - ra) // 2
+    return [(ra, ca), (mid, ca), (mid, cb), (rb, cb)][piece]
+
+
+@numba.njit(cache=True, nogil=True)
+def _walk_pieces(cells, codes, lut, res_y, res_x, vmax, limit,
+                 corner_cutting):  # pragma: no cover - compiled
+    """``(kind, distance, time used, step, piece, pieces, fraction through the piece)``.
+
+    Each step is walked in equal pieces through the cells its segment crosses: two for
+    a king's move, four for a knight's; a piece in NO-GO (or the second half of a
+    diagonal squeeze) stops the unit where it would begin.
+    """
+    clock = 0.0
+    distance = 0.0
+    piece_r = np.empty(4, dtype=np.int64)
+    piece_c = np.empty(4, dtype=np.int64)
+    for i in range(cells.shape[0] - 1):
+        ra, ca = cells[i, 0], cells[i, 1]
+        rb, cb = cells[i + 1, 0], cells[i + 1, 1]
+        dr, dc = rb - ra, cb - ca
+        n = 2
+        piece_r[0], piece_c[0] = ra, ca
+        if dc == 2 or dc == -2:
+            n = 4
+            piece_r[1], piece_c[1] = ra, ca + dc // 2
+            piece_r[2], piece_c[2] = rb, ca + dc // 2
+        elif dr == 2 or dr == -2:
+            n = 4
+            piece_r[1], piece_c[1] = ra + dr // 2, ca
+            piece_r[2], piece_c[2] = ra + dr // 2, cb
+        piece_r[n - 1], piece_c[n - 1] = rb, cb
+        squeeze = (n == 2 and not corner_cutting and ra != rb and ca != cb
+                   and lut[codes[rb, ca]] == np.inf and lut[codes[ra, cb]] == np.inf)
+        part = np.hypot(dr * res_y, dc * res_x) / n
+        for j in range(n):
+            sj = lut[codes[piece_r[j], piece_c[j]]]
+            if sj == np.inf or (squeeze and j == 1):
+                return _BLOCKED, distance, limit, i, j, n, 0.0
+            need = part * sj / vmax
+            if clock + need > limit:
+                fraction = (limit - clock) / need
+                return _PARTIAL, distance + fraction * part, limit, i, j, n, fraction
+            clock += need
+            distance += part
+    return _REACHED, distance, clock, 0, 0, 2, 0.0
 
 
 def _position(cells: np.ndarray, half: int, fraction: float) -> tuple[float, float]:
