@@ -15,11 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.coords import map_to_lonlat, normalise_crs, point_to_cell
+from service.engine.knight import find_path16
 from service.engine.line import straight_line_cells
 from service.engine.resistance import time_step_walk
 from service.engine.route import path_length
 from service.engine.waypoints import safe_waypoints
-from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
+from service.errors import EndpointNoGo, InvalidInput, NoRoute, RequestTooLarge
 from service.rasters import CostRaster
 
 Point = Sequence[float]
@@ -84,13 +85,14 @@ def _require_passable(raster: CostRaster, cell: tuple[int, int], what: str) -> N
         )
 
 
-def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool):
+def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool,
+                     neighbours: int = 8):
     """The least-cost path between passable endpoints, refusing unreachable ones at once."""
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours)
     return cells + view.offset, cost
 
 
-def least_cost_view(raster, ends: Endpoints, corner_cutting: bool):
+def least_cost_view(raster, ends: Endpoints, corner_cutting: bool, neighbours: int = 8):
     """``(view, cells, cost)``: the least-cost path in the cells of the view it lies in.
 
     Raises ``EndpointNoGo``, ``NoRoute``, and for a lazily read raster
@@ -99,6 +101,9 @@ def least_cost_view(raster, ends: Endpoints, corner_cutting: bool):
     view, local = _view_around(raster, ends)
     _require_passable(view, local.start, "start")
     _require_passable(view, local.dest, "destination")
+    if neighbours == 16 and _lazy(raster):
+        raise InvalidInput(f"neighbours 16 is not offered on raster {raster.name!r}, which is "
+                           "read window by window; use neighbours 8")
     if _lazy(raster):
         piece, found = raster.least_cost(ends.start, ends.dest, corner_cutting)
         return piece, found.cells, found.cost
@@ -109,7 +114,13 @@ def least_cost_view(raster, ends: Endpoints, corner_cutting: bool):
             "separated by NO-GO cells"
             + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)")
         )
-    found = raster.router.path(ends.start, ends.dest, corner_cutting)
+    if neighbours == 16:
+        # Knight's moves only join cells that are 4-connected through passable ones, so
+        # the 8-neighbour regions above hold for the 16-neighbour graph too.
+        found = find_path16(raster.grid, ends.start, ends.dest, raster.sampling,
+                            corner_cutting)
+    else:
+        found = raster.router.path(ends.start, ends.dest, corner_cutting)
     return raster, found.cells, found.cost
 
 
@@ -122,7 +133,7 @@ def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
     return raster.cell_centres(cells[:, 0], cells[:, 1])
 
 
-def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
+def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting, neighbours=8) -> dict:
     length = path_length(cells, raster.sampling)
     if cost > 0:
         mean_resistance = 1.0 - length / cost
@@ -132,6 +143,7 @@ def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
         "raster": raster.name,
         "crs": raster.crs_name,
         "corner_cutting": corner_cutting,
+        "neighbours": neighbours,
         "cost_m": cost,
         "travel_time_s": None if max_speed_mps is None else cost / max_speed_mps,
         "length_m": length,
@@ -143,11 +155,12 @@ def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
 
 
 def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=False,
-          geojson=False) -> dict:
+          geojson=False, neighbours=8) -> dict:
     """The least-cost route: summary plus the cell-centre path (or a GeoJSON Feature)."""
     ends = locate(raster, start, dest, crs)
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
-    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours)
+    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting,
+                       neighbours)
     xy = _path_xy(view, cells)
     if geojson:
         return _feature(view, xy, summary)
@@ -155,11 +168,12 @@ def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=F
 
 
 def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=None,
-              corner_cutting=False, geojson=False) -> dict:
+              corner_cutting=False, geojson=False, neighbours=8) -> dict:
     """Way points of the least-cost route (start and destination kept) and its summary."""
     ends = locate(raster, start, dest, crs)
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
-    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours)
+    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting,
+                       neighbours)
     xy = view.cell_centres(cells[:, 0], cells[:, 1])
     keep = safe_waypoints(cells, xy, epsilon_m, view.no_go, corner_cutting)
     summary = {**summary, "epsilon_m": epsilon_m}
@@ -169,7 +183,7 @@ def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=No
 
 
 def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
-               crs=None, corner_cutting=False) -> dict:
+               crs=None, corner_cutting=False, neighbours=8) -> dict:
     """The time-step walk along the straight line or the least-cost path."""
     ends = locate(raster, start, dest, crs)
     view, local = _view_around(raster, ends)
@@ -178,7 +192,7 @@ def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_c
     elif view.no_go[local.start]:
         cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
     else:
-        view, cells, _ = least_cost_view(raster, ends, corner_cutting)
+        view, cells, _ = least_cost_view(raster, ends, corner_cutting, neighbours)
         local = ends.within(view)
     step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps,
                           time_step_s, corner_cutting)
@@ -191,6 +205,7 @@ def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_c
         "crs": raster.crs_name,
         "path": path,
         "corner_cutting": corner_cutting,
+        "neighbours": neighbours,
         "resistance": step.resistance,
         "speed_factor": step.speed_factor,
         "mean_speed_mps": step.mean_speed_mps,

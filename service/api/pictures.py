@@ -40,7 +40,8 @@ async def route_picture(raster: RasterDep, pool: PoolDep, body: RouteRequest,
     """``format: png`` of route (and, with ``epsilon_m``, way points), drawn on a worker."""
     picture = await pool.run(route_png, raster, body.start, body.destination, crs=body.crs,
                              max_speed_mps=body.max_speed_mps,
-                             corner_cutting=body.corner_cutting, epsilon_m=epsilon_m)
+                             corner_cutting=body.corner_cutting, epsilon_m=epsilon_m,
+                             neighbours=body.neighbours)
     return png_response(picture)
 
 

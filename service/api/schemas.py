@@ -25,6 +25,9 @@ CornerCutting = Annotated[
     Field(description="allow diagonal steps between two NO-GO cells (scikit-image's rule)"),
 ]
 Format = Literal["json", "geojson", "png"]
+Neighbours = Annotated[Literal[8, 16], Field(
+    description="8: king's moves; 16: also knight's moves (±1, ±2), charged over the four "
+                "cells they cross and blocked where one is NO-GO (GRASS r.cost -k)")]
 #: Speeds the model makes sense for: 1 mm/s (a crawl) to 1 km/s (far past any vehicle).
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.001, 1000.0
 #: A time step up to ~11.6 days.
@@ -58,6 +61,7 @@ class RouteRequest(_Request):
     max_speed_mps: Speed | None = None
     corner_cutting: CornerCutting = False
     format: Format = "json"
+    neighbours: Neighbours = 8
 
 
 class WaypointsRequest(RouteRequest):
@@ -74,6 +78,7 @@ class ResistanceRequest(_Request):
     max_speed_mps: Speed
     path: Literal["least_cost", "straight"] = "least_cost"
     corner_cutting: CornerCutting = False
+    neighbours: Neighbours = 8
 
 
 class ErrorBody(BaseModel):
@@ -154,6 +159,7 @@ class _Summary(BaseModel):
     raster: str
     crs: str
     corner_cutting: bool
+    neighbours: int = Field(8, description="8 or 16 (with knight's moves)")
     cost_m: float = Field(description="GO-equivalent metres: MCP_Geometric cost on 1/(1-r)")
     travel_time_s: float | None = Field(description="cost_m / max_speed_mps, if a speed given")
     length_m: float
@@ -188,6 +194,7 @@ class ResistanceResponse(BaseModel):
     crs: str
     path: Literal["least_cost", "straight"]
     corner_cutting: bool
+    neighbours: int = Field(8, description="8 or 16 (with knight's moves)")
     resistance: float = Field(description="1 - speed_factor; multiply speed by 1 - this")
     speed_factor: float = Field(description="mean_speed_mps / max_speed_mps, 0..1")
     mean_speed_mps: float

@@ -7,6 +7,7 @@ import numpy as np
 from service.engine import astar
 from service.engine.costdistance import cost_distance
 from service.engine.grid import Grid
+from service.engine.knight import find_path16
 from service.engine.landmarks import build_landmarks
 from service.engine.resistance import time_step_walk
 from service.engine.reuse import SearchTree
@@ -32,5 +33,8 @@ def warm_up() -> None:
             tree.path_from(tree.settled_index(0), 4)
         time_step_walk(found.cells, grid, (1.0, 1.0), 1.0, 2.0)
         cost_distance(grid, [(0, 0)], (1.0, 1.0), False, 3.0)
+        knight = find_path16(grid, (0, 0), (3, 2), (1.0, 1.0), False)
+        time_step_walk(np.array([[0, 0], [1, 2]]), grid, (1.0, 1.0), 1.0, 2.0)
+        assert len(knight.cells) >= 2
     xy = found.cells[:, ::-1].astype(np.float64)
     safe_waypoints(found.cells, xy, 0.5, np.isinf(lut)[codes])

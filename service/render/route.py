@@ -53,14 +53,14 @@ def _caption(raster, length_m, cost_m, max_speed_mps, waypoint_count, epsilon_m)
 
 
 def route_png(raster: CostRaster, start, dest, *, crs=None, max_speed_mps=None,
-              corner_cutting=False, epsilon_m=None) -> Picture:
+              corner_cutting=False, epsilon_m=None, neighbours=8) -> Picture:
     """The least-cost route over the raster, cropped to it; way points if ``epsilon_m``.
 
     Raises the same errors as the JSON route (``PointOutsideRaster``, ``EndpointNoGo``,
     ``NoRoute``, ``InvalidInput``).
     """
     ends = queries.locate(raster, start, dest, crs)
-    cells, cost = queries.least_cost_cells(raster, ends, corner_cutting)
+    cells, cost = queries.least_cost_cells(raster, ends, corner_cutting, neighbours)
     xy = raster.cell_centres(cells[:, 0], cells[:, 1])
     waypoints = None
     if epsilon_m is not None:
