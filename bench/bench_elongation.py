@@ -51,7 +51,8 @@ def main() -> None:
         print(f"  {n:2d} neighbours: elongation max {r.max():.4f} (+{100 * (r.max() - 1):.2f} %)"
               f", mean {r.mean():.4f} (+{100 * (r.mean() - 1):.2f} %); search median "
               f"{1000 * statistics.median(seconds[n]):.2f} ms")
-    print(f"  16 / 8 search time: {statistics.median(seconds[16]) / statistics.median(seconds[8]):.2f}x")
+    ratio = statistics.median(seconds[16]) / statistics.median(seconds[8])
+    print(f"  16 / 8 search time: {ratio:.2f}x")
 
 
 if __name__ == "__main__":
