@@ -222,28 +222,31 @@ class Client(object):
         return self._call(_raster_path(name))
 
     def resistance(self, raster, start, destination, time_step_s, max_speed_mps,
-                   path=None, crs=None, corner_cutting=None):
+                   path=None, crs=None, corner_cutting=None, neighbours=None):
         """``POST /rasters/{raster}/resistance``: one time step along ``path``.
 
-        ``path``: ``"least_cost"`` (the service's default) or ``"straight"``.
+        ``path``: ``"least_cost"`` (the service's default) or ``"straight"``;
+        ``neighbours``: 8 (the default) or 16 (with knight's moves), as for ``route``.
         """
         return self._query(raster, "resistance", start, destination, crs,
                            time_step_s=time_step_s, max_speed_mps=max_speed_mps,
-                           path=path, corner_cutting=corner_cutting)
+                           path=path, corner_cutting=corner_cutting, neighbours=neighbours)
 
     def route(self, raster, start, destination, max_speed_mps=None, crs=None,
-              corner_cutting=None, format=None):
-        """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``)."""
+              corner_cutting=None, format=None, neighbours=None):
+        """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``;
+        ``neighbours=16`` adds knight's moves)."""
         return self._query(raster, "route", start, destination, crs,
                            max_speed_mps=max_speed_mps, corner_cutting=corner_cutting,
-                           format=format)
+                           format=format, neighbours=neighbours)
 
     def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
-                  crs=None, corner_cutting=None, format=None):
+                  crs=None, corner_cutting=None, format=None, neighbours=None):
         """``POST /rasters/{raster}/waypoints``: the route's way points and its summary."""
         return self._query(raster, "waypoints", start, destination, crs,
                            epsilon_m=epsilon_m, max_speed_mps=max_speed_mps,
-                           corner_cutting=corner_cutting, format=format)
+                           corner_cutting=corner_cutting, format=format,
+                           neighbours=neighbours)
 
     def line(self, raster, start, destination, crs=None):
         """``POST /rasters/{raster}/line``: the straight line's cells and their resistance."""

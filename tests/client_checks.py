@@ -182,6 +182,20 @@ def check_isochrone(urls):
     raises(ck.InvalidRequest, client.isochrone, "corridor", centre(0, 5), 2.0, [])
 
 
+def check_neighbours_16(urls):
+    client = ck.Client(urls["server"])
+    eight = client.route("corridor", centre(0, 0), centre(11, 9))
+    sixteen = client.route("corridor", centre(0, 0), centre(11, 9), neighbours=16)
+    assert (eight["neighbours"], sixteen["neighbours"]) == (8, 16), (eight, sixteen)
+    assert sixteen["cost_m"] < eight["cost_m"], (sixteen["cost_m"], eight["cost_m"])
+    points = client.waypoints("corridor", centre(0, 0), centre(11, 9), neighbours=16)
+    close(points["cost_m"], sixteen["cost_m"])
+    step = client.resistance("corridor", centre(0, 0), centre(11, 9), 30, 1, neighbours=16)
+    assert step["neighbours"] == 16 and 0 <= step["resistance"] <= 1, step
+    raises(ck.InvalidRequest, client.route, "corridor", centre(0, 0), centre(1, 1),
+           neighbours=12)
+
+
 def check_url_from_argument_env_default(urls):
     saved = os.environ.pop(ck.URL_ENV, None)
     try:

@@ -9,6 +9,7 @@ from fastapi import APIRouter, Depends, Query, Request, Response
 from service import reach
 from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.examples import QUERY_START
+from service.api.queries import _ERRORS as QUERY_ERRORS
 from service.api.reach_schemas import (
     TIFF_RESPONSE,
     CostDistanceRequest,
@@ -20,12 +21,10 @@ from service.api.schemas import ErrorBody
 router = APIRouter(tags=["reach"], dependencies=[Depends(reject_unknown_query)])
 
 _ERRORS: dict[int | str, dict] = {
-    404: {"model": ErrorBody, "description": "raster_not_found"},
+    **QUERY_ERRORS,
     413: {"model": ErrorBody, "description": "cost_distance_too_large"},
     422: {"model": ErrorBody, "description": "validation_error, point_outside_raster, "
                                              "endpoint_no_go"},
-    503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
-    504: {"model": ErrorBody, "description": "timeout"},
 }
 
 

@@ -19,8 +19,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from service.engine.astar import _push, _sift_down
+from service.engine.astar import _push
 from service.engine.grid import Grid, as_grid
+from service.engine.heap import pop, room
 
 SOURCE, UNREACHED = 0, 255
 #: ``code -> (d_row, d_col)`` of the back-link step (row grows southward).
@@ -113,11 +114,7 @@ def _dijkstra(codes, lut, sources, res_y, res_x, corner_cutting, max_cost, cost,
         _push(hkey, hnode, size, 0.0, r * cols + c)
         size += 1
     while size > 0:
-        u = hnode[0]
-        du = hkey[0]
-        size -= 1
-        if size > 0:
-            _sift_down(hkey, hnode, size, hkey[size], hnode[size])
+        u, du, size = pop(hkey, hnode, size)
         ur = u // cols
         uc = u - ur * cols
         if done[ur, uc] or du > cost[ur, uc]:
@@ -125,11 +122,7 @@ def _dijkstra(codes, lut, sources, res_y, res_x, corner_cutting, max_cost, cost,
         done[ur, uc] = True
         su = lut[codes[ur, uc]]
         if size + 8 > hkey.size:
-            grown_key = np.empty(2 * hkey.size, dtype=np.float64)
-            grown_node = np.empty(2 * hkey.size, dtype=np.int32)
-            grown_key[:size] = hkey[:size]
-            grown_node[:size] = hnode[:size]
-            hkey, hnode = grown_key, grown_node
+            hkey, hnode = room(hkey, hnode, size + 8)
         for k in range(8):
             vr = ur + _DR[k]
             vc = uc + _DC[k]

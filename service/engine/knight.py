@@ -19,8 +19,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from service.engine.astar import _push, _sift_down
+from service.engine.astar import _push
 from service.engine.grid import Grid
+from service.engine.heap import pop, room
 from service.engine.route import PathResult
 from service.errors import NoRoute
 
@@ -132,10 +133,7 @@ def _astar16(codes, lut, start, dest, res_y, res_x, corner_cutting,
     size = 1
     expanded = 0
     while size > 0:
-        u = hnode[0]
-        size -= 1
-        if size > 0:
-            _sift_down(hkey, hnode, size, hkey[size], hnode[size])
+        u, _, size = pop(hkey, hnode, size)
         if done[u]:
             continue
         done[u] = True
@@ -146,11 +144,7 @@ def _astar16(codes, lut, start, dest, res_y, res_x, corner_cutting,
         uc = u - ur * cols
         su = lut[codes[ur, uc]]
         if size + 16 > hkey.size:
-            grown_key = np.empty(2 * hkey.size, dtype=np.float64)
-            grown_node = np.empty(2 * hkey.size, dtype=np.int32)
-            grown_key[:size] = hkey[:size]
-            grown_node[:size] = hnode[:size]
-            hkey, hnode = grown_key, grown_node
+            hkey, hnode = room(hkey, hnode, size + 16)
         for k in range(16):
             vr = ur + DR[k]
             vc = uc + DC[k]

@@ -75,38 +75,6 @@ def reference_time_step(cells, slowness, sampling, vmax, time_step, corner_cutti
     return distance, clock, False, True
 
 
-def reference_cost_distance(slowness, sources, sampling=(1.0, 1.0), corner_cutting=False):
-    """Accumulated cost from the nearest source to every cell (``inf`` if unreachable)."""
-    rows, cols = slowness.shape
-    res_y, res_x = sampling
-    cost = [[math.inf] * cols for _ in range(rows)]
-    queue = []
-    for r, c in sources:
-        if not math.isinf(slowness[r, c]):
-            cost[r][c] = 0.0
-            queue.append((0.0, (r, c)))
-    heapq.heapify(queue)
-    done = set()
-    while queue:
-        d, (r, c) = heapq.heappop(queue)
-        if (r, c) in done:
-            continue
-        done.add((r, c))
-        for dr, dc in _MOVES:
-            vr, vc = r + dr, c + dc
-            if not (0 <= vr < rows and 0 <= vc < cols) or math.isinf(slowness[vr, vc]):
-                continue
-            if dr and dc and not corner_cutting:
-                if math.isinf(slowness[r, vc]) and math.isinf(slowness[vr, c]):
-                    continue
-            s = math.hypot(dr * res_y, dc * res_x)
-            nd = d + s * (slowness[r, c] + slowness[vr, vc]) / 2.0
-            if nd < cost[vr][vc]:
-                cost[vr][vc] = nd
-                heapq.heappush(queue, (nd, (vr, vc)))
-    return cost
-
-
 _KNIGHT_MOVES = [(-1, -2), (-1, 2), (1, -2), (1, 2), (-2, -1), (-2, 1), (2, -1), (2, 1)]
 
 
@@ -121,24 +89,27 @@ def _pieces(ra, ca, rb, cb):
     return [(ra, ca), (mid, ca), (mid, cb), (rb, cb)]
 
 
-def reference_least_cost16(slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False):
-    """Cost of the cheapest 16-neighbour path (king's and knight's moves), by Dijkstra.
+def _dijkstra(slowness, sources, sampling, corner_cutting, moves, dest=None):
+    """Settled costs ``{cell: cost}`` from the sources (stopping once ``dest`` settles).
 
-    A knight's move costs its length times the mean slowness of the four cells its
-    segment crosses, and is impossible if any of them is NO-GO.
+    A step costs its length times the mean slowness of the cells its segment crosses
+    (:func:`_pieces`), and is impossible if one of them is NO-GO.
     """
     rows, cols = slowness.shape
-    best = {start: 0.0}
-    queue = [(0.0, start)]
-    done = set()
+    best, queue, done = {}, [], {}
+    for cell in sources:
+        if not math.isinf(slowness[cell]):
+            best[tuple(cell)] = 0.0
+            queue.append((0.0, tuple(cell)))
+    heapq.heapify(queue)
     while queue:
         d, (r, c) = heapq.heappop(queue)
         if (r, c) in done:
             continue
+        done[(r, c)] = d
         if (r, c) == dest:
-            return d
-        done.add((r, c))
-        for dr, dc in _MOVES + _KNIGHT_MOVES:
+            break
+        for dr, dc in moves:
             vr, vc = r + dr, c + dc
             if not (0 <= vr < rows and 0 <= vc < cols):
                 continue
@@ -148,12 +119,31 @@ def reference_least_cost16(slowness, start, dest, sampling=(1.0, 1.0), corner_cu
             if len(cells) == 2 and dr and dc and not corner_cutting:
                 if math.isinf(slowness[r, vc]) and math.isinf(slowness[vr, c]):
                     continue
-            s = math.hypot(dr * sampling[0], dc * sampling[1])
-            nd = d + s * sum(slowness[p] for p in cells) / len(cells)
+            length = math.hypot(dr * sampling[0], dc * sampling[1])
+            nd = d + length * sum(slowness[p] for p in cells) / len(cells)
             if nd < best.get((vr, vc), math.inf):
                 best[(vr, vc)] = nd
                 heapq.heappush(queue, (nd, (vr, vc)))
-    return math.inf
+    return done
+
+
+def reference_cost_distance(slowness, sources, sampling=(1.0, 1.0), corner_cutting=False):
+    """Accumulated cost from the nearest source to every cell (``inf`` if unreachable),
+    as nested lists."""
+    done = _dijkstra(slowness, sources, sampling, corner_cutting, _MOVES)
+    rows, cols = slowness.shape
+    return [[done.get((r, c), math.inf) for c in range(cols)] for r in range(rows)]
+
+
+def reference_least_cost16(slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False):
+    """Cost of the cheapest 16-neighbour path (king's and knight's moves), by Dijkstra.
+
+    A knight's move costs its length times the mean slowness of the four cells its
+    segment crosses, and is impossible if any of them is NO-GO.
+    """
+    done = _dijkstra(slowness, [start], sampling, corner_cutting, _MOVES + _KNIGHT_MOVES,
+                     tuple(dest))
+    return done.get(tuple(dest), math.inf)
 
 
 def reference_time_step16(cells, slowness, sampling, vmax, time_step, corner_cutting=False):
