@@ -218,3 +218,26 @@ def test_polygon_covers_exactly_the_masked_cells(mask, res):
     inside = shapely.contains(polygon, shapely.points(np.column_stack((xs, ys))))
     assert (inside == mask.ravel()).all()
     assert polygon.area == pytest.approx(mask.sum() * res[0] * res[1])
+
+
+# -- rasters read window by window ------------------------------------------------------
+
+
+def test_lazy_raster_gives_the_in_memory_answer(tmp_path):
+    from test_lazy import terrain, write_tiled
+
+    from service.rasters import open_raster
+
+    path = write_tiled(tmp_path / "big.tif", terrain(3))
+    lazy, memory = open_raster(path, lazy_min_cells=100), load_raster(path)
+    assert lazy.storage == "lazy"
+    rows, cols = np.nonzero(~memory.no_go)
+    source = [X0 + (cols[0] + 0.5) * 10.0, Y0 - (rows[0] + 0.5) * 10.0]
+    for max_cost in (None, 150.0):
+        a, b = (reach.cost_distance_tiff(r, [source], max_cost_m=max_cost)
+                for r in (lazy, memory))
+        with MemoryFile(a) as fa, fa.open() as sa, MemoryFile(b) as fb, fb.open() as sb:
+            assert sa.transform == sb.transform and sa.shape == sb.shape
+            np.testing.assert_array_equal(sa.read(1), sb.read(1))
+    answers = [reach.isochrone(r, source, max_speed_mps=1.0, times_s=[120]) for r in (lazy, memory)]
+    assert answers[0]["features"] == answers[1]["features"]
