@@ -61,7 +61,8 @@ class Settings(BaseSettings):
     )
     cost_distance_max_cells: int = Field(
         16_000_000, ge=1, description="most cells a cost-distance or isochrone window may "
-        "hold (about 10 bytes a cell while it searches); beyond: 413 cost_distance_too_large"
+        "hold (about 15 bytes a cell while it runs, plus the GeoTIFF); beyond: 413 "
+        "cost_distance_too_large"
     )
     max_batch: int = Field(
         2000, ge=1, description="most queries one batch request may hold"

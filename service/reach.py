@@ -97,6 +97,13 @@ def _require_passable(field: _Field, what: str, count: int) -> None:
                                f"{field.raster.name!r}; move it onto passable ground")
 
 
+def _float_band(values: np.ndarray) -> np.ndarray:
+    """float32 with :data:`FLOAT_NODATA` where ``values`` is ``inf`` (5 bytes a cell extra)."""
+    band = values.astype(np.float32)
+    band[np.isinf(band)] = FLOAT_NODATA
+    return band
+
+
 def _geotiff(field: _Field, band: np.ndarray, nodata: float, tags: dict) -> bytes:
     profile = {"driver": "GTiff", "width": band.shape[1], "height": band.shape[0],
                "count": 1, "dtype": band.dtype.name, "nodata": nodata,
@@ -125,8 +132,8 @@ def cost_distance_tiff(raster, sources, *, crs=None, max_cost_m=None, corner_cut
             "max_cost_m": "none" if max_cost_m is None else repr(budget)}
     if output == "direction":
         return _geotiff(field, back, UNREACHED, {**tags, **DIRECTION_TAGS})
-    band = np.where(np.isfinite(cost), cost, FLOAT_NODATA).astype(np.float32)
-    return _geotiff(field, band, FLOAT_NODATA, {**tags, "units": "GO-equivalent metres"})
+    return _geotiff(field, _float_band(cost), FLOAT_NODATA,
+                    {**tags, "units": "GO-equivalent metres"})
 
 
 def isochrone(raster, point, *, max_speed_mps, times_s, crs=None, generalize_m=0.0,
@@ -143,8 +150,8 @@ def isochrone(raster, point, *, max_speed_mps, times_s, crs=None, generalize_m=0
     _require_passable(field, "point", 1)
     cost, _ = field.cost(corner_cutting, times[-1] * vmax)
     if format == "geotiff":
-        band = np.where(np.isfinite(cost), cost / vmax, FLOAT_NODATA).astype(np.float32)
-        return _geotiff(field, band, FLOAT_NODATA,
+        cost /= vmax
+        return _geotiff(field, _float_band(cost), FLOAT_NODATA,
                         {"units": "seconds", "max_speed_mps": repr(vmax),
                          "corner_cutting": str(bool(corner_cutting)).lower()})
     cell_area = raster.res_x * raster.res_y
