@@ -173,6 +173,7 @@ _ERROR_CLASSES = {
     "no_route": NoRoute,
     "validation_error": InvalidRequest,
     "request_too_large": RequestTooLarge,
+    "cost_distance_too_large": RequestTooLarge,
 }
 
 
@@ -221,41 +222,45 @@ class Client(object):
         return self._call(_raster_path(name))
 
     def resistance(self, raster, start, destination, time_step_s, max_speed_mps,
-                   path=None, crs=None, corner_cutting=None, then=None):
+                   path=None, crs=None, corner_cutting=None, then=None, neighbours=None):
         """``POST /rasters/{raster}/resistance``: one time step along ``path``.
 
         ``path``: ``"least_cost"`` (the service's default) or ``"straight"``; ``then``:
         the way points after ``destination``, walked on once it is reached in the step
-        (the answer's ``waypoints_passed`` counts the way points reached).
+        (the answer's ``waypoints_passed`` counts the way points reached);
+        ``neighbours``: 8 (the default) or 16 (with knight's moves), as for ``route``.
         """
         return self._query(raster, "resistance", start, destination, crs,
                            time_step_s=time_step_s, max_speed_mps=max_speed_mps,
-                           path=path, corner_cutting=corner_cutting, then=_points(then))
+                           path=path, corner_cutting=corner_cutting, then=_points(then),
+                           neighbours=neighbours)
 
     def route(self, raster, start, destination, max_speed_mps=None, crs=None,
               corner_cutting=None, format=None, alternatives=None, max_stretch=None,
-              max_shared=None, corridor_cells=None):
-        """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``).
+              max_shared=None, corridor_cells=None, neighbours=None):
+        """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``;
+        ``neighbours=16`` adds knight's moves).
 
         ``alternatives=k`` (1..5) adds ``alternatives``: up to k routes, cheapest first,
         within ``max_stretch`` of the optimum, sharing at most ``max_shared`` of length.
         """
         return self._query(raster, "route", start, destination, crs,
                            max_speed_mps=max_speed_mps, corner_cutting=corner_cutting,
-                           format=format, **_alternatives(alternatives, max_stretch,
-                                                          max_shared, corridor_cells))
-
-    def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
-                  crs=None, corner_cutting=None, format=None, alternatives=None,
-                  max_stretch=None, max_shared=None, corridor_cells=None):
-        """``POST /rasters/{raster}/waypoints``: the route's way points and its summary
-        (``alternatives`` as in :meth:`route`)."""
-        return self._query(raster, "waypoints", start, destination, crs,
-                           epsilon_m=epsilon_m, max_speed_mps=max_speed_mps,
-                           corner_cutting=corner_cutting, format=format,
+                           format=format, neighbours=neighbours,
                            **_alternatives(alternatives, max_stretch, max_shared,
                                            corridor_cells))
 
+    def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
+                  crs=None, corner_cutting=None, format=None, alternatives=None,
+                  max_stretch=None, max_shared=None, corridor_cells=None, neighbours=None):
+        """``POST /rasters/{raster}/waypoints``: the route's way points and its summary
+        (``alternatives`` and ``neighbours`` as in :meth:`route`)."""
+        return self._query(raster, "waypoints", start, destination, crs,
+                           epsilon_m=epsilon_m, max_speed_mps=max_speed_mps,
+                           corner_cutting=corner_cutting, format=format,
+                           neighbours=neighbours,
+                           **_alternatives(alternatives, max_stretch, max_shared,
+                                           corridor_cells))
     def path_check(self, raster, waypoints, max_speed_mps, crs=None, corner_cutting=None,
                    epsilon_m=None, format=None):
         """``POST /rasters/{raster}/path/check``: each leg's straight passability, first
@@ -272,6 +277,29 @@ class Client(object):
         """``POST /rasters/{raster}/line``: the straight line's cells and their resistance."""
         return self._query(raster, "line", start, destination, crs)
 
+    def cost_distance(self, raster, sources, max_cost_m=None, corner_cutting=None,
+                      output=None, crs=None):
+        """``POST /rasters/{raster}/cost-distance``: the GeoTIFF's bytes.
+
+        ``sources``: one or more points; ``output``: ``"cost"`` (float32 accumulated cost,
+        the default) or ``"direction"`` (uint8 back-link codes, 1 = east clockwise to
+        8 = north-east, 0 = source, 255 = unreached).
+        """
+        body = {"sources": [_point(p, "source") for p in sources]}
+        _put(body, max_cost_m=max_cost_m, corner_cutting=corner_cutting, output=output,
+             crs=crs)
+        return self._call(_raster_path(raster) + "/cost-distance", body, tiff=True)
+
+    def isochrone(self, raster, point, max_speed_mps, times_s, generalize_m=None,
+                  corner_cutting=None, format=None, crs=None):
+        """``POST /rasters/{raster}/isochrone``: a GeoJSON FeatureCollection (one polygon per
+        budget in ``times_s``), or with ``format="geotiff"`` the travel-time GeoTIFF's bytes."""
+        body = {"point": _point(point, "point"), "max_speed_mps": max_speed_mps,
+                "times_s": list(times_s)}
+        _put(body, generalize_m=generalize_m, corner_cutting=corner_cutting, format=format,
+             crs=crs)
+        return self._call(_raster_path(raster) + "/isochrone", body, tiff=format == "geotiff")
+
     # -- HTTP ---------------------------------------------------------------------------
 
     def _query(self, raster, endpoint, start, destination, crs, **options):
@@ -283,10 +311,11 @@ class Client(object):
                 body[key] = value
         return self._call(_raster_path(raster) + "/" + endpoint, body)
 
-    def _call(self, path, body=None):
-        """Send one request; the decoded JSON answer, or one of this module's errors."""
+    def _call(self, path, body=None, tiff=False):
+        """Send one request; the decoded JSON answer (with ``tiff``: the GeoTIFF's bytes),
+        or one of this module's errors."""
         url = self.url + path
-        headers = {"Accept": "application/json",
+        headers = {"Accept": "image/tiff, application/json" if tiff else "application/json",
                    "User-Agent": "costrasterkit-client/%s (Python %s)"
                                  % (__version__, sys.version.split()[0])}
         data = None
@@ -297,6 +326,7 @@ class Client(object):
         error = None  # raised after the except blocks, so Python 3 shows no chained trace
         try:
             response = self._opener.open(Request(url, data, headers), timeout=self.timeout)
+            kind = response.info().get("Content-Type", "")
             raw = _read(response, where, url)
         except HTTPError as exc:
             error = self._refusal(exc, where, url)
@@ -309,6 +339,11 @@ class Client(object):
                                 "%s)" % (where, type(exc).__name__, exc), url)
         except socket.error as exc:
             error = self._unreachable(exc, where, url)
+        if error is None and tiff:
+            if kind.startswith("image/tiff"):
+                return raw
+            error = BadResponse("the answer to %s is not a GeoTIFF (Content-Type %r): %s"
+                                % (where, kind, _excerpt(raw)), url, 200)
         if error is None:
             answer, error = _decode(raw, where, url, 200)
         if error is not None:
@@ -348,6 +383,13 @@ class Client(object):
                                % (exc.code, where, _excerpt(raw)), url, exc.code)
         cls = _ERROR_CLASSES.get(answer["code"], APIError)
         return cls(exc.code, answer["code"], answer["detail"], url, where)
+
+
+def _put(body, **options):
+    """Copy the options that are not ``None`` into ``body``."""
+    for key, value in options.items():
+        if value is not None:
+            body[key] = value
 
 
 def _read(response, where, url):

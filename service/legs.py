@@ -19,13 +19,15 @@ from service.queries import Endpoints, cell_echo, locate, step_answer, walk_leg
 
 
 def resistance_along(raster, start, dest, *, time_step_s, max_speed_mps, then=(),
-                     path="least_cost", crs=None, corner_cutting=False) -> dict:
+                     path="least_cost", crs=None, corner_cutting=False,
+                     neighbours=8) -> dict:
     """The time-step walk from ``start`` through ``dest`` and the way points ``then``."""
     ends = locate(raster, start, dest, crs)
     crs = normalise_crs(crs)
     later = [point_to_cell(raster, p, crs, f"then[{i}]") for i, p in enumerate(then)]
     legs = [ends] + [Endpoints(a, b) for a, b in zip([ends.dest] + later[:-1], later)]
-    options = {"max_speed_mps": max_speed_mps, "path": path, "corner_cutting": corner_cutting}
+    options = {"max_speed_mps": max_speed_mps, "path": path, "corner_cutting": corner_cutting,
+               "neighbours": neighbours}
     first = walk_leg(raster, ends, time_step_s=time_step_s, **options)
     view, local, cells, step = first
     distance, used, passed, path_cells = step.distance_m, step.time_s, 0, len(cells)
@@ -43,7 +45,7 @@ def resistance_along(raster, start, dest, *, time_step_s, max_speed_mps, then=()
         path_cells += len(cells)
     answer = step_answer(raster, view, local, cells, _whole(first[3], step, distance, used,
                                                             max_speed_mps), path,
-                         corner_cutting)
+                         corner_cutting, neighbours)
     last = passed == len(legs)
     return {**answer, "reached_destination": last, "waypoints_passed": passed,
             "waypoints_total": len(legs), "path_cells": path_cells,

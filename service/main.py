@@ -15,6 +15,7 @@ from service import __version__, queries
 from service.api import admin, batch, errors, health, openapi, page, pathcheck, pictures, rasters
 from service.api import metrics as metrics_routes
 from service.api import queries as query_routes
+from service.api import reach as reach_routes
 from service.api.middleware import BearerAuth, BodyLimit, RequestContext
 from service.config import Settings
 from service.errors import ReloadFailed
@@ -73,7 +74,7 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
     app.state.settings = settings
     _install_middleware(app, settings)
     for module in (health, admin, rasters, query_routes, batch, pictures, metrics_routes,
-                   pathcheck):
+                   pathcheck, reach_routes):
         app.include_router(module.router)
     page.install(app)
     openapi.install(app, token_required=settings.token is not None)

@@ -15,11 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.coords import map_to_lonlat, normalise_crs, point_to_cell
+from service.engine.knight import find_path16
 from service.engine.line import straight_line_cells
 from service.engine.resistance import time_step_walk
 from service.engine.route import path_length
 from service.engine.waypoints import safe_waypoints
-from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
+from service.errors import EndpointNoGo, InvalidInput, NoRoute, RequestTooLarge
 from service.rasters import CostRaster
 from service.routing import SearchNeeded
 
@@ -85,24 +86,29 @@ def _require_passable(raster: CostRaster, cell: tuple[int, int], what: str) -> N
         )
 
 
-def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool):
+def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool,
+                     neighbours: int = 8):
     """The least-cost path between passable endpoints, refusing unreachable ones at once."""
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours=neighbours)
     return cells + view.offset, cost
 
 
-def least_cost_view(raster, ends: Endpoints, corner_cutting: bool, search: bool = True):
+def least_cost_view(raster, ends: Endpoints, corner_cutting: bool, search: bool = True,
+                    neighbours: int = 8):
     """``(view, cells, cost)``: the least-cost path in the cells of the view it lies in.
 
     Raises ``EndpointNoGo``, ``NoRoute``, and for a lazily read raster
     ``RequestTooLarge`` if the route needs more than its search window limit;
     ``SearchNeeded`` if ``search`` is false and the reuse cache cannot answer.
     """
-    if not search and _lazy(raster):
+    if not search and (_lazy(raster) or neighbours == 16):
         raise SearchNeeded
     view, local = _view_around(raster, ends)
     _require_passable(view, local.start, "start")
     _require_passable(view, local.dest, "destination")
+    if neighbours == 16 and _lazy(raster):
+        raise InvalidInput(f"neighbours 16 is not offered on raster {raster.name!r}, which is "
+                           "read window by window; use neighbours 8")
     if _lazy(raster):
         piece, found = raster.least_cost(ends.start, ends.dest, corner_cutting)
         return piece, found.cells, found.cost
@@ -113,7 +119,13 @@ def least_cost_view(raster, ends: Endpoints, corner_cutting: bool, search: bool 
             "separated by NO-GO cells"
             + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)")
         )
-    found = raster.router.path(ends.start, ends.dest, corner_cutting, search)
+    if neighbours == 16:
+        # Knight's moves only join cells that are 4-connected through passable ones, so
+        # the 8-neighbour regions above hold for the 16-neighbour graph too.
+        found = find_path16(raster.grid, ends.start, ends.dest, raster.sampling,
+                            corner_cutting)
+    else:
+        found = raster.router.path(ends.start, ends.dest, corner_cutting, search)
     return raster, found.cells, found.cost
 
 
@@ -142,11 +154,12 @@ def route_fields(raster, cells, cost, max_speed_mps) -> dict:
     }
 
 
-def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
+def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting, neighbours=8) -> dict:
     return {
         "raster": raster.name,
         "crs": raster.crs_name,
         "corner_cutting": corner_cutting,
+        "neighbours": neighbours,
         **route_fields(raster, cells, cost, max_speed_mps),
         "start_cell": cell_echo(raster, ends.start),
         "destination_cell": cell_echo(raster, ends.dest),
@@ -154,11 +167,12 @@ def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
 
 
 def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=False,
-          geojson=False) -> dict:
+          geojson=False, neighbours=8) -> dict:
     """The least-cost route: summary plus the cell-centre path (or a GeoJSON Feature)."""
     ends = locate(raster, start, dest, crs)
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
-    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours=neighbours)
+    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting,
+                       neighbours)
     xy = _path_xy(view, cells)
     if geojson:
         return _feature(view, xy, summary)
@@ -166,11 +180,12 @@ def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=F
 
 
 def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=None,
-              corner_cutting=False, geojson=False) -> dict:
+              corner_cutting=False, geojson=False, neighbours=8) -> dict:
     """Way points of the least-cost route (start and destination kept) and its summary."""
     ends = locate(raster, start, dest, crs)
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
-    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours=neighbours)
+    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting,
+                       neighbours)
     xy = view.cell_centres(cells[:, 0], cells[:, 1])
     keep = safe_waypoints(cells, xy, epsilon_m, view.no_go, corner_cutting)
     summary = {**summary, "epsilon_m": epsilon_m}
@@ -180,7 +195,7 @@ def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=No
 
 
 def walk_leg(raster, ends: Endpoints, *, time_step_s, max_speed_mps, path, corner_cutting,
-             search=True):
+             search=True, neighbours=8):
     """``(view, ends in it, cells, TimeStep)``: one time step along one leg.
 
     ``search=False`` walks only what needs no search and no disk read (a straight line,
@@ -194,7 +209,7 @@ def walk_leg(raster, ends: Endpoints, *, time_step_s, max_speed_mps, path, corne
     elif view.no_go[local.start]:
         cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
     else:
-        view, cells, _ = least_cost_view(raster, ends, corner_cutting, search)
+        view, cells, _ = least_cost_view(raster, ends, corner_cutting, search, neighbours)
         local = ends.within(view)
     step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps,
                           time_step_s, corner_cutting)
@@ -202,17 +217,19 @@ def walk_leg(raster, ends: Endpoints, *, time_step_s, max_speed_mps, path, corne
 
 
 def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
-               crs=None, corner_cutting=False, search=True) -> dict:
+               crs=None, corner_cutting=False, search=True, neighbours=8) -> dict:
     """The time-step walk along the straight line or the least-cost path (see
     :func:`walk_leg` for ``search``)."""
     ends = locate(raster, start, dest, crs)
     view, local, cells, step = walk_leg(raster, ends, time_step_s=time_step_s,
                                         max_speed_mps=max_speed_mps, path=path,
-                                        corner_cutting=corner_cutting, search=search)
-    return step_answer(raster, view, local, cells, step, path, corner_cutting)
+                                        corner_cutting=corner_cutting, search=search,
+                                        neighbours=neighbours)
+    return step_answer(raster, view, local, cells, step, path, corner_cutting, neighbours)
 
 
-def step_answer(raster, view, local: Endpoints, cells, step, path, corner_cutting) -> dict:
+def step_answer(raster, view, local: Endpoints, cells, step, path, corner_cutting,
+                neighbours=8) -> dict:
     """The resistance response for a time step walked along ``cells`` in ``view``."""
     pos = view.cell_centre(*step.position)
     blocked_at = None
@@ -223,6 +240,7 @@ def step_answer(raster, view, local: Endpoints, cells, step, path, corner_cuttin
         "crs": raster.crs_name,
         "path": path,
         "corner_cutting": corner_cutting,
+        "neighbours": neighbours,
         "resistance": step.resistance,
         "speed_factor": step.speed_factor,
         "mean_speed_mps": step.mean_speed_mps,

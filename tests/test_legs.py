@@ -79,7 +79,7 @@ def test_multi_leg_step_equals_one_walk_along_the_joined_legs(rasters, points, s
     assert (got["blocked"], got["reached_destination"]) == (blocked, reached)
     assert got["waypoints_passed"] == passed
     assert got["waypoints_total"] == len(points) - 1
-    if used > 0 and distance > 0:
+    if used > 1e-6 and distance > 0:  # below that, distance / time is all rounding
         assert got["speed_factor"] == pytest.approx(distance / used / vmax, rel=1e-9)
         assert got["resistance"] == pytest.approx(1 - distance / used / vmax, rel=1e-9)
 

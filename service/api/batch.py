@@ -130,11 +130,11 @@ def _answer(raster, index: int, q: ResistanceRequest | dict, search: bool = True
             return {"ok": True, **resistance_along(
                 raster, q.start, q.destination, time_step_s=q.time_step_s,
                 max_speed_mps=q.max_speed_mps, then=q.then, path=q.path, crs=q.crs,
-                corner_cutting=q.corner_cutting)}
+                corner_cutting=q.corner_cutting, neighbours=q.neighbours)}
         return {"ok": True, **queries.resistance(
             raster, q.start, q.destination, time_step_s=q.time_step_s,
             max_speed_mps=q.max_speed_mps, path=q.path, crs=q.crs,
-            corner_cutting=q.corner_cutting, search=search)}
+            corner_cutting=q.corner_cutting, search=search, neighbours=q.neighbours)}
     except queries.SearchNeeded:
         return None
     except CostRasterKitError as exc:

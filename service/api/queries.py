@@ -51,6 +51,7 @@ CrsQ = Annotated[str | None, Query(description="EPSG:4326, pixel, or omit", max_
 SpeedQ = Annotated[float | None, Query(description="unit top speed (m/s)", examples=[4.0])]
 CutQ = Annotated[bool, Query(description="allow diagonal squeeze between NO-GO cells")]
 FormatQ = Annotated[Format, Query(description="json, geojson, or png (a picture)")]
+NeighboursQ = Annotated[int, Query(description="8, or 16 with knight's moves")]
 
 
 def _pair(text: str) -> list[str]:
@@ -107,14 +108,15 @@ async def post_resistance(raster: RasterDep, pool: PoolDep, body: ResistanceRequ
         return await pool.run(resistance_along, raster, body.start, body.destination,
                               time_step_s=body.time_step_s, max_speed_mps=body.max_speed_mps,
                               then=body.then, path=body.path, crs=body.crs,
-                              corner_cutting=body.corner_cutting)
+                              corner_cutting=body.corner_cutting, neighbours=body.neighbours)
     # A time step toward a destination already searched is answered from the reuse
     # cache in microseconds, right here; a step that needs a search goes to the bounded
     # worker pool so the event loop keeps serving others (503/504 apply there). The dict
     # is built from plain floats and ints: it leaves as JSON without a second validation.
     args = (raster, body.start, body.destination)
     kwargs = {"time_step_s": body.time_step_s, "max_speed_mps": body.max_speed_mps,
-              "path": body.path, "crs": body.crs, "corner_cutting": body.corner_cutting}
+              "path": body.path, "crs": body.crs, "corner_cutting": body.corner_cutting,
+              "neighbours": body.neighbours}
     try:
         result = queries.resistance(*args, **kwargs, search=False)
     except queries.SearchNeeded:
@@ -129,14 +131,14 @@ async def get_resistance(
     time_step_s: Annotated[float, Query(examples=[60.0])],
     max_speed_mps: Annotated[float, Query(examples=[4.0])],
     path: Literal["least_cost", "straight"] = "least_cost",
-    crs: CrsQ = None, corner_cutting: CutQ = False,
+    crs: CrsQ = None, corner_cutting: CutQ = False, neighbours: NeighboursQ = 8,
     then: Annotated[str | None, Query(description="way points after destination: "
                                       "x,y;x,y;...", max_length=2000)] = None,
 ) -> dict:
     body = ResistanceRequest.model_validate({
         **_common(start, destination, crs), "time_step_s": time_step_s,
         "max_speed_mps": max_speed_mps, "path": path, "corner_cutting": corner_cutting,
-        "then": _points(then),
+        "then": _points(then), "neighbours": neighbours,
     })
     return await post_resistance(raster, pool, body)
 
@@ -154,7 +156,7 @@ async def post_route(raster: RasterDep, pool: PoolDep, body: RouteRequest) -> di
         return await route_picture(raster, pool, body)
     return await pool.run(queries.route, raster, body.start, body.destination, crs=body.crs,
                          max_speed_mps=body.max_speed_mps, corner_cutting=body.corner_cutting,
-                         geojson=body.format == "geojson")
+                         geojson=body.format == "geojson", neighbours=body.neighbours)
 
 
 @router.get("/rasters/{name}/route", response_model=ROUTE_MODELS,
@@ -163,11 +165,11 @@ async def get_route(
     raster: RasterDep, pool: PoolDep, start: StartQ, destination: DestQ,
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
     format: FormatQ = "json", alternatives: AltQ = 1, max_stretch: StretchQ = 1.3,
-    max_shared: SharedQ = 0.5, corridor_cells: CorridorQ = 3,
+    max_shared: SharedQ = 0.5, corridor_cells: CorridorQ = 3, neighbours: NeighboursQ = 8,
 ) -> dict | Response:
     body = RouteRequest.model_validate({
         **_common(start, destination, crs), "max_speed_mps": max_speed_mps,
-        "corner_cutting": corner_cutting, "format": format,
+        "corner_cutting": corner_cutting, "format": format, "neighbours": neighbours,
         **_alternatives_query(alternatives, max_stretch, max_shared, corridor_cells),
     })
     return await post_route(raster, pool, body)
@@ -187,7 +189,7 @@ async def post_waypoints(raster: RasterDep, pool: PoolDep,
     return await pool.run(queries.waypoints, raster, body.start, body.destination, crs=body.crs,
                              epsilon_m=body.epsilon_m, max_speed_mps=body.max_speed_mps,
                              corner_cutting=body.corner_cutting,
-                             geojson=body.format == "geojson")
+                             geojson=body.format == "geojson", neighbours=body.neighbours)
 
 
 @router.get("/rasters/{name}/waypoints", response_model=WAYPOINT_MODELS,
@@ -197,12 +199,13 @@ async def get_waypoints(
     epsilon_m: Annotated[float, Query(examples=[12.5])] = 12.5,
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
     format: FormatQ = "json", alternatives: AltQ = 1, max_stretch: StretchQ = 1.3,
-    max_shared: SharedQ = 0.5, corridor_cells: CorridorQ = 3,
+    max_shared: SharedQ = 0.5, corridor_cells: CorridorQ = 3, neighbours: NeighboursQ = 8,
 ) -> dict | Response:
     body = WaypointsRequest.model_validate({
         **_common(start, destination, crs), "epsilon_m": epsilon_m,
         "max_speed_mps": max_speed_mps, "corner_cutting": corner_cutting, "format": format,
         **_alternatives_query(alternatives, max_stretch, max_shared, corridor_cells),
+        "neighbours": neighbours,
     })
     return await post_waypoints(raster, pool, body)
 
