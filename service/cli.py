@@ -74,7 +74,7 @@ def _warn_if_exposed(settings) -> None:
 def info(args: argparse.Namespace) -> int:
     """Print the metadata of a raster file, or of every raster in a folder, as JSON."""
     from service.config import Settings
-    from service.rasters import Registry, open_raster
+    from service.rasters import Registry, open_raster, with_elevation
     from service.stacks import STACK_SUFFIX, compose_stack, load_profiles
 
     lazy = Settings().lazy_min_cells
@@ -87,7 +87,7 @@ def info(args: argparse.Namespace) -> int:
             rasters = list(Registry.from_folder(path, profiles=args.profiles,
                                                 lazy_min_cells=lazy))
         else:
-            rasters = [open_raster(path, lazy_min_cells=lazy)]
+            rasters = [with_elevation(open_raster(path, lazy_min_cells=lazy), path)]
     except RasterLoadError as exc:
         print(f"costrasterkit info: error: {exc.detail}", file=sys.stderr)
         return 2

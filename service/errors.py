@@ -11,6 +11,7 @@ Tree::
     ├── InvalidInput          (ValueError)   validation_error
     ├── RequestTooLarge       (ValueError)   request_too_large
     ├── BatchTooLarge         (ValueError)   batch_too_large
+    ├── NoElevation           (ValueError)   no_elevation
     ├── Overloaded            (RuntimeError) overloaded        (carries retry_after_s)
     ├── RequestTimeout        (TimeoutError) timeout
     ├── Unauthorized          (PermissionError) unauthorized
@@ -66,6 +67,10 @@ class BatchTooLarge(CostRasterKitError, ValueError):
     code = "batch_too_large"
 
 
+class NoElevation(CostRasterKitError, ValueError):
+    code = "no_elevation"
+
+
 class Overloaded(CostRasterKitError, RuntimeError):
     code = "overloaded"
 
@@ -100,6 +105,7 @@ HTTP_STATUS: dict[str, int] = {
     InvalidInput.code: 422,
     RequestTooLarge.code: 413,
     BatchTooLarge.code: 413,
+    NoElevation.code: 422,
     Overloaded.code: 503,
     Unauthorized.code: 401,
     AdminDisabled.code: 403,

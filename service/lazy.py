@@ -34,6 +34,7 @@ class LazyCostRaster(Georeferenced):
     """A cost raster on disk, read window by window; same geometry API as ``CostRaster``."""
 
     storage = "lazy"
+    elevation = None  # windows carry no elevation
     #: Cells around the endpoints' box in the first window (a quarter of their distance
     #: if that is more); each window that cannot prove the path optimal doubles it.
     first_margin = 64
@@ -144,6 +145,7 @@ class LazyCostRaster(Georeferenced):
             "no_go_share": self.no_go_share,
             "source": self.source,
             "storage": self.storage,
+            "has_elevation": False,
             "memory_bytes": 0,
             "preprocessing": {"state": "off", "landmarks": 0, "bytes": 0,
                               "reason": "lazily read raster: routes search windows"},

@@ -11,7 +11,7 @@ from fastapi import FastAPI
 from starlette.middleware.cors import CORSMiddleware
 
 from service import __version__, queries
-from service.api import admin, batch, errors, health, openapi, page, pictures, rasters
+from service.api import admin, batch, errors, health, openapi, page, pictures, rasters, sight
 from service.api import metrics as metrics_routes
 from service.api import queries as query_routes
 from service.api.middleware import BearerAuth, BodyLimit, RequestContext
@@ -67,7 +67,8 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
                   lifespan=lifespan)
     app.state.settings = settings
     _install_middleware(app, settings)
-    for module in (health, admin, rasters, query_routes, batch, pictures, metrics_routes):
+    for module in (health, admin, rasters, query_routes, batch, pictures, metrics_routes,
+                   sight):
         app.include_router(module.router)
     page.install(app)
     openapi.install(app, token_required=settings.token is not None)

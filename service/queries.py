@@ -17,10 +17,11 @@ import numpy as np
 from service.coords import map_to_lonlat, normalise_crs, point_to_cell
 from service.engine.line import straight_line_cells
 from service.engine.resistance import time_step_walk
-from service.engine.route import path_length
+from service.engine.route import find_path, path_length
+from service.engine.slope import find_path_3d, step_lengths
 from service.engine.waypoints import safe_waypoints
 from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
-from service.rasters import CostRaster
+from service.rasters import CostRaster, require_elevation
 
 Point = Sequence[float]
 
@@ -90,12 +91,18 @@ def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool):
     return cells + view.offset, cost
 
 
-def least_cost_view(raster, ends: Endpoints, corner_cutting: bool):
+def least_cost_view(raster, ends: Endpoints, corner_cutting: bool, *,
+                    slope_distance: bool = False, grid=None):
     """``(view, cells, cost)``: the least-cost path in the cells of the view it lies in.
 
-    Raises ``EndpointNoGo``, ``NoRoute``, and for a lazily read raster
+    ``slope_distance``: 3-D step lengths (needs elevation); ``grid``: search these
+    slownesses instead of the raster's (same NO-GO cells; a memory raster only).
+
+    Raises ``EndpointNoGo``, ``NoRoute``, ``NoElevation``, and for a lazily read raster
     ``RequestTooLarge`` if the route needs more than its search window limit.
     """
+    if slope_distance:
+        require_elevation(raster, "slope_distance")
     view, local = _view_around(raster, ends)
     _require_passable(view, local.start, "start")
     _require_passable(view, local.dest, "destination")
@@ -109,8 +116,19 @@ def least_cost_view(raster, ends: Endpoints, corner_cutting: bool):
             "separated by NO-GO cells"
             + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)")
         )
-    found = raster.router.path(ends.start, ends.dest, corner_cutting)
+    if slope_distance:
+        found = find_path_3d(grid or raster.grid, raster.elevation, ends.start, ends.dest,
+                             raster.sampling, corner_cutting)
+    elif grid is not None:
+        found = find_path(grid, ends.start, ends.dest, raster.sampling, corner_cutting)
+    else:
+        found = raster.router.path(ends.start, ends.dest, corner_cutting)
     return raster, found.cells, found.cost
+
+
+def path_lengths(raster, cells: np.ndarray, slope_distance: bool) -> np.ndarray:
+    """Each step's length: planar, or 3-D over the raster's elevation."""
+    return step_lengths(cells, raster.sampling, raster.elevation if slope_distance else None)
 
 
 def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
@@ -122,8 +140,9 @@ def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
     return raster.cell_centres(cells[:, 0], cells[:, 1])
 
 
-def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
-    length = path_length(cells, raster.sampling)
+def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting,
+             slope_distance=False) -> dict:
+    length = float(path_lengths(raster, cells, slope_distance).sum())
     if cost > 0:
         mean_resistance = 1.0 - length / cost
     else:
@@ -132,6 +151,7 @@ def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
         "raster": raster.name,
         "crs": raster.crs_name,
         "corner_cutting": corner_cutting,
+        "slope_distance": slope_distance,
         "cost_m": cost,
         "travel_time_s": None if max_speed_mps is None else cost / max_speed_mps,
         "length_m": length,
@@ -143,11 +163,13 @@ def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting) -> dict:
 
 
 def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=False,
-          geojson=False) -> dict:
+          geojson=False, slope_distance=False) -> dict:
     """The least-cost route: summary plus the cell-centre path (or a GeoJSON Feature)."""
     ends = locate(raster, start, dest, crs)
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
-    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting,
+                                        slope_distance=slope_distance)
+    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting,
+                       slope_distance)
     xy = _path_xy(view, cells)
     if geojson:
         return _feature(view, xy, summary)
@@ -155,11 +177,13 @@ def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=F
 
 
 def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=None,
-              corner_cutting=False, geojson=False) -> dict:
+              corner_cutting=False, geojson=False, slope_distance=False) -> dict:
     """Way points of the least-cost route (start and destination kept) and its summary."""
     ends = locate(raster, start, dest, crs)
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting)
-    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting,
+                                        slope_distance=slope_distance)
+    summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting,
+                       slope_distance)
     xy = view.cell_centres(cells[:, 0], cells[:, 1])
     keep = safe_waypoints(cells, xy, epsilon_m, view.no_go, corner_cutting)
     summary = {**summary, "epsilon_m": epsilon_m}
@@ -169,19 +193,23 @@ def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=No
 
 
 def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
-               crs=None, corner_cutting=False) -> dict:
+               crs=None, corner_cutting=False, slope_distance=False) -> dict:
     """The time-step walk along the straight line or the least-cost path."""
     ends = locate(raster, start, dest, crs)
+    if slope_distance:
+        require_elevation(raster, "slope_distance")
     view, local = _view_around(raster, ends)
     if path == "straight":
         cells = straight_line_cells(local.start, local.dest)
     elif view.no_go[local.start]:
         cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
     else:
-        view, cells, _ = least_cost_view(raster, ends, corner_cutting)
+        view, cells, _ = least_cost_view(raster, ends, corner_cutting,
+                                         slope_distance=slope_distance)
         local = ends.within(view)
     step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps,
-                          time_step_s, corner_cutting)
+                          time_step_s, corner_cutting,
+                          elevation=view.elevation if slope_distance else None)
     pos = view.cell_centre(*step.position)
     blocked_at = None
     if step.blocked_cell is not None:
@@ -191,6 +219,7 @@ def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_c
         "crs": raster.crs_name,
         "path": path,
         "corner_cutting": corner_cutting,
+        "slope_distance": slope_distance,
         "resistance": step.resistance,
         "speed_factor": step.speed_factor,
         "mean_speed_mps": step.mean_speed_mps,

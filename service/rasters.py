@@ -23,7 +23,7 @@ from rasterio.crs import CRS
 from scipy import ndimage
 
 from service.engine.grid import Grid, code_dtype
-from service.errors import RasterLoadError, RasterNotFound
+from service.errors import NoElevation, RasterLoadError, RasterNotFound
 from service.georef import Georeferenced
 from service.routing import Router, RoutingOptions
 
@@ -52,6 +52,8 @@ class CostRaster(Georeferenced):
     nodata: float | None = None
     source: str = ""
     offset: tuple[int, int] = (0, 0)
+    #: Ground height (m) per cell, float32 on the same grid, NaN where unknown; or None.
+    elevation: np.ndarray | None = field(default=None, repr=False)
     no_go: np.ndarray = field(init=False, repr=False)
     codes: np.ndarray = field(init=False, repr=False)
     lut: np.ndarray = field(init=False, repr=False)
@@ -61,6 +63,10 @@ class CostRaster(Georeferenced):
     def __post_init__(self) -> None:
         self.codes, self.lut = _encode(self.values, self.max_cost, self.nodata)
         self.no_go = np.isinf(self.lut)[self.codes]
+        if self.elevation is not None and self.elevation.shape != self.values.shape:
+            raise RasterLoadError(
+                f"raster {self.name!r}: elevation has shape {self.elevation.shape}, the cost "
+                f"raster {self.values.shape}; they must share one grid")
 
     @property
     def slowness(self) -> np.ndarray:
@@ -84,6 +90,8 @@ class CostRaster(Georeferenced):
     def nbytes(self) -> int:
         """Bytes held for this raster (values, codes, mask, labels, landmark tables)."""
         arrays = [self.values, self.no_go, *self._labels.values()]
+        if self.elevation is not None:
+            arrays.append(self.elevation)
         if self.codes is not self.values:
             arrays.append(self.codes)
         total = sum(int(a.nbytes) for a in arrays)
@@ -136,6 +144,7 @@ class CostRaster(Georeferenced):
             "no_go_share": self.no_go_share,
             "source": self.source,
             "storage": self.storage,
+            "has_elevation": self.elevation is not None,
             "memory_bytes": self.nbytes,
             **self.router.stats(),
         }
@@ -277,6 +286,77 @@ def _max_cost(tags: dict, default: int, where: str) -> int:
     return value
 
 
+# -- elevation beside a plain cost raster ---------------------------------------------
+
+ELEVATION_SUFFIX = ".elevation.tif"
+
+
+def with_elevation(raster, path: Path):
+    """``raster`` with the elevation of its sidecar ``<name>.elevation.tif``, if any, else
+    of the layer stack ``<name>.layers/elevation.tif`` when that lies on the same grid.
+
+    Raises
+    ------
+    RasterLoadError
+        If the sidecar cannot be read, has not exactly one band, or lies on another grid
+        (shape, transform or CRS); or if the raster is read window by window.
+    """
+    path = Path(path)
+    sidecar = path.with_name(path.stem + ELEVATION_SUFFIX)
+    stacked = path.with_name(path.stem + ".layers") / "elevation.tif"
+    if sidecar.exists():
+        if raster.storage != "memory":
+            raise RasterLoadError(
+                f"elevation sidecar {str(sidecar)!r}: raster {raster.name!r} is read window "
+                "by window; elevation is only kept beside rasters held in memory")
+        raster.elevation = _read_elevation(sidecar, raster, strict=True)
+    elif stacked.exists() and raster.storage == "memory":
+        raster.elevation = _read_elevation(stacked, raster, strict=False)
+    return raster
+
+
+def _read_elevation(path: Path, raster, strict: bool) -> np.ndarray | None:
+    where = f"elevation sidecar {str(path)!r}"
+    try:
+        with rasterio.open(path) as src:
+            same = (src.shape == raster.shape and src.transform.almost_equals(raster.transform)
+                    and src.crs == raster.crs)
+            if not same:
+                if not strict:
+                    return None
+                raise RasterLoadError(
+                    f"{where} lies on another grid than raster {raster.name!r}: shape "
+                    f"{list(src.shape)} vs {list(raster.shape)}, origin "
+                    f"[{src.transform.c}, {src.transform.f}] vs [{raster.transform.c}, "
+                    f"{raster.transform.f}], resolution {list(src.res)} vs "
+                    f"{[raster.res_x, raster.res_y]}, CRS {src.crs} vs {raster.crs}; "
+                    "resample it onto the cost raster's grid")
+            if src.count != 1:
+                raise RasterLoadError(f"{where}: has {src.count} bands; elevation has one")
+            heights = src.read(1, masked=True).astype(np.float32).filled(np.nan)
+    except rasterio.RasterioIOError as exc:
+        raise RasterLoadError(f"{where}: cannot be read as a raster ({exc})") from None
+    heights.setflags(write=False)
+    return heights
+
+
+def require_elevation(raster, what: str) -> np.ndarray:
+    """The raster's elevation, or :class:`NoElevation` saying why ``what`` needs it."""
+    if raster.elevation is None:
+        raise NoElevation(
+            f"{what} needs elevation, and raster {raster.name!r} has none: compose it from a "
+            f"layer stack with elevation.tif, or put {raster.name}{ELEVATION_SUFFIX} (same "
+            "grid) beside its GeoTIFF")
+    return raster.elevation
+
+
+def _orphan_sidecar(path: Path, rasters: dict) -> None:
+    name = path.name.removesuffix(ELEVATION_SUFFIX)
+    if name not in rasters:
+        raise RasterLoadError(
+            f"elevation sidecar {str(path)!r} has no cost raster {name}.tif beside it")
+
+
 def _add_composed(rasters: dict, composed: dict, folder: Path) -> None:
     for name, raster in composed.items():
         if name in rasters:
@@ -320,7 +400,8 @@ class Registry:
         folder = Path(folder)
         if not folder.is_dir():
             raise RasterLoadError(f"raster folder {str(folder)!r} does not exist")
-        paths = sorted(folder.glob("*.tif"))
+        paths = sorted(p for p in folder.glob("*.tif")
+                       if not p.name.endswith(ELEVATION_SUFFIX))
         from service.stacks import compose_stack, load_profiles, stack_paths
 
         stacks = stack_paths(folder)
@@ -341,7 +422,9 @@ class Registry:
 
         for path in paths:
             attempt(path.name, lambda p=path: rasters.__setitem__(
-                p.stem, open_raster(p, default_max_cost, lazy_min_cells)))
+                p.stem, with_elevation(open_raster(p, default_max_cost, lazy_min_cells), p)))
+        for path in sorted(folder.glob(f"*{ELEVATION_SUFFIX}")):
+            attempt(path.name, lambda p=path: _orphan_sidecar(p, rasters))
         if stacks:
             found: list = []
             attempt("profiles", lambda: found.append(

@@ -70,10 +70,19 @@ def compose_stack(path: Path, profiles: list[Profile]) -> dict[str, CostRaster]:
         composed = compose(layers, profile)
         rasters[name] = CostRaster(
             name=name, values=composed.cost, transform=layers.grid.transform,
-            crs=layers.grid.crs, max_cost=profile.max_cost,
+            crs=layers.grid.crs, max_cost=profile.max_cost, elevation=_heights(layers),
             source=f"{path.name} + {PROFILES_FOLDER}/{profile.source or profile.name}",
         )
     return rasters
+
+
+def _heights(layers):
+    """The stack's elevation as read-only float32 (shared by every profile), or None."""
+    if layers.elevation is None:
+        return None
+    heights = layers.elevation.astype("float32", copy=False)
+    heights.setflags(write=False)
+    return heights
 
 
 def load_stacks(folder: Path, profiles_folder: Path | None = None) -> dict[str, CostRaster]:

@@ -179,7 +179,7 @@ def test_info_file(tmp_path):
         "name": "alpha", "crs": "EPSG:3006", "bounds": [600000.0, 6699900.0, 600120.0, 6700000.0],
         "resolution": [10.0, 10.0], "shape": [10, 12], "width": 12, "height": 10,
         "dtype": "uint8", "nodata": None, "max_cost": 90, "no_go_share": 0.075,
-        "source": "alpha.tif",
+        "source": "alpha.tif", "has_elevation": False,
     }
 
 

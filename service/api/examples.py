@@ -15,6 +15,9 @@ EXAMPLE = {
     "route": {"start": START, "destination": DESTINATION, "max_speed_mps": 4},
     "waypoints": {"start": START, "destination": DESTINATION, "epsilon_m": 12.5},
     "line": {"start": START, "destination": DESTINATION},
+    "viewshed": {"observers": [{"point": [316575.0, 6400775.0], "range_m": 3000}]},
+    "concealed": {"start": START, "destination": DESTINATION, "max_speed_mps": 4,
+                  "observers": [{"point": [316575.0, 6400775.0], "range_m": 3000}]},
 }
 
 #: Query-string forms of the same, for the GET endpoints.

@@ -30,7 +30,7 @@ _ERRORS = {
     404: {"model": ErrorBody, "description": "raster_not_found"},
     413: {"model": ErrorBody, "description": "request_too_large"},
     422: {"model": ErrorBody, "description": "validation_error, point_outside_raster, "
-                                             "endpoint_no_go, no_route"},
+                                             "endpoint_no_go, no_route, no_elevation"},
     503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
     504: {"model": ErrorBody, "description": "timeout"},
 }
@@ -43,6 +43,7 @@ CrsQ = Annotated[str | None, Query(description="EPSG:4326, pixel, or omit", max_
 SpeedQ = Annotated[float | None, Query(description="unit top speed (m/s)", examples=[4.0])]
 CutQ = Annotated[bool, Query(description="allow diagonal squeeze between NO-GO cells")]
 FormatQ = Annotated[Format, Query(description="json, geojson, or png (a picture)")]
+SlopeQ = Annotated[bool, Query(description="3-D step lengths over the raster's elevation")]
 
 
 def _pair(text: str) -> list[str]:
@@ -64,7 +65,8 @@ async def post_resistance(raster: RasterDep, pool: PoolDep, body: ResistanceRequ
     """
     return await pool.run(queries.resistance, raster, body.start, body.destination,
                               time_step_s=body.time_step_s, max_speed_mps=body.max_speed_mps,
-                              path=body.path, crs=body.crs, corner_cutting=body.corner_cutting)
+                              path=body.path, crs=body.crs, corner_cutting=body.corner_cutting,
+                              slope_distance=body.slope_distance)
 
 
 @router.get("/rasters/{name}/resistance", response_model=ResistanceResponse,
@@ -74,11 +76,12 @@ async def get_resistance(
     time_step_s: Annotated[float, Query(examples=[60.0])],
     max_speed_mps: Annotated[float, Query(examples=[4.0])],
     path: Literal["least_cost", "straight"] = "least_cost",
-    crs: CrsQ = None, corner_cutting: CutQ = False,
+    crs: CrsQ = None, corner_cutting: CutQ = False, slope_distance: SlopeQ = False,
 ) -> dict:
     body = ResistanceRequest.model_validate({
         **_common(start, destination, crs), "time_step_s": time_step_s,
         "max_speed_mps": max_speed_mps, "path": path, "corner_cutting": corner_cutting,
+        "slope_distance": slope_distance,
     })
     return await post_resistance(raster, pool, body)
 
@@ -92,7 +95,7 @@ async def post_route(raster: RasterDep, pool: PoolDep, body: RouteRequest) -> di
         return await route_picture(raster, pool, body)
     return await pool.run(queries.route, raster, body.start, body.destination, crs=body.crs,
                          max_speed_mps=body.max_speed_mps, corner_cutting=body.corner_cutting,
-                         geojson=body.format == "geojson")
+                         geojson=body.format == "geojson", slope_distance=body.slope_distance)
 
 
 @router.get("/rasters/{name}/route", response_model=RouteResponse | RouteFeature,
@@ -100,11 +103,11 @@ async def post_route(raster: RasterDep, pool: PoolDep, body: RouteRequest) -> di
 async def get_route(
     raster: RasterDep, pool: PoolDep, start: StartQ, destination: DestQ,
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
-    format: FormatQ = "json",
+    format: FormatQ = "json", slope_distance: SlopeQ = False,
 ) -> dict | Response:
     body = RouteRequest.model_validate({
         **_common(start, destination, crs), "max_speed_mps": max_speed_mps,
-        "corner_cutting": corner_cutting, "format": format,
+        "corner_cutting": corner_cutting, "format": format, "slope_distance": slope_distance,
     })
     return await post_route(raster, pool, body)
 
@@ -121,7 +124,8 @@ async def post_waypoints(raster: RasterDep, pool: PoolDep,
     return await pool.run(queries.waypoints, raster, body.start, body.destination, crs=body.crs,
                              epsilon_m=body.epsilon_m, max_speed_mps=body.max_speed_mps,
                              corner_cutting=body.corner_cutting,
-                             geojson=body.format == "geojson")
+                             geojson=body.format == "geojson",
+                             slope_distance=body.slope_distance)
 
 
 @router.get("/rasters/{name}/waypoints", response_model=WaypointsResponse | RouteFeature,
@@ -130,11 +134,12 @@ async def get_waypoints(
     raster: RasterDep, pool: PoolDep, start: StartQ, destination: DestQ,
     epsilon_m: Annotated[float, Query(examples=[12.5])] = 12.5,
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
-    format: FormatQ = "json",
+    format: FormatQ = "json", slope_distance: SlopeQ = False,
 ) -> dict | Response:
     body = WaypointsRequest.model_validate({
         **_common(start, destination, crs), "epsilon_m": epsilon_m,
         "max_speed_mps": max_speed_mps, "corner_cutting": corner_cutting, "format": format,
+        "slope_distance": slope_distance,
     })
     return await post_waypoints(raster, pool, body)
 

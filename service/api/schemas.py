@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from service.api.examples import EXAMPLE
 
@@ -25,6 +25,11 @@ CornerCutting = Annotated[
     Field(description="allow diagonal steps between two NO-GO cells (scikit-image's rule)"),
 ]
 Format = Literal["json", "geojson", "png"]
+SlopeDistance = Annotated[
+    bool,
+    Field(description="3-D step lengths sqrt(s² + dz²) over the raster's elevation "
+                      "(422 no_elevation without one)"),
+]
 #: Speeds the model makes sense for: 1 mm/s (a crawl) to 1 km/s (far past any vehicle).
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.001, 1000.0
 #: A time step up to ~11.6 days.
@@ -58,6 +63,13 @@ class RouteRequest(_Request):
     max_speed_mps: Speed | None = None
     corner_cutting: CornerCutting = False
     format: Format = "json"
+    slope_distance: SlopeDistance = False
+
+    @model_validator(mode="after")
+    def _png_is_planar(self):
+        if self.slope_distance and self.format == "png":
+            raise ValueError("format png draws planar routes only; drop slope_distance")
+        return self
 
 
 class WaypointsRequest(RouteRequest):
@@ -74,6 +86,7 @@ class ResistanceRequest(_Request):
     max_speed_mps: Speed
     path: Literal["least_cost", "straight"] = "least_cost"
     corner_cutting: CornerCutting = False
+    slope_distance: SlopeDistance = False
 
 
 class ErrorBody(BaseModel):
@@ -134,6 +147,8 @@ class RasterInfo(BaseModel):
     source: str
     storage: Literal["memory", "lazy"] | None = Field(
         None, description="memory: held in RAM; lazy: a tiled GeoTIFF read window by window")
+    has_elevation: bool | None = Field(
+        None, description="elevation is kept beside the costs (viewsheds, slope_distance)")
     memory_bytes: int | None = Field(None, description="bytes held in RAM for this raster")
     preprocessing: Preprocessing | None = None
     route_cache: RouteCache | None = None
@@ -154,6 +169,7 @@ class _Summary(BaseModel):
     raster: str
     crs: str
     corner_cutting: bool
+    slope_distance: bool = False
     cost_m: float = Field(description="GO-equivalent metres: MCP_Geometric cost on 1/(1-r)")
     travel_time_s: float | None = Field(description="cost_m / max_speed_mps, if a speed given")
     length_m: float
@@ -188,6 +204,7 @@ class ResistanceResponse(BaseModel):
     crs: str
     path: Literal["least_cost", "straight"]
     corner_cutting: bool
+    slope_distance: bool = False
     resistance: float = Field(description="1 - speed_factor; multiply speed by 1 - this")
     speed_factor: float = Field(description="mean_speed_mps / max_speed_mps, 0..1")
     mean_speed_mps: float
@@ -216,3 +233,84 @@ class LineResponse(BaseModel):
     first_no_go: Cell | None
     start_cell: Cell
     destination_cell: Cell
+
+
+# -- viewsheds and concealed routes ---------------------------------------------------
+
+#: At most this many observers a request.
+MAX_OBSERVERS = 16
+Metres = Annotated[float, Field(ge=0, le=10_000, allow_inf_nan=False)]
+
+
+class ObserverSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    point: Coordinate
+    eye_height_m: Metres = Field(2.0, description="eye above the ground (m)")
+    target_height_m: Metres = Field(2.0, description="height above ground of what is "
+                                                     "looked for (m)")
+    range_m: Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)] = Field(
+        3000.0, description="farthest cell centre seen (m)")
+
+
+class ViewshedRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={
+        "examples": [EXAMPLE["viewshed"]]})
+
+    observers: list[ObserverSpec] = Field(min_length=1, max_length=MAX_OBSERVERS)
+    crs: CrsField = None
+    format: Literal["json", "geotiff"] = "json"
+
+    @field_validator("crs")
+    @classmethod
+    def _crs_known(cls, value: str | None) -> str | None:
+        return _Request._crs_known(value)
+
+
+class ConcealedRequest(_Request):
+    model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["concealed"]]})
+
+    observers: list[ObserverSpec] = Field(min_length=1, max_length=MAX_OBSERVERS)
+    exposure_weight: Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)] = Field(
+        5.0, description="the search minimises time + exposure_weight × exposed time")
+    max_speed_mps: Speed | None = None
+    corner_cutting: CornerCutting = False
+    slope_distance: SlopeDistance = False
+    format: Literal["json", "geojson"] = "json"
+
+
+class ObserverEcho(Cell):
+    ground_m: float
+    eye_height_m: float
+    target_height_m: float
+    range_m: float
+
+
+class ViewshedWindow(BaseModel):
+    col: int
+    row: int
+    width: int
+    height: int
+    bounds: list[float]
+
+
+class ViewshedResponse(BaseModel):
+    raster: str
+    crs: str
+    observers: list[ObserverEcho]
+    visible_cells: int
+    visible_area_m2: float
+    visible_share_of_window: float
+    window: ViewshedWindow = Field(description="cells within reach of some observer's range")
+    earth_curvature: bool = Field(description="always false: no curvature or refraction")
+
+
+class ConcealedResponse(RouteResponse):
+    exposure_weight: float
+    weighted_cost_m: float = Field(description="the search's cost: cost_m + exposure_weight"
+                                               " × exposed_cost_m")
+    exposed_cost_m: float = Field(description="part of cost_m spent in visible cells")
+    exposed_time_s: float | None
+    exposed_share: float = Field(description="exposed_cost_m / cost_m: share of the time seen")
+    visible_cells_on_path: int
+    observers: list[ObserverEcho]

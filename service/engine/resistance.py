@@ -22,6 +22,7 @@ import numba
 import numpy as np
 
 from service.engine.grid import Grid, as_grid
+from service.engine.slope import step_lengths
 
 NO_GO_CELL = "no_go_cell"
 DIAGONAL_SQUEEZE = "diagonal_squeeze"
@@ -55,6 +56,7 @@ def time_step_walk(
     max_speed_mps: float,
     time_step_s: float,
     corner_cutting: bool = False,
+    elevation: np.ndarray | None = None,
 ) -> TimeStep:
     """Walk ``cells`` for ``time_step_s`` seconds at top speed ``max_speed_mps``.
 
@@ -70,6 +72,9 @@ def time_step_walk(
         ``vmax > 0`` and ``T >= 0``.
     corner_cutting : bool
         If true, a diagonal step between two NO-GO cells is allowed.
+    elevation : 2-D float array, optional
+        Ground height per cell (m): steps are then 3-D long (slope-true distance,
+        :mod:`.slope`).
 
     Raises
     ------
@@ -85,9 +90,9 @@ def time_step_walk(
     if not np.isfinite(start_slowness):
         return _stuck_at_start(start, time_step_s)
     vmax, limit = float(max_speed_mps), float(time_step_s)
+    lengths = step_lengths(cells, sampling, elevation)
     kind, distance, time_used, half, fraction = _walk(
-        cells, grid.codes, grid.lut, float(sampling[0]), float(sampling[1]), vmax, limit,
-        bool(corner_cutting))
+        cells, grid.codes, grid.lut, lengths, vmax, limit, bool(corner_cutting))
     if kind == _PARTIAL:
         # Inside the first half-step the unit moved at its start cell's speed throughout:
         # say so exactly (distance / time loses all precision for a tiny time step).
@@ -109,7 +114,7 @@ _PARTIAL, _BLOCKED, _REACHED = 0, 1, 2
 
 
 @numba.njit(cache=True, nogil=True)
-def _walk(cells, codes, lut, res_y, res_x, vmax, limit, corner_cutting):  # pragma: no cover
+def _walk(cells, codes, lut, lengths, vmax, limit, corner_cutting):  # pragma: no cover
     """``(kind, distance, time used, half-step index, fraction through it)``.
 
     Half-steps are walked in order, ``2 i`` and ``2 i + 1`` for step ``i``; a blocked
@@ -120,7 +125,7 @@ def _walk(cells, codes, lut, res_y, res_x, vmax, limit, corner_cutting):  # prag
     for i in range(cells.shape[0] - 1):
         ra, ca = cells[i, 0], cells[i, 1]
         rb, cb = cells[i + 1, 0], cells[i + 1, 1]
-        half = np.hypot((rb - ra) * res_y, (cb - ca) * res_x) / 2.0
+        half = lengths[i] / 2.0
         sa = lut[codes[ra, ca]]
         sb = lut[codes[rb, cb]]
         blocked = sb == np.inf

@@ -10,6 +10,8 @@ from service.engine.landmarks import build_landmarks
 from service.engine.resistance import time_step_walk
 from service.engine.reuse import SearchTree
 from service.engine.route import find_path
+from service.engine.slope import find_path_3d
+from service.engine.viewshed import add_viewshed
 from service.engine.waypoints import safe_waypoints
 
 
@@ -30,5 +32,8 @@ def warm_up() -> None:
             tree = SearchTree(15, *ws.state())
             tree.path_from(tree.settled_index(0), 4)
         time_step_walk(found.cells, grid, (1.0, 1.0), 1.0, 2.0)
+        heights = np.zeros((4, 4), dtype=np.float32)
+        find_path_3d(grid, heights, (0, 0), (3, 3), (1.0, 1.0), False)
+    add_viewshed(np.zeros((4, 4), dtype=bool), heights, (0, 0), (1.0, 1.0), 1.0, 1.0, 9.0)
     xy = found.cells[:, ::-1].astype(np.float64)
     safe_waypoints(found.cells, xy, 0.5, np.isinf(lut)[codes])
