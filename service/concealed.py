@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import rasterio
+from affine import Affine
 from rasterio.io import MemoryFile
 
 from service import queries
@@ -110,7 +110,7 @@ def viewshed_geotiff(raster, observers: Sequence[Observer], crs: str | None = No
     t = raster.transform
     profile = {"driver": "GTiff", "width": c1 - c0, "height": r1 - r0, "count": 1,
                "dtype": "uint8", "crs": raster.crs, "compress": "deflate",
-               "transform": t * rasterio.Affine.translation(c0, r0)}
+               "transform": Affine(t.a, 0.0, t.c + c0 * t.a, 0.0, t.e, t.f + r0 * t.e)}
     with MemoryFile() as memory:
         with memory.open(**profile) as dst:
             dst.write(mask, 1)
@@ -153,6 +153,7 @@ def concealed_route(raster, start, dest, observers: Sequence[Observer], *, crs=N
 
 def _window_bounds(raster, window) -> list[float]:
     r0, r1, c0, c1 = window
-    x0, y0 = raster.transform * (c0, r0)
-    x1, y1 = raster.transform * (c1, r1)
+    t = raster.transform  # north-up: no rotation terms
+    x0, y0 = t.c + c0 * t.a, t.f + r0 * t.e
+    x1, y1 = t.c + c1 * t.a, t.f + r1 * t.e
     return [min(x0, x1), min(y0, y1), max(x0, x1), max(y0, y1)]

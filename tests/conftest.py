@@ -75,10 +75,19 @@ def corridor() -> np.ndarray:
     return a
 
 
+def corridor_heights() -> np.ndarray:
+    """The corridor's elevation: flat, with a 6 m ridge along row 3 west of the wall."""
+    z = np.zeros((10, 12), dtype=np.float32)
+    z[3, :8] = 6.0
+    return z
+
+
 def served_folder(folder: Path) -> Path:
-    """The rasters the API tests serve: a corridor, a wall, non-square pixels, a tagged one."""
+    """The rasters the API tests serve: a corridor (with elevation), a wall, non-square
+    pixels, a tagged one."""
     folder.mkdir(parents=True, exist_ok=True)
     write_raster(folder / "corridor.tif", corridor())
+    write_raster(folder / "corridor.elevation.tif", corridor_heights())
     wall = np.full((8, 8), 10, dtype=np.uint8)
     wall[:, 4] = 90
     write_raster(folder / "walled.tif", wall)
