@@ -166,6 +166,10 @@ class RequestTooLarge(APIError, ValueError):
     """request_too_large: the answer would list more cells than the service allows."""
 
 
+class NoElevation(APIError, ValueError):
+    """no_elevation: a viewshed or slope_distance asked of a raster without elevation."""
+
+
 _ERROR_CLASSES = {
     "raster_not_found": RasterNotFound,
     "point_outside_raster": PointOutsideRaster,
@@ -173,6 +177,7 @@ _ERROR_CLASSES = {
     "no_route": NoRoute,
     "validation_error": InvalidRequest,
     "request_too_large": RequestTooLarge,
+    "no_elevation": NoElevation,
 }
 
 
@@ -221,32 +226,60 @@ class Client(object):
         return self._call(_raster_path(name))
 
     def resistance(self, raster, start, destination, time_step_s, max_speed_mps,
-                   path=None, crs=None, corner_cutting=None):
+                   path=None, crs=None, corner_cutting=None, slope_distance=None):
         """``POST /rasters/{raster}/resistance``: one time step along ``path``.
 
-        ``path``: ``"least_cost"`` (the service's default) or ``"straight"``.
+        ``path``: ``"least_cost"`` (the service's default) or ``"straight"``;
+        ``slope_distance=True``: 3-D step lengths (the raster needs elevation).
         """
         return self._query(raster, "resistance", start, destination, crs,
                            time_step_s=time_step_s, max_speed_mps=max_speed_mps,
-                           path=path, corner_cutting=corner_cutting)
+                           path=path, corner_cutting=corner_cutting,
+                           slope_distance=slope_distance)
 
     def route(self, raster, start, destination, max_speed_mps=None, crs=None,
-              corner_cutting=None, format=None):
+              corner_cutting=None, format=None, slope_distance=None):
         """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``)."""
         return self._query(raster, "route", start, destination, crs,
                            max_speed_mps=max_speed_mps, corner_cutting=corner_cutting,
-                           format=format)
+                           format=format, slope_distance=slope_distance)
 
     def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
-                  crs=None, corner_cutting=None, format=None):
+                  crs=None, corner_cutting=None, format=None, slope_distance=None):
         """``POST /rasters/{raster}/waypoints``: the route's way points and its summary."""
         return self._query(raster, "waypoints", start, destination, crs,
                            epsilon_m=epsilon_m, max_speed_mps=max_speed_mps,
-                           corner_cutting=corner_cutting, format=format)
+                           corner_cutting=corner_cutting, format=format,
+                           slope_distance=slope_distance)
 
     def line(self, raster, start, destination, crs=None):
         """``POST /rasters/{raster}/line``: the straight line's cells and their resistance."""
         return self._query(raster, "line", start, destination, crs)
+
+    # -- sight ---------------------------------------------------------------------------
+
+    def viewshed(self, raster, observers, crs=None):
+        """``POST /rasters/{raster}/viewshed``: what the observers see (a summary).
+
+        ``observers``: points ``(x, y)`` or dicts ``{"point": (x, y), "eye_height_m": 2,
+        "target_height_m": 2, "range_m": 3000}`` (omitted keys: the service's defaults).
+        """
+        body = {"observers": _observers(observers)}
+        if crs is not None:
+            body["crs"] = crs
+        return self._call(_raster_path(raster) + "/viewshed", body)
+
+    def concealed_route(self, raster, start, destination, observers, exposure_weight=None,
+                        max_speed_mps=None, crs=None, corner_cutting=None,
+                        slope_distance=None, epsilon_m=None, format=None):
+        """``POST /rasters/{raster}/route/concealed``: the route minimising ``time +
+        exposure_weight * exposed time``, with its exposed time and share (and, with
+        ``epsilon_m``, its way points)."""
+        return self._query(raster, "route/concealed", start, destination, crs,
+                           observers=_observers(observers), exposure_weight=exposure_weight,
+                           max_speed_mps=max_speed_mps, corner_cutting=corner_cutting,
+                           slope_distance=slope_distance, epsilon_m=epsilon_m,
+                           format=format)
 
     # -- HTTP ---------------------------------------------------------------------------
 
@@ -431,6 +464,21 @@ class costRaster(object):  # the thesis' name
         crs = self._crs(coordinates)
         answer = self.client.waypoints(self.name, start, dest, epsilon_m=self.epsilon,
                                        crs=crs)
+        return self._waypoints_of(answer, crs)
+
+    def concealed_waypoints(self, start, dest, observers, exposureWeight=None,
+                            coordinates=None):
+        """Way points ``[(x, y), ...]`` of the route that keeps out of the observers'
+        sight (minimising time + ``exposureWeight`` x exposed time), start and dest
+        included. ``observers`` as for :meth:`Client.concealed_route`, in the same
+        ``coordinates`` as the points."""
+        crs = self._crs(coordinates)
+        answer = self.client.concealed_route(self.name, start, dest, observers,
+                                             exposure_weight=exposureWeight,
+                                             epsilon_m=self.epsilon, crs=crs)
+        return self._waypoints_of(answer, crs)
+
+    def _waypoints_of(self, answer, crs):
         points = [(float(x), float(y)) for x, y in _field(answer, "waypoints", self.client.url)]
         if crs == "pixel":  # the service answers cell centres; it also knows their cells
             return [self._cell_of(point) for point in points]
@@ -443,6 +491,25 @@ class costRaster(object):  # the thesis' name
         cell = _field(self.client.line(self.name, point, point), "start_cell", self.client.url)
         return (int(_field(cell, "col", self.client.url)),
                 int(_field(cell, "row", self.client.url)))
+
+
+def _observers(observers):
+    """Observers as the service takes them: each a dict with ``point``."""
+    if isinstance(observers, dict) or not isinstance(observers, (list, tuple)) \
+            or not observers:
+        raise ValueError("observers must be a non-empty list of points (x, y) or dicts "
+                         "with 'point', got %r" % (observers,))
+    out = []
+    for i, observer in enumerate(observers):
+        if isinstance(observer, dict):
+            if "point" not in observer:
+                raise ValueError("observer %d has no 'point': %r" % (i, observer))
+            observer = dict(observer)
+            observer["point"] = _point(observer["point"], "observer %d" % i)
+            out.append(observer)
+        else:
+            out.append({"point": _point(observer, "observer %d" % i)})
+    return out
 
 
 def _crs_of(coordinates):

@@ -19,6 +19,7 @@ from service import queries
 from service.coords import normalise_crs, point_to_cell
 from service.engine.grid import Grid
 from service.engine.viewshed import add_viewshed, exposed_grid, window_of
+from service.engine.waypoints import safe_waypoints
 from service.errors import InvalidInput, RequestTooLarge
 from service.rasters import require_elevation
 
@@ -120,7 +121,7 @@ def viewshed_geotiff(raster, observers: Sequence[Observer], crs: str | None = No
 
 def concealed_route(raster, start, dest, observers: Sequence[Observer], *, crs=None,
                     exposure_weight=5.0, max_speed_mps=None, corner_cutting=False,
-                    slope_distance=False, geojson=False) -> dict:
+                    slope_distance=False, epsilon_m=None, geojson=False) -> dict:
     """The route minimising ``cost + exposure_weight * exposed cost``, measured for real."""
     seen = visibility(raster, observers, crs)
     ends = queries.locate(raster, start, dest, crs)
@@ -146,6 +147,9 @@ def concealed_route(raster, start, dest, observers: Sequence[Observer], *, crs=N
         "observers": seen.observers,
     })
     xy = queries._path_xy(view, cells)
+    if epsilon_m is not None:
+        keep = safe_waypoints(cells, xy, epsilon_m, view.no_go, corner_cutting)
+        summary.update(epsilon_m=epsilon_m, waypoints=xy[keep].tolist())
     if geojson:
         return queries._feature(view, xy, summary)
     return {**summary, "path": xy.tolist()}

@@ -337,6 +337,57 @@ def check_resistance_out_of_range(urls):
     assert "1.5" in str(error), str(error)
 
 
+# -- sight and slope (corridor has elevation: a 6 m ridge along row 3) ---------------
+
+#: A 2 m eye at col 4, row 0 of the corridor: the ridge hides rows 4..9 from it.
+OBSERVER = {"point": (4, 0), "eye_height_m": 2, "target_height_m": 2, "range_m": 1000}
+
+
+def check_viewshed(urls):
+    client = ck.Client(urls["server"])
+    seen = client.viewshed("corridor", [OBSERVER], crs="pixel")
+    assert seen["visible_cells"] == 4 * 12 + 3, seen
+    bare = client.viewshed("corridor", [centre(4, 0)])  # a plain point: default heights
+    assert bare["observers"][0]["range_m"] == 3000, bare
+    error = raises(ck.NoElevation, client.viewshed, "walled", [(0, 0)], crs="pixel")
+    assert error.code == "no_elevation" and error.status == 422, error
+    raises(ValueError, client.viewshed, "corridor", [])
+    raises(ValueError, client.viewshed, "corridor", [{"range_m": 5}])
+
+
+def check_concealed_route(urls):
+    client = ck.Client(urls["server"])
+    route = client.concealed_route("corridor", (0, 1), (7, 1), [OBSERVER], crs="pixel",
+                                   max_speed_mps=4)
+    close(route["weighted_cost_m"], route["cost_m"] + 5 * route["exposed_cost_m"])
+    assert 0 < route["exposed_share"] < 1 and route["cost_m"] > 210, route
+    open_ = client.concealed_route("corridor", (0, 1), (7, 1), [OBSERVER], crs="pixel",
+                                   exposure_weight=0)
+    close(open_["cost_m"], 210.0)
+    close(open_["exposed_share"], 1.0)
+
+
+def check_costraster_concealed_waypoints(urls):
+    terrain = ck.costRaster("corridor", 90, 0.0, urls["server"], coordinates="pixel")
+    points = terrain.concealed_waypoints((0, 1), (7, 1), [OBSERVER])
+    assert points[0] == (0, 1) and points[-1] == (7, 1), points
+    assert max(row for _, row in points) >= 4, points  # it went behind the ridge
+    plain = terrain.concealed_waypoints((0, 1), (7, 1), [OBSERVER], exposureWeight=0)
+    assert plain == [(0, 1), (7, 1)], plain
+
+
+def check_slope_distance(urls):
+    client = ck.Client(urls["server"])
+    flat = client.route("corridor", (0, 0), (7, 9), crs="pixel")
+    steep = client.route("corridor", (0, 0), (7, 9), crs="pixel", slope_distance=True)
+    assert steep["slope_distance"] is True and steep["cost_m"] > flat["cost_m"], steep
+    step = client.resistance("corridor", (0, 0), (7, 9), 1e5, 4, crs="pixel",
+                             slope_distance=True)
+    close(step["time_s"], steep["cost_m"] / 4)
+    raises(ck.NoElevation, client.route, "walled", (0, 0), (2, 2), crs="pixel",
+           slope_distance=True)
+
+
 # -- the file itself ------------------------------------------------------------------
 
 

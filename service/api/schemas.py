@@ -276,6 +276,8 @@ class ConcealedRequest(_Request):
     max_speed_mps: Speed | None = None
     corner_cutting: CornerCutting = False
     slope_distance: SlopeDistance = False
+    epsilon_m: Finite | None = Field(None, ge=0, description="if given, also the route's "
+                                     "way points (RDP tolerance in metres)")
     format: Literal["json", "geojson"] = "json"
 
 
@@ -314,3 +316,7 @@ class ConcealedResponse(RouteResponse):
     exposed_share: float = Field(description="exposed_cost_m / cost_m: share of the time seen")
     visible_cells_on_path: int
     observers: list[ObserverEcho]
+    epsilon_m: float | None = None
+    waypoints: list[tuple[float, float]] | None = Field(
+        None, description="with epsilon_m: way points; no straight leg between them "
+                          "crosses NO-GO")

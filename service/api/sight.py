@@ -86,4 +86,5 @@ async def post_concealed(raster: RasterDep, pool: PoolDep, body: ConcealedReques
         concealed.concealed_route, raster, body.start, body.destination,
         _observers(body.observers), crs=body.crs, exposure_weight=body.exposure_weight,
         max_speed_mps=body.max_speed_mps, corner_cutting=body.corner_cutting,
-        slope_distance=body.slope_distance, geojson=body.format == "geojson")
+        slope_distance=body.slope_distance, epsilon_m=body.epsilon_m,
+        geojson=body.format == "geojson")
