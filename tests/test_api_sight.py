@@ -119,6 +119,19 @@ def test_slope_distance_matches_the_3d_reference(api):
     assert step["time_s"] == pytest.approx(want / 4, rel=1e-12)
 
 
+def test_batch_items_take_slope_distance(api):
+    item = {"start": [0, 0], "destination": [7, 9], "crs": "pixel", "time_step_s": 1e5,
+            "max_speed_mps": 4}
+    answer = api.post("/rasters/corridor/resistance/batch", json={"queries": [
+        item, {**item, "slope_distance": True}]})
+    assert answer.status_code == 200, answer.text
+    flat, steep = answer.json()["results"]
+    assert steep["slope_distance"] is True and steep["time_s"] > flat["time_s"]
+    walled = api.post("/rasters/walled/resistance/batch", json={"queries": [
+        {**item, "destination": [2, 2], "slope_distance": True}]}).json()["results"][0]
+    assert walled == {"ok": False, "code": "no_elevation", "detail": walled["detail"]}
+
+
 @pytest.mark.parametrize("path, extra", [
     ("route", {"slope_distance": True}),
     ("waypoints", {"slope_distance": True}),

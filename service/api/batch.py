@@ -101,7 +101,7 @@ def _answer(raster, index: int, item: Any) -> dict:
         return {"ok": True, **queries.resistance(
             raster, q.start, q.destination, time_step_s=q.time_step_s,
             max_speed_mps=q.max_speed_mps, path=q.path, crs=q.crs,
-            corner_cutting=q.corner_cutting)}
+            corner_cutting=q.corner_cutting, slope_distance=q.slope_distance)}
     except ValidationError as exc:
         detail = f"queries[{index}]: {describe_validation(exc.errors())}"
         return {"ok": False, "code": InvalidInput.code, "detail": detail}
