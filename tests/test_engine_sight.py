@@ -101,6 +101,43 @@ def test_viewshed_matches_the_line_of_sight_reference(case):
                 assert seen[r, c] == want, ((r, c), margin)
 
 
+def dense_clearance(z, observer, target, eye, target_height, per_cell=64):
+    """Least clearance of the sight line over bilinear terrain sampled densely anywhere
+    along it (not only where it crosses centre rows and columns)."""
+    (r0, c0), (r1, c1) = observer, target
+    z0, zt = float(z[observer]) + eye, float(z[target]) + target_height
+    steps = per_cell * max(abs(r1 - r0), abs(c1 - c0), 1)
+    least = math.inf
+    for i in range(1, steps):
+        t = i / steps
+        r, c = r0 + t * (r1 - r0), c0 + t * (c1 - c0)
+        lr, lc = min(int(r), z.shape[0] - 2), min(int(c), z.shape[1] - 2)
+        fr, fc = r - lr, c - lc
+        ground = ((1 - fr) * (1 - fc) * z[lr, lc] + (1 - fr) * fc * z[lr, lc + 1]
+                  + fr * (1 - fc) * z[lr + 1, lc] + fr * fc * z[lr + 1, lc + 1])
+        least = min(least, z0 + t * (zt - z0) - ground)
+    return least
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), rows=st.integers(2, 8), cols=st.integers(2, 8))
+def test_viewshed_agrees_with_dense_sampling_outside_a_band(seed, rows, cols):
+    """Dense bilinear sampling sees the terrain between centre lines too, where a saddle
+    can rise above the lines' interpolation: so it may block what R3 sees, never the
+    reverse, beyond a band of (steepest rise per cell) / samples per cell."""
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0, 10, (rows, cols))
+    observer = (int(rng.integers(rows)), int(rng.integers(cols)))
+    seen = viewshed(z.astype(np.float32), observer, eye=2.0, target=1.0)
+    band = 2 * 10.0 / 64 + 1e-6
+    for r in range(rows):
+        for c in range(cols):
+            clearance = dense_clearance(z.astype(np.float32).astype(np.float64), observer,
+                                        (r, c), 2.0, 1.0)
+            if clearance > band:
+                assert seen[r, c], ((r, c), clearance)
+
+
 # -- exposure-weighted routing -------------------------------------------------------
 
 
