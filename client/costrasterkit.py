@@ -166,6 +166,10 @@ class RequestTooLarge(APIError, ValueError):
     """request_too_large: the answer would list more cells than the service allows."""
 
 
+class NoElevation(APIError, ValueError):
+    """no_elevation: a viewshed or slope_distance asked of a raster without elevation."""
+
+
 _ERROR_CLASSES = {
     "raster_not_found": RasterNotFound,
     "point_outside_raster": PointOutsideRaster,
@@ -174,6 +178,7 @@ _ERROR_CLASSES = {
     "validation_error": InvalidRequest,
     "request_too_large": RequestTooLarge,
     "cost_distance_too_large": RequestTooLarge,
+    "no_elevation": NoElevation,
 }
 
 
@@ -222,22 +227,24 @@ class Client(object):
         return self._call(_raster_path(name))
 
     def resistance(self, raster, start, destination, time_step_s, max_speed_mps,
-                   path=None, crs=None, corner_cutting=None, then=None, neighbours=None):
+                   path=None, crs=None, corner_cutting=None, then=None, neighbours=None,
+                   slope_distance=None):
         """``POST /rasters/{raster}/resistance``: one time step along ``path``.
 
         ``path``: ``"least_cost"`` (the service's default) or ``"straight"``; ``then``:
         the way points after ``destination``, walked on once it is reached in the step
         (the answer's ``waypoints_passed`` counts the way points reached);
-        ``neighbours``: 8 (the default) or 16 (with knight's moves), as for ``route``.
+        ``neighbours``: 8 (the default) or 16 (with knight's moves), as for ``route``;
+        ``slope_distance=True``: 3-D step lengths (the raster needs elevation).
         """
         return self._query(raster, "resistance", start, destination, crs,
                            time_step_s=time_step_s, max_speed_mps=max_speed_mps,
                            path=path, corner_cutting=corner_cutting, then=_points(then),
-                           neighbours=neighbours)
+                           neighbours=neighbours, slope_distance=slope_distance)
 
     def route(self, raster, start, destination, max_speed_mps=None, crs=None,
               corner_cutting=None, format=None, alternatives=None, max_stretch=None,
-              max_shared=None, corridor_cells=None, neighbours=None):
+              max_shared=None, corridor_cells=None, neighbours=None, slope_distance=None):
         """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``;
         ``neighbours=16`` adds knight's moves).
 
@@ -247,20 +254,23 @@ class Client(object):
         return self._query(raster, "route", start, destination, crs,
                            max_speed_mps=max_speed_mps, corner_cutting=corner_cutting,
                            format=format, neighbours=neighbours,
+                           slope_distance=slope_distance,
                            **_alternatives(alternatives, max_stretch, max_shared,
                                            corridor_cells))
 
     def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
                   crs=None, corner_cutting=None, format=None, alternatives=None,
-                  max_stretch=None, max_shared=None, corridor_cells=None, neighbours=None):
+                  max_stretch=None, max_shared=None, corridor_cells=None, neighbours=None,
+                  slope_distance=None):
         """``POST /rasters/{raster}/waypoints``: the route's way points and its summary
         (``alternatives`` and ``neighbours`` as in :meth:`route`)."""
         return self._query(raster, "waypoints", start, destination, crs,
                            epsilon_m=epsilon_m, max_speed_mps=max_speed_mps,
                            corner_cutting=corner_cutting, format=format,
-                           neighbours=neighbours,
+                           neighbours=neighbours, slope_distance=slope_distance,
                            **_alternatives(alternatives, max_stretch, max_shared,
                                            corridor_cells))
+
     def path_check(self, raster, waypoints, max_speed_mps, crs=None, corner_cutting=None,
                    epsilon_m=None, format=None):
         """``POST /rasters/{raster}/path/check``: each leg's straight passability, first
@@ -299,6 +309,30 @@ class Client(object):
         _put(body, generalize_m=generalize_m, corner_cutting=corner_cutting, format=format,
              crs=crs)
         return self._call(_raster_path(raster) + "/isochrone", body, tiff=format == "geotiff")
+    # -- sight ---------------------------------------------------------------------------
+
+    def viewshed(self, raster, observers, crs=None):
+        """``POST /rasters/{raster}/viewshed``: what the observers see (a summary).
+
+        ``observers``: points ``(x, y)`` or dicts ``{"point": (x, y), "eye_height_m": 2,
+        "target_height_m": 2, "range_m": 3000}`` (omitted keys: the service's defaults).
+        """
+        body = {"observers": _observers(observers)}
+        if crs is not None:
+            body["crs"] = crs
+        return self._call(_raster_path(raster) + "/viewshed", body)
+
+    def concealed_route(self, raster, start, destination, observers, exposure_weight=None,
+                        max_speed_mps=None, crs=None, corner_cutting=None,
+                        slope_distance=None, epsilon_m=None, format=None):
+        """``POST /rasters/{raster}/route/concealed``: the route minimising ``time +
+        exposure_weight * exposed time``, with its exposed time and share (and, with
+        ``epsilon_m``, its way points)."""
+        return self._query(raster, "route/concealed", start, destination, crs,
+                           observers=_observers(observers), exposure_weight=exposure_weight,
+                           max_speed_mps=max_speed_mps, corner_cutting=corner_cutting,
+                           slope_distance=slope_distance, epsilon_m=epsilon_m,
+                           format=format)
 
     # -- HTTP ---------------------------------------------------------------------------
 
@@ -509,6 +543,21 @@ class costRaster(object):  # the thesis' name
         crs = self._crs(coordinates)
         answer = self.client.waypoints(self.name, start, dest, epsilon_m=self.epsilon,
                                        crs=crs)
+        return self._waypoints_of(answer, crs)
+
+    def concealed_waypoints(self, start, dest, observers, exposureWeight=None,
+                            coordinates=None):
+        """Way points ``[(x, y), ...]`` of the route that keeps out of the observers'
+        sight (minimising time + ``exposureWeight`` x exposed time), start and dest
+        included. ``observers`` as for :meth:`Client.concealed_route`, in the same
+        ``coordinates`` as the points."""
+        crs = self._crs(coordinates)
+        answer = self.client.concealed_route(self.name, start, dest, observers,
+                                             exposure_weight=exposureWeight,
+                                             epsilon_m=self.epsilon, crs=crs)
+        return self._waypoints_of(answer, crs)
+
+    def _waypoints_of(self, answer, crs):
         points = [(float(x), float(y)) for x, y in _field(answer, "waypoints", self.client.url)]
         if crs == "pixel":  # the service answers cell centres; it also knows their cells
             return [self._cell_of(point) for point in points]
@@ -542,6 +591,25 @@ class costRaster(object):  # the thesis' name
         cell = _field(self.client.line(self.name, point, point), "start_cell", self.client.url)
         return (int(_field(cell, "col", self.client.url)),
                 int(_field(cell, "row", self.client.url)))
+
+
+def _observers(observers):
+    """Observers as the service takes them: each a dict with ``point``."""
+    if isinstance(observers, dict) or not isinstance(observers, (list, tuple)) \
+            or not observers:
+        raise ValueError("observers must be a non-empty list of points (x, y) or dicts "
+                         "with 'point', got %r" % (observers,))
+    out = []
+    for i, observer in enumerate(observers):
+        if isinstance(observer, dict):
+            if "point" not in observer:
+                raise ValueError("observer %d has no 'point': %r" % (i, observer))
+            observer = dict(observer)
+            observer["point"] = _point(observer["point"], "observer %d" % i)
+            out.append(observer)
+        else:
+            out.append({"point": _point(observer, "observer %d" % i)})
+    return out
 
 
 def _crs_of(coordinates):

@@ -12,6 +12,7 @@ Tree::
     ├── RequestTooLarge       (ValueError)   request_too_large
     │   └── CostDistanceTooLarge             cost_distance_too_large
     ├── BatchTooLarge         (ValueError)   batch_too_large
+    ├── NoElevation           (ValueError)   no_elevation
     ├── Overloaded            (RuntimeError) overloaded        (carries retry_after_s)
     ├── RequestTimeout        (TimeoutError) timeout
     ├── Unauthorized          (PermissionError) unauthorized
@@ -73,6 +74,10 @@ class BatchTooLarge(CostRasterKitError, ValueError):
     code = "batch_too_large"
 
 
+class NoElevation(CostRasterKitError, ValueError):
+    code = "no_elevation"
+
+
 class Overloaded(CostRasterKitError, RuntimeError):
     code = "overloaded"
 
@@ -108,6 +113,7 @@ HTTP_STATUS: dict[str, int] = {
     RequestTooLarge.code: 413,
     BatchTooLarge.code: 413,
     CostDistanceTooLarge.code: 413,
+    NoElevation.code: 422,
     Overloaded.code: 503,
     Unauthorized.code: 401,
     AdminDisabled.code: 403,

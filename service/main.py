@@ -12,7 +12,18 @@ from fastapi import FastAPI
 from starlette.middleware.cors import CORSMiddleware
 
 from service import __version__, queries
-from service.api import admin, batch, errors, health, openapi, page, pathcheck, pictures, rasters
+from service.api import (
+    admin,
+    batch,
+    errors,
+    health,
+    openapi,
+    page,
+    pathcheck,
+    pictures,
+    rasters,
+    sight,
+)
 from service.api import metrics as metrics_routes
 from service.api import queries as query_routes
 from service.api import reach as reach_routes
@@ -74,7 +85,7 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
     app.state.settings = settings
     _install_middleware(app, settings)
     for module in (health, admin, rasters, query_routes, batch, pictures, metrics_routes,
-                   pathcheck, reach_routes):
+                   pathcheck, reach_routes, sight):
         app.include_router(module.router)
     page.install(app)
     openapi.install(app, token_required=settings.token is not None)

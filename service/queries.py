@@ -18,10 +18,11 @@ from service.coords import map_to_lonlat, normalise_crs, point_to_cell
 from service.engine.knight import find_path16
 from service.engine.line import straight_line_cells
 from service.engine.resistance import time_step_walk
-from service.engine.route import path_length
+from service.engine.route import find_path, path_length
+from service.engine.slope import find_path_3d, step_lengths
 from service.engine.waypoints import safe_waypoints
 from service.errors import EndpointNoGo, InvalidInput, NoRoute, RequestTooLarge
-from service.rasters import CostRaster
+from service.rasters import CostRaster, require_elevation
 from service.routing import SearchNeeded
 
 Point = Sequence[float]
@@ -94,15 +95,25 @@ def least_cost_cells(raster: CostRaster, ends: Endpoints, corner_cutting: bool,
 
 
 def least_cost_view(raster, ends: Endpoints, corner_cutting: bool, search: bool = True,
-                    neighbours: int = 8):
+                    neighbours: int = 8, *, slope_distance: bool = False, grid=None):
     """``(view, cells, cost)``: the least-cost path in the cells of the view it lies in.
 
-    Raises ``EndpointNoGo``, ``NoRoute``, and for a lazily read raster
+    ``neighbours``: 8, or 16 with knight's moves; ``slope_distance``: 3-D step lengths
+    (needs elevation); ``grid``: search these slownesses instead of the raster's (same
+    NO-GO cells; a memory raster only).
+
+    Raises ``EndpointNoGo``, ``NoRoute``, ``NoElevation``, ``InvalidInput`` (16 neighbours
+    with slope distance, or on a lazily read raster), for a lazily read raster
     ``RequestTooLarge`` if the route needs more than its search window limit;
     ``SearchNeeded`` if ``search`` is false and the reuse cache cannot answer.
     """
-    if not search and (_lazy(raster) or neighbours == 16):
+    special = neighbours == 16 or slope_distance or grid is not None
+    if not search and (_lazy(raster) or special):
         raise SearchNeeded
+    if slope_distance:
+        require_elevation(raster, "slope_distance")
+        if neighbours == 16:
+            raise InvalidInput("slope_distance is offered with neighbours 8 only")
     view, local = _view_around(raster, ends)
     _require_passable(view, local.start, "start")
     _require_passable(view, local.dest, "destination")
@@ -122,11 +133,21 @@ def least_cost_view(raster, ends: Endpoints, corner_cutting: bool, search: bool 
     if neighbours == 16:
         # Knight's moves only join cells that are 4-connected through passable ones, so
         # the 8-neighbour regions above hold for the 16-neighbour graph too.
-        found = find_path16(raster.grid, ends.start, ends.dest, raster.sampling,
+        found = find_path16(grid or raster.grid, ends.start, ends.dest, raster.sampling,
                             corner_cutting)
+    elif slope_distance:
+        found = find_path_3d(grid or raster.grid, raster.elevation, ends.start, ends.dest,
+                             raster.sampling, corner_cutting)
+    elif grid is not None:
+        found = find_path(grid, ends.start, ends.dest, raster.sampling, corner_cutting)
     else:
         found = raster.router.path(ends.start, ends.dest, corner_cutting, search)
     return raster, found.cells, found.cost
+
+
+def path_lengths(raster, cells: np.ndarray, slope_distance: bool) -> np.ndarray:
+    """Each step's length: planar, or 3-D over the raster's elevation."""
+    return step_lengths(cells, raster.sampling, raster.elevation if slope_distance else None)
 
 
 def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
@@ -138,9 +159,9 @@ def _path_xy(raster: CostRaster, cells: np.ndarray) -> np.ndarray:
     return raster.cell_centres(cells[:, 0], cells[:, 1])
 
 
-def route_fields(raster, cells, cost, max_speed_mps) -> dict:
+def route_fields(raster, cells, cost, max_speed_mps, slope_distance=False) -> dict:
     """Cost, travel time, length, mean resistance and cell count of a cell path."""
-    length = path_length(cells, raster.sampling)
+    length = float(path_lengths(raster, cells, slope_distance).sum())
     if cost > 0:
         mean_resistance = 1.0 - length / cost
     else:
@@ -154,25 +175,28 @@ def route_fields(raster, cells, cost, max_speed_mps) -> dict:
     }
 
 
-def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting, neighbours=8) -> dict:
+def _summary(raster, ends, cells, cost, max_speed_mps, corner_cutting, neighbours=8,
+             slope_distance=False) -> dict:
     return {
         "raster": raster.name,
         "crs": raster.crs_name,
         "corner_cutting": corner_cutting,
         "neighbours": neighbours,
-        **route_fields(raster, cells, cost, max_speed_mps),
+        "slope_distance": slope_distance,
+        **route_fields(raster, cells, cost, max_speed_mps, slope_distance),
         "start_cell": cell_echo(raster, ends.start),
         "destination_cell": cell_echo(raster, ends.dest),
     }
 
 
 def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=False,
-          geojson=False, neighbours=8) -> dict:
+          geojson=False, neighbours=8, slope_distance=False) -> dict:
     """The least-cost route: summary plus the cell-centre path (or a GeoJSON Feature)."""
     ends = locate(raster, start, dest, crs)
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours=neighbours)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours=neighbours,
+                                        slope_distance=slope_distance)
     summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting,
-                       neighbours)
+                       neighbours, slope_distance)
     xy = _path_xy(view, cells)
     if geojson:
         return _feature(view, xy, summary)
@@ -180,12 +204,13 @@ def route(raster, start, dest, *, crs=None, max_speed_mps=None, corner_cutting=F
 
 
 def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=None,
-              corner_cutting=False, geojson=False, neighbours=8) -> dict:
+              corner_cutting=False, geojson=False, neighbours=8, slope_distance=False) -> dict:
     """Way points of the least-cost route (start and destination kept) and its summary."""
     ends = locate(raster, start, dest, crs)
-    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours=neighbours)
+    view, cells, cost = least_cost_view(raster, ends, corner_cutting, neighbours=neighbours,
+                                        slope_distance=slope_distance)
     summary = _summary(view, ends.within(view), cells, cost, max_speed_mps, corner_cutting,
-                       neighbours)
+                       neighbours, slope_distance)
     xy = view.cell_centres(cells[:, 0], cells[:, 1])
     keep = safe_waypoints(cells, xy, epsilon_m, view.no_go, corner_cutting)
     summary = {**summary, "epsilon_m": epsilon_m}
@@ -195,7 +220,7 @@ def waypoints(raster, start, dest, *, crs=None, epsilon_m=12.5, max_speed_mps=No
 
 
 def walk_leg(raster, ends: Endpoints, *, time_step_s, max_speed_mps, path, corner_cutting,
-             search=True, neighbours=8):
+             search=True, neighbours=8, slope_distance=False):
     """``(view, ends in it, cells, TimeStep)``: one time step along one leg.
 
     ``search=False`` walks only what needs no search and no disk read (a straight line,
@@ -203,33 +228,39 @@ def walk_leg(raster, ends: Endpoints, *, time_step_s, max_speed_mps, path, corne
     """
     if not search and _lazy(raster):
         raise SearchNeeded
+    if slope_distance:
+        require_elevation(raster, "slope_distance")
     view, local = _view_around(raster, ends)
     if path == "straight":
         cells = straight_line_cells(local.start, local.dest)
     elif view.no_go[local.start]:
         cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
     else:
-        view, cells, _ = least_cost_view(raster, ends, corner_cutting, search, neighbours)
+        view, cells, _ = least_cost_view(raster, ends, corner_cutting, search, neighbours,
+                                         slope_distance=slope_distance)
         local = ends.within(view)
     step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps,
-                          time_step_s, corner_cutting)
+                          time_step_s, corner_cutting,
+                          elevation=view.elevation if slope_distance else None)
     return view, local, cells, step
 
 
 def resistance(raster, start, dest, *, time_step_s, max_speed_mps, path="least_cost",
-               crs=None, corner_cutting=False, search=True, neighbours=8) -> dict:
+               crs=None, corner_cutting=False, search=True, neighbours=8,
+               slope_distance=False) -> dict:
     """The time-step walk along the straight line or the least-cost path (see
     :func:`walk_leg` for ``search``)."""
     ends = locate(raster, start, dest, crs)
     view, local, cells, step = walk_leg(raster, ends, time_step_s=time_step_s,
                                         max_speed_mps=max_speed_mps, path=path,
                                         corner_cutting=corner_cutting, search=search,
-                                        neighbours=neighbours)
-    return step_answer(raster, view, local, cells, step, path, corner_cutting, neighbours)
+                                        neighbours=neighbours, slope_distance=slope_distance)
+    return step_answer(raster, view, local, cells, step, path, corner_cutting, neighbours,
+                       slope_distance)
 
 
 def step_answer(raster, view, local: Endpoints, cells, step, path, corner_cutting,
-                neighbours=8) -> dict:
+                neighbours=8, slope_distance=False) -> dict:
     """The resistance response for a time step walked along ``cells`` in ``view``."""
     pos = view.cell_centre(*step.position)
     blocked_at = None
@@ -241,6 +272,7 @@ def step_answer(raster, view, local: Endpoints, cells, step, path, corner_cuttin
         "path": path,
         "corner_cutting": corner_cutting,
         "neighbours": neighbours,
+        "slope_distance": slope_distance,
         "resistance": step.resistance,
         "speed_factor": step.speed_factor,
         "mean_speed_mps": step.mean_speed_mps,

@@ -130,11 +130,13 @@ def _answer(raster, index: int, q: ResistanceRequest | dict, search: bool = True
             return {"ok": True, **resistance_along(
                 raster, q.start, q.destination, time_step_s=q.time_step_s,
                 max_speed_mps=q.max_speed_mps, then=q.then, path=q.path, crs=q.crs,
-                corner_cutting=q.corner_cutting, neighbours=q.neighbours)}
+                corner_cutting=q.corner_cutting, neighbours=q.neighbours,
+                slope_distance=q.slope_distance)}
         return {"ok": True, **queries.resistance(
             raster, q.start, q.destination, time_step_s=q.time_step_s,
             max_speed_mps=q.max_speed_mps, path=q.path, crs=q.crs,
-            corner_cutting=q.corner_cutting, search=search, neighbours=q.neighbours)}
+            corner_cutting=q.corner_cutting, search=search, neighbours=q.neighbours,
+            slope_distance=q.slope_distance)}
     except queries.SearchNeeded:
         return None
     except CostRasterKitError as exc:

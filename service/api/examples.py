@@ -17,6 +17,9 @@ EXAMPLE = {
     "line": {"start": START, "destination": DESTINATION},
     "path_check": {"waypoints": [START, [317000.0, 6400000.0], DESTINATION],
                    "max_speed_mps": 4},
+    "viewshed": {"observers": [{"point": [316575.0, 6400775.0], "range_m": 3000}]},
+    "concealed": {"start": START, "destination": DESTINATION, "max_speed_mps": 4,
+                  "observers": [{"point": [316575.0, 6400775.0], "range_m": 3000}]},
 }
 
 #: Query-string forms of the same, for the GET endpoints.

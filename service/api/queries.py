@@ -38,7 +38,7 @@ _ERRORS = {
     404: {"model": ErrorBody, "description": "raster_not_found"},
     413: {"model": ErrorBody, "description": "request_too_large"},
     422: {"model": ErrorBody, "description": "validation_error, point_outside_raster, "
-                                             "endpoint_no_go, no_route"},
+                                             "endpoint_no_go, no_route, no_elevation"},
     503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
     504: {"model": ErrorBody, "description": "timeout"},
 }
@@ -52,6 +52,7 @@ SpeedQ = Annotated[float | None, Query(description="unit top speed (m/s)", examp
 CutQ = Annotated[bool, Query(description="allow diagonal squeeze between NO-GO cells")]
 FormatQ = Annotated[Format, Query(description="json, geojson, or png (a picture)")]
 NeighboursQ = Annotated[int, Query(description="8, or 16 with knight's moves")]
+SlopeQ = Annotated[bool, Query(description="3-D step lengths over the raster's elevation")]
 
 
 def _pair(text: str) -> list[str]:
@@ -108,7 +109,8 @@ async def post_resistance(raster: RasterDep, pool: PoolDep, body: ResistanceRequ
         return await pool.run(resistance_along, raster, body.start, body.destination,
                               time_step_s=body.time_step_s, max_speed_mps=body.max_speed_mps,
                               then=body.then, path=body.path, crs=body.crs,
-                              corner_cutting=body.corner_cutting, neighbours=body.neighbours)
+                              corner_cutting=body.corner_cutting, neighbours=body.neighbours,
+                              slope_distance=body.slope_distance)
     # A time step toward a destination already searched is answered from the reuse
     # cache in microseconds, right here; a step that needs a search goes to the bounded
     # worker pool so the event loop keeps serving others (503/504 apply there). The dict
@@ -116,7 +118,7 @@ async def post_resistance(raster: RasterDep, pool: PoolDep, body: ResistanceRequ
     args = (raster, body.start, body.destination)
     kwargs = {"time_step_s": body.time_step_s, "max_speed_mps": body.max_speed_mps,
               "path": body.path, "crs": body.crs, "corner_cutting": body.corner_cutting,
-              "neighbours": body.neighbours}
+              "neighbours": body.neighbours, "slope_distance": body.slope_distance}
     try:
         result = queries.resistance(*args, **kwargs, search=False)
     except queries.SearchNeeded:
@@ -132,13 +134,14 @@ async def get_resistance(
     max_speed_mps: Annotated[float, Query(examples=[4.0])],
     path: Literal["least_cost", "straight"] = "least_cost",
     crs: CrsQ = None, corner_cutting: CutQ = False, neighbours: NeighboursQ = 8,
+    slope_distance: SlopeQ = False,
     then: Annotated[str | None, Query(description="way points after destination: "
                                       "x,y;x,y;...", max_length=2000)] = None,
 ) -> dict:
     body = ResistanceRequest.model_validate({
         **_common(start, destination, crs), "time_step_s": time_step_s,
         "max_speed_mps": max_speed_mps, "path": path, "corner_cutting": corner_cutting,
-        "then": _points(then), "neighbours": neighbours,
+        "then": _points(then), "neighbours": neighbours, "slope_distance": slope_distance,
     })
     return await post_resistance(raster, pool, body)
 
@@ -156,7 +159,8 @@ async def post_route(raster: RasterDep, pool: PoolDep, body: RouteRequest) -> di
         return await route_picture(raster, pool, body)
     return await pool.run(queries.route, raster, body.start, body.destination, crs=body.crs,
                          max_speed_mps=body.max_speed_mps, corner_cutting=body.corner_cutting,
-                         geojson=body.format == "geojson", neighbours=body.neighbours)
+                         geojson=body.format == "geojson", neighbours=body.neighbours,
+                         slope_distance=body.slope_distance)
 
 
 @router.get("/rasters/{name}/route", response_model=ROUTE_MODELS,
@@ -166,10 +170,12 @@ async def get_route(
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
     format: FormatQ = "json", alternatives: AltQ = 1, max_stretch: StretchQ = 1.3,
     max_shared: SharedQ = 0.5, corridor_cells: CorridorQ = 3, neighbours: NeighboursQ = 8,
+    slope_distance: SlopeQ = False,
 ) -> dict | Response:
     body = RouteRequest.model_validate({
         **_common(start, destination, crs), "max_speed_mps": max_speed_mps,
         "corner_cutting": corner_cutting, "format": format, "neighbours": neighbours,
+        "slope_distance": slope_distance,
         **_alternatives_query(alternatives, max_stretch, max_shared, corridor_cells),
     })
     return await post_route(raster, pool, body)
@@ -189,7 +195,8 @@ async def post_waypoints(raster: RasterDep, pool: PoolDep,
     return await pool.run(queries.waypoints, raster, body.start, body.destination, crs=body.crs,
                              epsilon_m=body.epsilon_m, max_speed_mps=body.max_speed_mps,
                              corner_cutting=body.corner_cutting,
-                             geojson=body.format == "geojson", neighbours=body.neighbours)
+                             geojson=body.format == "geojson", neighbours=body.neighbours,
+                             slope_distance=body.slope_distance)
 
 
 @router.get("/rasters/{name}/waypoints", response_model=WAYPOINT_MODELS,
@@ -200,12 +207,13 @@ async def get_waypoints(
     max_speed_mps: SpeedQ = None, crs: CrsQ = None, corner_cutting: CutQ = False,
     format: FormatQ = "json", alternatives: AltQ = 1, max_stretch: StretchQ = 1.3,
     max_shared: SharedQ = 0.5, corridor_cells: CorridorQ = 3, neighbours: NeighboursQ = 8,
+    slope_distance: SlopeQ = False,
 ) -> dict | Response:
     body = WaypointsRequest.model_validate({
         **_common(start, destination, crs), "epsilon_m": epsilon_m,
         "max_speed_mps": max_speed_mps, "corner_cutting": corner_cutting, "format": format,
         **_alternatives_query(alternatives, max_stretch, max_shared, corridor_cells),
-        "neighbours": neighbours,
+        "neighbours": neighbours, "slope_distance": slope_distance,
     })
     return await post_waypoints(raster, pool, body)
 

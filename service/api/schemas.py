@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from service.api.examples import EXAMPLE
 
@@ -28,6 +28,11 @@ Format = Literal["json", "geojson", "png"]
 Neighbours = Annotated[Literal[8, 16], Field(
     description="8: king's moves; 16: also knight's moves (±1, ±2), charged over the four "
                 "cells they cross and blocked where one is NO-GO (GRASS r.cost -k)")]
+SlopeDistance = Annotated[
+    bool,
+    Field(description="3-D step lengths sqrt(s² + dz²) over the raster's elevation "
+                      "(422 no_elevation without one)"),
+]
 #: Speeds the model makes sense for: 1 mm/s (a crawl) to 1 km/s (far past any vehicle).
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.001, 1000.0
 #: A time step up to ~11.6 days.
@@ -82,6 +87,13 @@ class RouteRequest(_Request, AlternativesOptions):
     corner_cutting: CornerCutting = False
     format: Format = "json"
     neighbours: Neighbours = 8
+    slope_distance: SlopeDistance = False
+
+    @model_validator(mode="after")
+    def _png_is_planar(self):
+        if self.slope_distance and self.format == "png":
+            raise ValueError("format png draws planar routes only; drop slope_distance")
+        return self
 
 
 class WaypointsRequest(RouteRequest):
@@ -104,6 +116,7 @@ class ResistanceRequest(_Request):
         description="way points after destination (same crs), walked in order once the "
                     "destination is reached within the step")
     neighbours: Neighbours = 8
+    slope_distance: SlopeDistance = False
 
 
 class ErrorBody(BaseModel):
@@ -165,6 +178,8 @@ class RasterInfo(BaseModel):
     source: str
     storage: Literal["memory", "lazy"] | None = Field(
         None, description="memory: held in RAM; lazy: a tiled GeoTIFF read window by window")
+    has_elevation: bool | None = Field(
+        None, description="elevation is kept beside the costs (viewsheds, slope_distance)")
     memory_bytes: int | None = Field(None, description="bytes held in RAM for this raster")
     preprocessing: Preprocessing | None = None
     route_cache: RouteCache | None = None
@@ -186,6 +201,7 @@ class _Summary(BaseModel):
     crs: str
     corner_cutting: bool
     neighbours: int = Field(8, description="8 or 16 (with knight's moves)")
+    slope_distance: bool = False
     cost_m: float = Field(description="GO-equivalent metres: MCP_Geometric cost on 1/(1-r)")
     travel_time_s: float | None = Field(description="cost_m / max_speed_mps, if a speed given")
     length_m: float
@@ -221,6 +237,7 @@ class ResistanceResponse(BaseModel):
     path: Literal["least_cost", "straight"]
     corner_cutting: bool
     neighbours: int = Field(8, description="8 or 16 (with knight's moves)")
+    slope_distance: bool = False
     resistance: float = Field(description="1 - speed_factor; multiply speed by 1 - this")
     speed_factor: float = Field(description="mean_speed_mps / max_speed_mps, 0..1")
     mean_speed_mps: float
@@ -298,3 +315,88 @@ class RouteFeatureCollection(BaseModel):
                                                      "properties carry rank and costs")
     properties: dict = Field(description="the optimum's summary and the alternatives' "
                                          "options and note")
+# -- viewsheds and concealed routes ---------------------------------------------------
+
+#: At most this many observers a request.
+MAX_OBSERVERS = 16
+Metres = Annotated[float, Field(ge=0, le=10_000, allow_inf_nan=False)]
+
+
+class ObserverSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    point: Coordinate
+    eye_height_m: Metres = Field(2.0, description="eye above the ground (m)")
+    target_height_m: Metres = Field(2.0, description="height above ground of what is "
+                                                     "looked for (m)")
+    range_m: Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)] = Field(
+        3000.0, description="farthest cell centre seen (m)")
+
+
+class ViewshedRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={
+        "examples": [EXAMPLE["viewshed"]]})
+
+    observers: list[ObserverSpec] = Field(min_length=1, max_length=MAX_OBSERVERS)
+    crs: CrsField = None
+    format: Literal["json", "geotiff"] = "json"
+
+    @field_validator("crs")
+    @classmethod
+    def _crs_known(cls, value: str | None) -> str | None:
+        return _Request._crs_known(value)
+
+
+class ConcealedRequest(_Request):
+    model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["concealed"]]})
+
+    observers: list[ObserverSpec] = Field(min_length=1, max_length=MAX_OBSERVERS)
+    exposure_weight: Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)] = Field(
+        5.0, description="the search minimises time + exposure_weight × exposed time")
+    max_speed_mps: Speed | None = None
+    corner_cutting: CornerCutting = False
+    slope_distance: SlopeDistance = False
+    epsilon_m: Finite | None = Field(None, ge=0, description="if given, also the route's "
+                                     "way points (RDP tolerance in metres)")
+    format: Literal["json", "geojson"] = "json"
+
+
+class ObserverEcho(Cell):
+    ground_m: float
+    eye_height_m: float
+    target_height_m: float
+    range_m: float
+
+
+class ViewshedWindow(BaseModel):
+    col: int
+    row: int
+    width: int
+    height: int
+    bounds: list[float]
+
+
+class ViewshedResponse(BaseModel):
+    raster: str
+    crs: str
+    observers: list[ObserverEcho]
+    visible_cells: int
+    visible_area_m2: float
+    visible_share_of_window: float
+    window: ViewshedWindow = Field(description="cells within reach of some observer's range")
+    earth_curvature: bool = Field(description="always false: no curvature or refraction")
+
+
+class ConcealedResponse(RouteResponse):
+    exposure_weight: float
+    weighted_cost_m: float = Field(description="the search's cost: cost_m + exposure_weight"
+                                               " × exposed_cost_m")
+    exposed_cost_m: float = Field(description="part of cost_m spent in visible cells")
+    exposed_time_s: float | None
+    exposed_share: float = Field(description="exposed_cost_m / cost_m: share of the time seen")
+    visible_cells_on_path: int
+    observers: list[ObserverEcho]
+    epsilon_m: float | None = None
+    waypoints: list[tuple[float, float]] | None = Field(
+        None, description="with epsilon_m: way points; no straight leg between them "
+                          "crosses NO-GO")

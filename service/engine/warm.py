@@ -12,6 +12,8 @@ from service.engine.landmarks import build_landmarks
 from service.engine.resistance import time_step_walk
 from service.engine.reuse import SearchTree
 from service.engine.route import find_path
+from service.engine.slope import find_path_3d
+from service.engine.viewshed import add_viewshed
 from service.engine.waypoints import safe_waypoints
 
 
@@ -38,5 +40,8 @@ def warm_up() -> None:
         knight = find_path16(grid, (0, 0), (3, 2), (1.0, 1.0), False)
         time_step_walk(np.array([[0, 0], [1, 2]]), grid, (1.0, 1.0), 1.0, 2.0)
         assert len(knight.cells) >= 2
+        heights = np.zeros((4, 4), dtype=np.float32)
+        find_path_3d(grid, heights, (0, 0), (3, 3), (1.0, 1.0), False)
+    add_viewshed(np.zeros((4, 4), dtype=bool), heights, (0, 0), (1.0, 1.0), 1.0, 1.0, 9.0)
     xy = found.cells[:, ::-1].astype(np.float64)
     safe_waypoints(found.cells, xy, 0.5, np.isinf(lut)[codes])
