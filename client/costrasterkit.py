@@ -178,6 +178,7 @@ _ERROR_CLASSES = {
     "validation_error": InvalidRequest,
     "request_too_large": RequestTooLarge,
     "cost_distance_too_large": RequestTooLarge,
+    "search_too_large": RequestTooLarge,
     "no_elevation": NoElevation,
 }
 

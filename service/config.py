@@ -64,6 +64,9 @@ class Settings(BaseSettings):
         "hold (about 15 bytes a cell while it runs, plus the GeoTIFF); beyond: 413 "
         "cost_distance_too_large"
     )
+    max_search_cells: int = Field(
+        20_000_000, ge=0, description="cells one route search may expand before it is "
+        "stopped with 422 search_too_large (0: no limit); bounds the work of any request")
     max_batch: int = Field(
         2000, ge=1, description="most queries one batch request may hold"
     )
@@ -78,6 +81,7 @@ class Settings(BaseSettings):
             landmark_min_cells=self.landmark_min_cells,
             landmark_min_region=self.landmark_min_region,
             window_max_cells=self.window_max_cells,
+            max_search_cells=self.max_search_cells,
         )
 
     # -- access ---------------------------------------------------------------------

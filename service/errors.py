@@ -13,6 +13,7 @@ Tree::
     │   └── CostDistanceTooLarge             cost_distance_too_large
     ├── BatchTooLarge         (ValueError)   batch_too_large
     ├── NoElevation           (ValueError)   no_elevation
+    ├── SearchTooLarge        (ValueError)   search_too_large
     ├── Overloaded            (RuntimeError) overloaded        (carries retry_after_s)
     ├── RequestTimeout        (TimeoutError) timeout
     ├── Unauthorized          (PermissionError) unauthorized
@@ -78,6 +79,10 @@ class NoElevation(CostRasterKitError, ValueError):
     code = "no_elevation"
 
 
+class SearchTooLarge(CostRasterKitError, ValueError):
+    code = "search_too_large"
+
+
 class Overloaded(CostRasterKitError, RuntimeError):
     code = "overloaded"
 
@@ -114,6 +119,7 @@ HTTP_STATUS: dict[str, int] = {
     BatchTooLarge.code: 413,
     CostDistanceTooLarge.code: 413,
     NoElevation.code: 422,
+    SearchTooLarge.code: 422,
     Overloaded.code: 503,
     Unauthorized.code: 401,
     AdminDisabled.code: 403,

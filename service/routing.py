@@ -42,6 +42,7 @@ class RoutingOptions:
     landmark_min_cells: int = 1_000_000
     landmark_min_region: int = 1000
     window_max_cells: int = 36_000_000
+    max_search_cells: int = 0  # cells one route search may expand (0: no limit)
 
 
 class SearchNeeded(Exception):
@@ -122,7 +123,7 @@ class Router:
         with self._workspace() as ws:
             cost, expanded = engine_route.search(
                 self.grid, ws, start_id, dest_id, self.sampling, corner_cutting,
-                self.grid.min_slowness, bounds, resume)
+                self.grid.min_slowness, bounds, resume, self.options.max_search_cells)
             ids = astar.trace_ids(ws, start_id, cols)
             cells = np.column_stack((ids // cols, ids % cols))
             if self.cache.max_bytes > 0:

@@ -21,7 +21,7 @@ from conftest import REPO, corridor, write_raster
 import service
 
 CLI = [sys.executable, "-m", "service.cli"]
-START_TIMEOUT_S = 60
+START_TIMEOUT_S = 240  # a cold numba cache compiles every kernel first
 
 
 def env(**extra: str) -> dict[str, str]:

@@ -289,3 +289,16 @@ def test_access_log_is_one_json_line_per_request(folder, caplog):
     assert miss["status"] == 404 and miss["code"] == "raster_not_found"
     assert miss["latency_ms"] >= 0 and miss["endpoint"] == "/rasters/{name}"
     assert any(x["status"] == 200 and x["method"] == "POST" for x in lines)
+
+
+def test_search_cell_limit_stops_a_long_search(folder):
+    with serve(folder, max_search_cells=5, landmarks=0) as s, \
+            httpx.Client(base_url=s.url, timeout=30) as c:
+        check_error(c.post("/rasters/corridor/route", json=ROUTE), 422, "search_too_large",
+                    "COSTRASTERKIT_MAX_SEARCH_CELLS", "5")
+        short = {"start": [0, 5], "destination": [1, 5], "crs": "pixel"}
+        assert c.post("/rasters/corridor/route", json=short).status_code == 200
+        # The limit binds the time-step walk's search too, and nothing is cached from it.
+        step = {**ROUTE, "time_step_s": 60, "max_speed_mps": 4}
+        check_error(c.post("/rasters/corridor/resistance", json=step), 422,
+                    "search_too_large")

@@ -29,7 +29,7 @@ import numpy as np
 DR = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
 DC = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
 
-FOUND, EXHAUSTED, BORDER = 0, 1, 2
+FOUND, EXHAUSTED, BORDER, BUDGET = 0, 1, 2, 3
 ROOT = 8  # ``flag & DIRECTION`` of a root: no parent
 DIRECTION = 15
 CLOSED = 16  # ``flag`` bit of a settled cell
@@ -115,12 +115,13 @@ def resume(ws: Workspace, ids: np.ndarray, g: np.ndarray, flag: np.ndarray, targ
 def run(ws: Workspace, codes: np.ndarray, lut: np.ndarray, target: int,
         window: tuple[int, int, int, int], open_sides: tuple[bool, bool, bool, bool],
         res_y: float, res_x: float, corner_cutting: bool, hscale: float,
-        bounds: tuple = NO_BOUNDS) -> tuple[int, float, int]:
+        bounds: tuple = NO_BOUNDS, budget: int = 0) -> tuple[int, float, int]:
     """Continue the search until ``target`` settles; ``(status, cost, cells expanded)``.
 
     ``status`` is :data:`FOUND`, :data:`EXHAUSTED` (the target, if any, is unreachable
-    inside the window) or :data:`BORDER` (a cell on an open side of the window settled
-    first: the window may be too small to prove the path optimal).
+    inside the window), :data:`BORDER` (a cell on an open side of the window settled
+    first: the window may be too small to prove the path optimal) or :data:`BUDGET`
+    (more than ``budget`` cells expanded, when ``budget > 0``: the search is abandoned).
     """
     r0, r1, c0, c1 = window
     top, bottom, left, right = open_sides
@@ -128,7 +129,7 @@ def run(ws: Workspace, codes: np.ndarray, lut: np.ndarray, target: int,
     status, cost, expanded, ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = _run(
         codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, res_x,
         corner_cutting, hscale, tables, row_of, ws.g, ws.state, ws.gen, ws.hkey, ws.hnode,
-        ws.size, ws.visited, ws.nvis)
+        ws.size, ws.visited, ws.nvis, int(budget))
     return int(status), float(cost), int(expanded)
 
 
@@ -255,7 +256,7 @@ def _restore(ids, gs, flags, target, cols, res_y, res_x, hscale, tables, row_of,
 @numba.njit(cache=True, nogil=True)
 def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, res_x,
          corner_cutting, hscale, tables, row_of, g, state, gen, hkey, hnode, size, visited,
-         nvis):  # pragma: no cover
+         nvis, budget):  # pragma: no cover
     cols = codes.shape[1]
     flat = codes.ravel()
     tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables,
@@ -276,6 +277,8 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
             continue  # a stale entry: u was settled through a cheaper one
         state[u] = su_state | CLOSED
         expanded += 1
+        if budget > 0 and expanded > budget:
+            return BUDGET, g[u], expanded, hkey, hnode, visited, size, nvis
         gu = g[u]
         found = u == target
         ur = u // cols

@@ -21,7 +21,7 @@ import numpy as np
 from service.engine import astar
 from service.engine.grid import Grid, as_grid
 from service.engine.landmarks import Landmarks
-from service.errors import NoRoute
+from service.errors import NoRoute, SearchTooLarge
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,7 @@ def find_path(
 
 def search(grid: Grid, ws: astar.Workspace, start_id: int, dest_id: int,
            sampling: tuple[float, float], corner_cutting: bool, hscale: float,
-           bounds: tuple = astar.NO_BOUNDS, tree=None) -> tuple[float, int]:
+           bounds: tuple = astar.NO_BOUNDS, tree=None, budget: int = 0) -> tuple[float, int]:
     """Search from ``dest_id`` (or resume ``tree``) until ``start_id`` settles in ``ws``.
 
     Returns ``(cost, cells expanded)``; the path is ``astar.trace(ws, start_id, cols)``.
@@ -143,7 +143,11 @@ def search(grid: Grid, ws: astar.Workspace, start_id: int, dest_id: int,
                          res_x, hscale, bounds)
     status, cost, expanded = astar.run(ws, codes, lut, start_id, (0, rows, 0, cols),
                                        (False, False, False, False), res_y, res_x,
-                                       bool(corner_cutting), hscale, bounds)
+                                       bool(corner_cutting), hscale, bounds, budget)
+    if status == astar.BUDGET:
+        raise SearchTooLarge(
+            f"the route search touched more than {budget} cells and was stopped "
+            "(COSTRASTERKIT_MAX_SEARCH_CELLS); ask for a shorter route")
     if status != astar.FOUND:
         raise NoRoute(f"no route from cell {divmod(start_id, cols)} to cell "
                       f"{divmod(dest_id, cols)}: it is closed off by NO-GO")
