@@ -35,8 +35,11 @@ RasterDep = Annotated[CostRaster, Depends(get_raster)]
 PoolDep = Annotated[WorkerPool, Depends(get_pool)]
 
 
-def reject_unknown_query(request: Request) -> None:
-    """A query parameter the endpoint does not take is an error, as an unknown body field is."""
+async def reject_unknown_query(request: Request) -> None:
+    """A query parameter the endpoint does not take is an error, as an unknown body field is.
+
+    Async, as the other dependencies: a sync one would cost every request a thread hop.
+    """
     route = request.scope.get("route")
     if route is None or not request.query_params:
         return
