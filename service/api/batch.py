@@ -14,7 +14,7 @@ from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.errors import describe_validation
 from service.api.examples import DESTINATION, EXAMPLE, START
 from service.api.fastjson import json_response
-from service.api.schemas import ErrorBody, ResistanceRequest, ResistanceResponse
+from service.api.schemas import ResistanceRequest, ResistanceResponse, error_responses
 from service.errors import BatchTooLarge, CostRasterKitError, InvalidInput
 from service.legs import resistance_along
 
@@ -59,15 +59,9 @@ class ResistanceBatchResponse(BaseModel):
 @router.post(
     "/rasters/{name}/resistance/batch", response_model=ResistanceBatchResponse,
     summary="Terrain resistance for many units in one request",
-    responses={
-        404: {"model": ErrorBody, "description": "raster_not_found"},
-        413: {"model": ErrorBody, "description": "batch_too_large: more queries than "
-                                                 "COSTRASTERKIT_MAX_BATCH"},
-        422: {"model": ErrorBody, "description": "validation_error: the body is not "
-                                                 "{\"queries\": [...]}"},
-        503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
-        504: {"model": ErrorBody, "description": "timeout"},
-    },
+    responses=error_responses(
+        s413="batch_too_large: more queries than COSTRASTERKIT_MAX_BATCH",
+        s422='validation_error: the body is not {"queries": [...]}'),
 )
 async def post_resistance_batch(raster: RasterDep, pool: PoolDep, body: ResistanceBatchRequest,
                                 request: Request) -> Response:

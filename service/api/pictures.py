@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Query, Request, Response
 
 from service.api.deps import PoolDep, RasterDep, reject_unknown_query
-from service.api.schemas import ErrorBody, RouteRequest
+from service.api.schemas import ErrorBody, RouteRequest, error_responses
 from service.render import preview
 from service.render.frame import MAX_SIDE_PX
 from service.render.picture import Picture
@@ -22,10 +22,7 @@ CACHE_CONTROL = "public, max-age=600"
 PNG_RESPONSE: dict[int | str, dict] = {200: {"content": {"image/png": {}},
                       "description": "a PNG; `X-Bbox` (minx,miny,maxx,maxy) and `X-Crs` "
                                      "georeference it"}}
-_BUSY: dict[int | str, dict] = {
-    503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
-    504: {"model": ErrorBody, "description": "timeout"},
-}
+_BUSY = error_responses(s404=None)
 
 
 def png_response(picture: Picture, headers: dict | None = None) -> Response:

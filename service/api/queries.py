@@ -14,7 +14,6 @@ from service.api.examples import QUERY_DESTINATION, QUERY_START
 from service.api.fastjson import json_response
 from service.api.pictures import PNG_RESPONSE, route_picture
 from service.api.schemas import (
-    ErrorBody,
     Format,
     LineRequest,
     LineResponse,
@@ -28,20 +27,17 @@ from service.api.schemas import (
     WaypointsAlternativesResponse,
     WaypointsRequest,
     WaypointsResponse,
+    error_responses,
 )
 from service.errors import InvalidInput
 from service.legs import resistance_along
 
 router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)])
 
-_ERRORS = {
-    404: {"model": ErrorBody, "description": "raster_not_found"},
-    413: {"model": ErrorBody, "description": "request_too_large"},
-    422: {"model": ErrorBody, "description": "validation_error, point_outside_raster, "
-                                             "endpoint_no_go, no_route, no_elevation"},
-    503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
-    504: {"model": ErrorBody, "description": "timeout"},
-}
+_ERRORS = error_responses(
+    s413="request_too_large",
+    s422="validation_error, point_outside_raster, endpoint_no_go, no_route, no_elevation, "
+         "search_too_large")
 
 StartQ = Annotated[str, Query(description="x,y (or lon,lat / col,row with crs)",
                               examples=[QUERY_START], max_length=100)]

@@ -124,6 +124,16 @@ class ErrorBody(BaseModel):
     code: str = Field(description="stable machine-readable error code")
 
 
+def error_responses(**described: str) -> dict[int | str, dict]:
+    """OpenAPI ``responses`` of an endpoint's errors, all in the one error body: 503 and
+    504 (the worker pool) always, 404 unless ``s404=None``, and any given as
+    ``s413="what"``, ``s422="what"``."""
+    table = {"s404": "raster_not_found", "s503": "overloaded (with Retry-After)",
+             "s504": "timeout", **described}
+    return {int(k[1:]): {"model": ErrorBody, "description": v}
+            for k, v in sorted(table.items()) if v is not None}
+
+
 class Cell(BaseModel):
     col: int
     row: int

@@ -11,24 +11,18 @@ from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.schemas import (
     ConcealedRequest,
     ConcealedResponse,
-    ErrorBody,
     ObserverSpec,
     RouteFeature,
     ViewshedRequest,
     ViewshedResponse,
+    error_responses,
 )
 
 router = APIRouter(tags=["sight"], dependencies=[Depends(reject_unknown_query)])
 
-_ERRORS = {
-    404: {"model": ErrorBody, "description": "raster_not_found"},
-    413: {"model": ErrorBody, "description": "request_too_large (viewshed work or "
-                                             "GeoTIFF size over its limit)"},
-    422: {"model": ErrorBody, "description": "validation_error, point_outside_raster, "
-                                             "no_elevation, endpoint_no_go, no_route"},
-    503: {"model": ErrorBody, "description": "overloaded (with Retry-After)"},
-    504: {"model": ErrorBody, "description": "timeout"},
-}
+_ERRORS = error_responses(
+    s413="request_too_large (viewshed work or GeoTIFF size over its limit)",
+    s422="validation_error, point_outside_raster, no_elevation, endpoint_no_go, no_route")
 _TIFF = {200: {"content": {"image/tiff": {}},
                "description": "uint8 GeoTIFF of the observers' window, 1 = visible"}}
 
