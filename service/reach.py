@@ -137,10 +137,13 @@ def cost_distance_tiff(raster, sources, *, crs=None, max_cost_m=None, corner_cut
 
 
 def isochrone(raster, point, *, max_speed_mps, times_s, crs=None, generalize_m=0.0,
-              corner_cutting=False, format="geojson", max_cells=MAX_COST_DISTANCE_CELLS):
+              corner_cutting=False, format="geojson", coordinates="lonlat",
+              max_cells=MAX_COST_DISTANCE_CELLS):
     """Where a unit from ``point`` can be within each time budget: GeoJSON or a GeoTIFF.
 
     The reachable set for ``T`` is the cells of accumulated cost ``<= T * max_speed_mps``.
+    Polygons are in lon/lat (RFC 7946), or with ``coordinates="map"`` in the raster's own
+    CRS (what a map drawn in that CRS needs, with no projection library of its own).
     Raises ``PointOutsideRaster``, ``EndpointNoGo`` and ``CostDistanceTooLarge``.
     """
     times = sorted({float(t) for t in times_s})
@@ -161,14 +164,14 @@ def isochrone(raster, point, *, max_speed_mps, times_s, crs=None, generalize_m=0
         count = int(inside.sum())
         features.append({
             "type": "Feature",
-            "geometry": _polygon(field, inside, generalize_m),
+            "geometry": _polygon(field, inside, generalize_m, coordinates == "map"),
             "properties": {"time_s": t, "area_m2": count * cell_area, "cells": count},
         })
     row, col = (int(v) for v in cells[0])
     x, y = raster.cell_centre(row, col)
     return {"type": "FeatureCollection", "features": features, "raster": raster.name,
             "max_speed_mps": vmax, "generalize_m": float(generalize_m),
-            "corner_cutting": bool(corner_cutting),
+            "corner_cutting": bool(corner_cutting), "coordinates": coordinates,
             "origin_cell": {"col": col, "row": row, "x": x, "y": y}}
 
 
@@ -184,11 +187,11 @@ def reachable_polygon(mask: np.ndarray, transform, generalize_m: float = 0.0):
     return exact if simple.is_empty else simple
 
 
-def _polygon(field: _Field, inside: np.ndarray, generalize_m: float) -> dict:
+def _polygon(field: _Field, inside: np.ndarray, generalize_m: float, in_map: bool) -> dict:
     geom = reachable_polygon(inside, field.transform, generalize_m)
-    if field.raster.crs is not None:
+    if field.raster.crs is not None and not in_map:
         geom = shapely.transform(geom, lambda xy: map_to_lonlat(field.raster, xy))
-    geom = shapely.orient_polygons(geom)  # RFC 7946: exteriors counter-clockwise
+    geom = shapely.orient_polygons(geom)  # exteriors counter-clockwise, as RFC 7946 wants
     return shapely.geometry.mapping(geom)
 
 

@@ -143,6 +143,22 @@ def test_isochrone_polygons_hold_exactly_the_reachable_cells(api, folder):
         assert (shapely.contains(polygon, points) == inside).all()
 
 
+def test_isochrone_in_map_coordinates_holds_the_same_cells(api, folder):
+    body = {"point": centre(0, 5), "max_speed_mps": 2.0, "times_s": [40], "coordinates": "map"}
+    answer = api.post("/rasters/corridor/isochrone", json=body).json()
+    assert answer["coordinates"] == "map"
+    feature = answer["features"][0]
+    expected = expected_costs(folder, "corridor", [(5, 0)])
+    rows, cols = np.indices(expected.shape)
+    points = shapely.points([centre(c, r) for r, c in zip(rows.ravel(), cols.ravel())])
+    polygon = shapely.geometry.shape(feature["geometry"])
+    inside = (expected <= 80.0).ravel()
+    assert (shapely.contains(polygon, points) == inside).all()
+    assert polygon.area == pytest.approx(feature["properties"]["area_m2"])
+    lonlat = api.post("/rasters/corridor/isochrone", json={**body, "coordinates": "lonlat"})
+    assert lonlat.json()["features"][0]["properties"] == feature["properties"]
+
+
 def test_isochrone_follows_the_corridor(api):
     body = {"point": centre(0, 5), "max_speed_mps": 1.0, "times_s": [60]}
     feature = api.post("/rasters/corridor/isochrone", json=body).json()["features"][0]
@@ -177,7 +193,7 @@ def test_generalize_simplifies(api):
 @pytest.mark.parametrize(("change", "needle"), [
     ({"times_s": []}, "times_s"), ({"times_s": [0]}, "times_s"),
     ({"generalize_m": -1}, "generalize_m"), ({"max_speed_mps": 0}, "max_speed_mps"),
-    ({"format": "kml"}, "format"),
+    ({"format": "kml"}, "format"), ({"coordinates": "utm"}, "coordinates"),
 ])
 def test_isochrone_validation(api, change, needle):
     body = {"point": centre(0, 5), "max_speed_mps": 1.0, "times_s": [60], **change}

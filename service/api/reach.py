@@ -83,7 +83,7 @@ async def post_isochrone(raster: RasterDep, pool: PoolDep, request: Request,
                             max_speed_mps=body.max_speed_mps, times_s=body.times_s,
                             generalize_m=body.generalize_m,
                             corner_cutting=body.corner_cutting, format=body.format,
-                            max_cells=_max_cells(request))
+                            coordinates=body.coordinates, max_cells=_max_cells(request))
     if body.format == "geotiff":
         return _tiff(answer, f"{raster.name}-travel-time")
     return answer

@@ -70,6 +70,9 @@ class IsochroneRequest(_Located):
     format: Literal["geojson", "geotiff"] = Field(
         "geojson", description="geojson: a FeatureCollection of polygons; geotiff: the "
                                "travel-time raster (float32 seconds, nodata -1)")
+    coordinates: Literal["lonlat", "map"] = Field(
+        "lonlat", description="lonlat: polygon coordinates in lon/lat (RFC 7946); map: in "
+                              "the raster's own CRS (not RFC 7946, for maps drawn in it)")
 
 
 class IsochroneProperties(BaseModel):
@@ -80,7 +83,8 @@ class IsochroneProperties(BaseModel):
 
 class PolygonGeometry(BaseModel):
     type: Literal["Polygon", "MultiPolygon"]
-    coordinates: list = Field(description="lon/lat rings (RFC 7946)")
+    coordinates: list = Field(description="lon/lat rings (RFC 7946), or with "
+                                          "`coordinates: map` rings in the raster's CRS")
 
 
 class IsochroneFeature(BaseModel):
@@ -103,4 +107,5 @@ class IsochroneCollection(BaseModel):
     max_speed_mps: float
     generalize_m: float
     corner_cutting: bool
+    coordinates: Literal["lonlat", "map"]
     origin_cell: OriginCell
