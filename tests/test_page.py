@@ -11,6 +11,7 @@ import time
 import httpx
 import numpy as np
 import pytest
+import shapely
 
 from service.api.page import STATIC
 from service.rasters import load_raster
@@ -202,6 +203,76 @@ def test_browser_plans_a_route_and_shows_the_api_figures(browser, default_server
 
     ARTIFACTS.mkdir(exist_ok=True)
     assert browser.save_screenshot(str(ARTIFACTS / "map.png"))
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds:.1f} s ({draw.format_duration(seconds)})"
+
+
+def _away_from(points, lines, metres: float) -> list:
+    """The points farther than ``metres`` from every one of ``lines`` (lists of points)."""
+    far = shapely.union_all([shapely.LineString(line) if len(line) > 1 else shapely.Point(line[0])
+                             for line in lines]).buffer(metres)
+    return [p for p in points if not far.contains(shapely.Point(p))]
+
+
+def test_browser_shows_alternatives_and_the_reach_of_a_time_step(browser, default_server):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    open_page(browser, f"{default_server.url}/map#{VIEW}")
+    for field, value in (("alternatives", "2"), ("time-step", "300")):
+        element = browser.find_element(By.ID, field)
+        element.clear()
+        element.send_keys(value, Keys.TAB)
+    browser.find_element(By.ID, "reach").click()
+    state = plan(browser, START, DESTINATION)
+    assert text(browser, "error") == ""
+    points = {"start": state["start"], "destination": state["destination"], "max_speed_mps": 4}
+    with httpx.Client(base_url=default_server.url, timeout=60) as api:
+        route = api.post("/rasters/goteborg/route", json={**points, "alternatives": 2}).json()
+        iso = api.post("/rasters/goteborg/isochrone", json={
+            "point": state["start"], "max_speed_mps": 4, "times_s": [300],
+            "coordinates": "map"}).json()
+
+    # (a) both routes listed with the API's travel times, the second drawn in its colour
+    assert len(route["alternatives"]) == 2
+    shown = browser.execute_script("return [...document.querySelectorAll("
+                                   "'#alternative-list .time')].map((e) => e.textContent)")
+    assert shown == [_duration(a["travel_time_s"]) for a in route["alternatives"]]
+    assert text(browser, "alternatives-note") == (route["alternatives_note"] or "")
+    second = route["alternatives"][1]["path"]
+    markers = [[p] for p in (points["start"], points["destination"], *state["results"][
+        "waypoints"]["waypoints"])]
+    far = _away_from(second[::3], [route["path"], *markers], 10 * 16)
+    assert len(far) > 10
+    colours = canvas_rgb(browser, far)
+    light = [c for c in colours if np.abs(np.subtract(c, (80, 150, 230))).max() <= 40]
+    assert len(light) >= 0.8 * len(colours), colours[:10]
+
+    # (b) the reach polygon is the API's, in map coordinates, and is painted on the canvas
+    reach = state["results"]["reach"]
+    assert reach["features"] == iso["features"]
+    polygon = shapely.geometry.shape(reach["features"][0]["geometry"])
+    assert polygon.area == pytest.approx(iso["features"][0]["properties"]["area_m2"])
+    assert polygon.contains(shapely.Point(points["start"]))
+    inner = polygon.buffer(-3 * 16)
+    x0, y0, x1, y1 = inner.bounds
+    grid = [(x, y) for x in np.linspace(x0, x1, 25) for y in np.linspace(y0, y1, 25)
+            if inner.contains(shapely.Point(x, y))]
+    inside = _away_from(grid, [*(a["path"] for a in route["alternatives"]), *markers], 12 * 16)
+    assert len(inside) > 5
+    filled = canvas_rgb(browser, inside)
+    ARTIFACTS.mkdir(exist_ok=True)
+    assert browser.save_screenshot(str(ARTIFACTS / "map-alternatives-reach.png"))
+    done = browser.execute_script("return costMap.state.computed")
+    browser.find_element(By.ID, "reach").click()  # off: the polygon goes, the rest stays
+    wait_for(browser, f"costMap.state.computed > {done} && !costMap.state.computing")
+    wait_for(browser, "costMap.state.frames > costMap.state.computedAtFrame")
+    assert browser.execute_script("return costMap.state.results.reach") is None
+    bare = canvas_rgb(browser, inside)
+    changed = [f for f, b in zip(filled, bare) if f != b]
+    assert len(changed) == len(inside), list(zip(filled, bare))[:5]
 
 
 def _sea_point_in_view() -> tuple[float, float]:

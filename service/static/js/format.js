@@ -18,6 +18,11 @@ export function metres(value) {
   return value >= 1000 ? `${(value / 1000).toFixed(2)} km` : `${value.toFixed(1)} m`;
 }
 
+export function area(squareMetres) {
+  return squareMetres >= 1e6 ? `${(squareMetres / 1e6).toFixed(3)} km²`
+    : `${Math.round(squareMetres)} m²`;
+}
+
 export function fraction(value) {
   return value.toFixed(4);
 }

@@ -1,5 +1,4 @@
 // What is drawn on the canvas, bottom to top; each layer has draw(ctx, view).
-// Later results (alternatives, reachability) become further layers in main.js' list.
 
 export const COLOURS = {
   route: 'rgb(214, 0, 122)',
@@ -7,6 +6,11 @@ export const COLOURS = {
   destination: 'rgb(215, 25, 28)',
   ink: '#141414',
   outline: 'rgba(20, 20, 20, 0.6)',
+  // lighter than the route, one per alternative after the optimum (at most 4)
+  alternatives: ['rgb(80, 150, 230)', 'rgb(245, 160, 40)', 'rgb(110, 200, 110)',
+    'rgb(170, 130, 220)'],
+  reachFill: 'rgba(40, 110, 220, 0.25)',
+  reachLine: 'rgb(40, 110, 220)',
 };
 
 // The cost raster: the last preview.png fetched, drawn at the bbox it was asked for.
@@ -58,6 +62,53 @@ function disc(ctx, sx, sy, radius, fill, stroke, width) {
   ctx.lineWidth = width;
   ctx.strokeStyle = stroke;
   ctx.stroke();
+}
+
+// The routes other than the optimum, each in its own lighter colour, under the route.
+export class AlternativesLayer {
+  constructor() { this.paths = []; }
+
+  draw(ctx, view) {
+    ctx.lineJoin = 'round';
+    ctx.lineCap = 'round';
+    ctx.setLineDash([]);
+    this.paths.forEach((path, i) => {
+      ctx.strokeStyle = 'white';
+      ctx.lineWidth = 6;
+      polyline(ctx, view, path);
+      ctx.strokeStyle = COLOURS.alternatives[i % COLOURS.alternatives.length];
+      ctx.lineWidth = 3;
+      polyline(ctx, view, path);
+    });
+  }
+}
+
+// What one time step reaches: a GeoJSON (Multi)Polygon in the raster's CRS, filled
+// (even-odd, so holes stay open) and outlined.
+export class ReachLayer {
+  constructor() { this.geometry = null; }
+
+  draw(ctx, view) {
+    if (!this.geometry) return;
+    const polygons = this.geometry.type === 'Polygon' ? [this.geometry.coordinates]
+      : this.geometry.coordinates;
+    ctx.beginPath();
+    for (const rings of polygons) {
+      for (const ring of rings) {
+        ring.forEach(([x, y], i) => {
+          const [sx, sy] = view.mapToScreen(x, y);
+          if (i === 0) ctx.moveTo(sx, sy); else ctx.lineTo(sx, sy);
+        });
+        ctx.closePath();
+      }
+    }
+    ctx.fillStyle = COLOURS.reachFill;
+    ctx.fill('evenodd');
+    ctx.setLineDash([]);
+    ctx.strokeStyle = COLOURS.reachLine;
+    ctx.lineWidth = 1.5;
+    ctx.stroke();
+  }
 }
 
 // The route, its way points, the straight line, the point one time step reaches.

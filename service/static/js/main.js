@@ -4,7 +4,9 @@
 
 import * as api from './api.js';
 import * as fmt from './format.js';
-import { RouteLayer, ScaleLayer, TerrainLayer } from './layers.js';
+import {
+  AlternativesLayer, COLOURS, ReachLayer, RouteLayer, ScaleLayer, TerrainLayer,
+} from './layers.js';
 import { View } from './view.js';
 
 const $ = (id) => document.getElementById(id);
@@ -12,7 +14,9 @@ const canvas = $('canvas');
 const view = new View(canvas);
 const terrain = new TerrainLayer();
 const route = new RouteLayer();
-const layers = [terrain, route, new ScaleLayer()]; // bottom to top
+const alternatives = new AlternativesLayer();
+const reach = new ReachLayer();
+const layers = [terrain, reach, alternatives, route, new ScaleLayer()]; // bottom to top
 
 const MAX_PREVIEW_PX = 4096; // the service's limit on a picture side
 const state = {
@@ -132,11 +136,43 @@ function showPoints() {
   showPoint('destination-text', state.destination, echo?.destination_cell);
 }
 
+function travelTime(seconds) {
+  return seconds == null ? '— (give a unit speed)' : fmt.seconds(seconds);
+}
+
+// Every route the service found, cheapest first (the first is the optimum drawn on top).
+function showAlternatives(r) {
+  const list = $('alternative-list');
+  list.replaceChildren();
+  (r?.alternatives ?? []).forEach((a, i) => {
+    const item = document.createElement('li');
+    const swatch = document.createElement('span');
+    swatch.className = 'swatch alternative';
+    swatch.style.background = i === 0 ? COLOURS.route
+      : COLOURS.alternatives[(i - 1) % COLOURS.alternatives.length];
+    const time = document.createElement('span');
+    time.className = 'time';
+    time.textContent = travelTime(a.travel_time_s);
+    const shared = i === 0 ? 'the optimum'
+      : `shares ${(100 * a.shared_share).toFixed(0)} % with a cheaper one`;
+    item.append(swatch, time, ` · ${fmt.metres(a.length_m)} · ${shared}`);
+    list.append(item);
+  });
+  setText('alternatives-note', r?.alternatives_note ?? '');
+}
+
+function showReach(answer) {
+  const p = answer?.features[0]?.properties;
+  setText('reach-area', p ? `${fmt.area(p.area_m2)} in ${p.time_s} s (${p.cells} cells)` : '—');
+}
+
 function showResults() {
   const { route: r, waypoints: w, step } = state.results;
   for (const id of RESULT_IDS) setText(id, '—');
+  showAlternatives(r);
+  showReach(state.results.reach);
   if (r) {
-    setText('travel-time', r.travel_time_s == null ? '— (give a unit speed)' : fmt.seconds(r.travel_time_s));
+    setText('travel-time', travelTime(r.travel_time_s));
     setText('length', fmt.metres(r.length_m));
     setText('cost', fmt.metres(r.cost_m));
     setText('mean-resistance', fmt.fraction(r.mean_resistance));
@@ -162,28 +198,49 @@ function settings() {
     timeStep: number('time-step'),
     epsilon: number('epsilon'),
     path: document.querySelector('input[name=path]:checked').value,
+    alternatives: number('alternatives'),
+    reach: $('reach').checked,
   };
 }
 
 let querySeq = 0;
+// The requests for the current points and settings, by name: the route figures once both
+// points are set, the reach of one time step (in the raster's CRS) once the start is.
+function requests(s) {
+  const base = `rasters/${encodeURIComponent(state.raster)}`;
+  const asked = {};
+  if (state.destination) {
+    const points = { start: state.start, destination: state.destination };
+    const routeBody = { ...points, max_speed_mps: s.speed };
+    if (s.alternatives !== 1) routeBody.alternatives = s.alternatives; // NaN: the API says why
+    asked.route = api.postJSON(`${base}/route`, routeBody);
+    asked.waypoints = api.postJSON(`${base}/waypoints`,
+      { ...points, max_speed_mps: s.speed, epsilon_m: s.epsilon });
+    asked.step = api.postJSON(`${base}/resistance`, { ...points, max_speed_mps: s.speed,
+      time_step_s: s.timeStep, path: s.path });
+  }
+  if (s.reach) {
+    asked.reach = api.postJSON(`${base}/isochrone`, { point: state.start,
+      max_speed_mps: s.speed, times_s: [s.timeStep], coordinates: 'map' });
+  }
+  return asked;
+}
+
 async function compute() {
-  if (!state.start || !state.destination) return;
+  const s = settings();
+  if (!state.start || (!state.destination && !s.reach)) return;
   const seq = ++querySeq;
   state.computing = true;
   setText('status', 'computing…');
-  const s = settings();
-  const base = `rasters/${encodeURIComponent(state.raster)}`;
-  const points = { start: state.start, destination: state.destination };
-  const answers = await Promise.allSettled([
-    api.postJSON(`${base}/route`, { ...points, max_speed_mps: s.speed }),
-    api.postJSON(`${base}/waypoints`, { ...points, max_speed_mps: s.speed, epsilon_m: s.epsilon }),
-    api.postJSON(`${base}/resistance`, { ...points, max_speed_mps: s.speed,
-      time_step_s: s.timeStep, path: s.path }),
-  ]);
+  const asked = requests(s);
+  const answers = await Promise.allSettled(Object.values(asked));
   if (seq !== querySeq) return; // a newer request has taken over
-  const [r, w, step] = answers.map((a) => (a.status === 'fulfilled' ? a.value : null));
-  state.results = { route: r, waypoints: w, step };
+  state.results = Object.fromEntries(Object.keys(asked).map((name, i) => [name,
+    answers[i].status === 'fulfilled' ? answers[i].value : null]));
+  const { route: r, waypoints: w, step } = state.results;
   showErrors(answers.filter((a) => a.status === 'rejected').map((a) => a.reason));
+  alternatives.paths = (r?.alternatives ?? []).slice(1).map((a) => a.path);
+  reach.geometry = state.results.reach?.features[0]?.geometry ?? null;
   route.path = r?.path ?? null;
   route.waypoints = w?.waypoints ?? null;
   route.straight = s.path === 'straight';
@@ -203,6 +260,8 @@ function clearRoute() {
   const { start, destination } = route;
   route.clear();
   Object.assign(route, { start, destination });
+  alternatives.paths = [];
+  reach.geometry = null;
   showErrors([]);
   showResults();
 }
