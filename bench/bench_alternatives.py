@@ -13,10 +13,11 @@ import argparse
 from pathlib import Path
 
 from bench.bench_pictures import median_ms
-from service.coords import point_to_cell
+from service.raster.coords import point_to_cell
+from service.engine.paths import Graph
 from service.engine.alternatives import alternative_paths
 from service.engine.route import find_path
-from service.rasters import load_raster
+from service.raster.files import load_raster
 
 RASTER = Path(__file__).resolve().parents[1] / "rasters" / "goteborg.tif"
 START, DESTINATION = [314575.0, 6405775.0], [319575.0, 6395775.0]
@@ -35,9 +36,9 @@ def main() -> None:
     print(f"raster {raster.name} {raster.shape}, route {len(best.cells)} cells")
     print(f"one A* search for the optimum: {one:8.1f} ms")
     for k in (2, 3, 5):
-        found = alternative_paths(grid, start, dest, sampling, False, k,
+        found = alternative_paths(grid, start, dest, sampling, Graph(), k,
                                   optimum=(best.cells, best.cost))
-        ms = median_ms(runs, alternative_paths, grid, start, dest, sampling, False, k,
+        ms = median_ms(runs, alternative_paths, grid, start, dest, sampling, Graph(), k,
                        optimum=(best.cells, best.cost))
         worst = max(r.cost for r in found.routes) / best.cost
         print(f"k={k}: {ms:8.1f} ms = {ms / one:5.1f}x one search; {len(found.routes)} routes "

@@ -20,7 +20,7 @@ from skimage.graph import MCP_Geometric
 
 from service import reach
 from service.engine.costdistance import cost_distance
-from service.rasters import load_raster
+from service.raster.files import load_raster
 
 RASTER = Path(__file__).resolve().parents[1] / "rasters" / "goteborg.tif"
 SOURCE_XY = [314575.0, 6405775.0]

@@ -14,7 +14,8 @@ import statistics
 import time
 from pathlib import Path
 
-from service.rasters import load_raster
+from service.ops.options import Limits, RouteOptions
+from service.raster.files import load_raster
 from service.render import preview
 from service.render.frame import sample_shades
 from service.render.reference import reference_shades
@@ -50,7 +51,8 @@ def main() -> None:
     assert (sample_shades(raster, frame) == reference_shades(raster, frame)).all()
     print(f"sampling {frame.width}x{frame.height}: {ours:.1f} ms, per-pixel reference "
           f"{reference:.0f} ms, ratio {reference / ours:.0f}x")
-    route_png(raster, START, DESTINATION, max_speed_mps=4, epsilon_m=50)  # compile kernels
+    route_png(raster, START, DESTINATION, RouteOptions(), Limits(), max_speed_mps=4,
+              epsilon_m=50)  # compile kernels
     route = median_ms(runs, route_png, raster, START, DESTINATION, max_speed_mps=4,
                       epsilon_m=50)
     print(f"route picture with way points (11 km route): {route:.0f} ms")

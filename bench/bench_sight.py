@@ -72,7 +72,7 @@ def slope_vs_reference(side: int = 60) -> None:
 
 
 def goteborg() -> None:
-    from service.rasters import load_raster, with_elevation
+    from service.raster.files import load_raster, with_elevation
 
     path = REPO / "rasters" / "goteborg.tif"
     g = with_elevation(load_raster(path), path)

@@ -23,7 +23,7 @@ from rasterio.windows import Window
 from bench.measure import peak_memory
 from bench.terrain import road_segments, terrain_window
 from service.errors import CostRasterKitError
-from service.lazy import LazyCostRaster
+from service.raster.lazy import LazyCostRaster
 
 TILE = 512
 

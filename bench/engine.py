@@ -25,7 +25,7 @@ from service.engine import astar
 from service.engine.grid import Grid
 from service.engine.landmarks import Landmarks, build_landmarks
 from service.engine.route import find_path
-from service.rasters import load_raster
+from service.raster.files import load_raster
 
 REPO = Path(__file__).resolve().parents[1]
 GOTEBORG = REPO / "rasters" / "goteborg.tif"

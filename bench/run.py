@@ -93,7 +93,7 @@ def steps_section() -> dict:
     from service.engine.line import straight_line_cells
     from service.engine.resistance import time_step_walk
     from service.engine.waypoints import safe_waypoints
-    from service.rasters import load_raster
+    from service.raster.files import load_raster
 
     raster = load_raster(engine.GOTEBORG)
     start, dest = (600, 1150), (800, 1250)
@@ -118,7 +118,7 @@ def steps_section() -> dict:
 
 def http_section(args) -> dict:
     from bench import http
-    from service.rasters import load_raster
+    from service.raster.files import load_raster
 
     raster = load_raster(engine.GOTEBORG)
     out = {}

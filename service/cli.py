@@ -24,8 +24,8 @@ def serve(args: argparse.Namespace) -> int:
     """Load every raster first (a bad file stops here, named), then serve."""
     import uvicorn
 
-    from service.main import create_app
-    from service.rasters import Registry
+    from service.api.app import create_app
+    from service.api.state import read_rasters
 
     settings = _settings(args)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
@@ -35,9 +35,7 @@ def serve(args: argparse.Namespace) -> int:
     handler.setFormatter(logging.Formatter("%(message)s"))
     access.addHandler(handler)
     try:
-        registry = Registry.from_folder(settings.rasters, settings.default_max_cost,
-                                        settings.profiles, on_bad=settings.on_bad_raster,
-                                        lazy_min_cells=settings.lazy_min_cells)
+        registry = read_rasters(settings)
     except RasterLoadError as exc:
         print(f"costrasterkit serve: error: {exc.detail}", file=sys.stderr)
         return 2
@@ -73,21 +71,25 @@ def _warn_if_exposed(settings) -> None:
 
 def info(args: argparse.Namespace) -> int:
     """Print the metadata of a raster file, or of every raster in a folder, as JSON."""
-    from service.config import Settings
-    from service.rasters import Registry, open_raster, with_elevation
-    from service.stacks import STACK_SUFFIX, compose_stack, load_profiles
+    from dataclasses import replace
 
-    lazy = Settings().lazy_min_cells
+    from service.config import Settings
+    from service.raster.files import open_raster, with_elevation
+    from service.raster.registry import STACK_SUFFIX, Registry
+
+    load = Settings().load_options()
     path = Path(args.path)
     try:
         if path.is_dir() and path.suffix == STACK_SUFFIX:
+            from service.raster.stacks import compose_stack, load_profiles
+
             profiles = load_profiles(args.profiles or path.parent / "profiles")
-            rasters = list(compose_stack(path, profiles).values())
+            rasters: list = list(compose_stack(path, profiles).values())
         elif path.is_dir():
-            rasters = list(Registry.from_folder(path, profiles=args.profiles,
-                                                lazy_min_cells=lazy))
+            rasters = list(Registry.from_folder(path, replace(load, profiles=args.profiles)))
         else:
-            rasters = [with_elevation(open_raster(path, lazy_min_cells=lazy), path)]
+            rasters = [with_elevation(open_raster(path, lazy_min_cells=load.lazy_min_cells),
+                                      path)]
     except RasterLoadError as exc:
         print(f"costrasterkit info: error: {exc.detail}", file=sys.stderr)
         return 2

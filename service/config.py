@@ -8,6 +8,10 @@ from typing import Literal
 from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from service.engine.router import RouterConfig
+from service.ops.options import Limits
+from service.raster.registry import LoadOptions
+
 MIB = 1 << 20
 
 #: The repository's ``rasters/`` folder (holds the embedded default raster).
@@ -71,18 +75,24 @@ class Settings(BaseSettings):
         2000, ge=1, description="most queries one batch request may hold"
     )
 
-    def routing_options(self):
-        """The routers' options (plain values: the engine knows nothing of pydantic)."""
-        from service.routing import RoutingOptions
-
-        return RoutingOptions(
-            workers=self.search_workers, cache_bytes=self.route_cache_bytes,
+    def load_options(self) -> LoadOptions:
+        """How the raster folder is read and each raster's router made (plain values:
+        the layers below know nothing of pydantic)."""
+        routing = RouterConfig(
+            workspaces=self.search_workers, cache_bytes=self.route_cache_bytes,
             landmarks=self.landmarks, landmark_max_bytes=self.landmark_max_bytes,
             landmark_min_cells=self.landmark_min_cells,
-            landmark_min_region=self.landmark_min_region,
-            window_max_cells=self.window_max_cells,
-            max_search_cells=self.max_search_cells,
-        )
+            landmark_min_region=self.landmark_min_region)
+        return LoadOptions(default_max_cost=self.default_max_cost, profiles=self.profiles,
+                           on_bad=self.on_bad_raster, lazy_min_cells=self.lazy_min_cells,
+                           window_max_cells=self.window_max_cells, routing=routing)
+
+    def limits(self) -> Limits:
+        """What one request may cost, for every operation."""
+        return Limits(max_path_cells=self.max_path_cells,
+                      max_search_cells=self.max_search_cells,
+                      cost_distance_max_cells=self.cost_distance_max_cells,
+                      max_batch=self.max_batch)
 
     # -- access ---------------------------------------------------------------------
     token: SecretStr | None = Field(

@@ -9,6 +9,7 @@ Tree::
     ├── EndpointNoGo          (ValueError)   endpoint_no_go
     ├── NoRoute               (ValueError)   no_route
     ├── InvalidInput          (ValueError)   validation_error
+    │   └── UnsupportedCombination           unsupported_combination
     ├── RequestTooLarge       (ValueError)   request_too_large
     │   └── CostDistanceTooLarge             cost_distance_too_large
     ├── BatchTooLarge         (ValueError)   batch_too_large
@@ -20,8 +21,9 @@ Tree::
     ├── AdminDisabled         (PermissionError) admin_disabled
     └── ReloadFailed          (RuntimeError) reload_failed
 
-The engine and the registry raise these; ``service.api`` turns them into
-``{"detail": ..., "code": ...}`` bodies with the status from :data:`HTTP_STATUS`.
+The engine, the rasters and the operations raise these; ``service.api.errors`` turns
+them into ``{"detail": ..., "code": ...}`` bodies with the HTTP status its one table,
+keyed by class, gives. Nothing here knows HTTP.
 """
 
 from __future__ import annotations
@@ -59,6 +61,12 @@ class NoRoute(CostRasterKitError, ValueError):
 
 class InvalidInput(CostRasterKitError, ValueError):
     code = "validation_error"
+
+
+class UnsupportedCombination(InvalidInput):
+    """Options that each work alone but not together (the message names them)."""
+
+    code = "unsupported_combination"
 
 
 class RequestTooLarge(CostRasterKitError, ValueError):
@@ -105,33 +113,3 @@ class AdminDisabled(CostRasterKitError, PermissionError):
 
 class ReloadFailed(CostRasterKitError, RuntimeError):
     code = "reload_failed"
-
-
-#: The only place HTTP status codes are chosen.
-HTTP_STATUS: dict[str, int] = {
-    RasterNotFound.code: 404,
-    RasterLoadError.code: 500,
-    PointOutsideRaster.code: 422,
-    EndpointNoGo.code: 422,
-    NoRoute.code: 422,
-    InvalidInput.code: 422,
-    RequestTooLarge.code: 413,
-    BatchTooLarge.code: 413,
-    CostDistanceTooLarge.code: 413,
-    NoElevation.code: 422,
-    SearchTooLarge.code: 422,
-    Overloaded.code: 503,
-    Unauthorized.code: 401,
-    AdminDisabled.code: 403,
-    ReloadFailed.code: 409,
-    "not_ready": 503,
-    RequestTimeout.code: 504,
-    "not_found": 404,
-    "method_not_allowed": 405,
-    "internal_error": 500,
-}
-
-
-def http_status(code: str) -> int:
-    """The HTTP status for an error code (500 for a code this table does not know)."""
-    return HTTP_STATUS.get(code, 500)

@@ -18,7 +18,7 @@ import uvicorn
 from affine import Affine
 
 from service.config import Settings
-from service.main import create_app
+from service.api.app import create_app
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_RASTERS = REPO / "rasters"

@@ -9,7 +9,7 @@ from conftest import ORIGIN, Server, served_folder, write_raster
 
 from service.config import Settings
 from service.engine.reference import reference_least_cost
-from service.rasters import load_raster
+from service.raster.files import load_raster
 
 X0, Y0 = ORIGIN
 
@@ -90,14 +90,15 @@ def test_alternatives_in_geojson_and_way_points(served):
     assert all(len(a["waypoints"]) >= 2 for a in wp["alternatives"])
 
 
-@pytest.mark.parametrize("extra, words", [
-    ({"alternatives": 6}, ["alternatives"]), ({"alternatives": 0}, ["alternatives"]),
-    ({"max_stretch": 0.9}, ["max_stretch"]), ({"max_shared": 1.5}, ["max_shared"]),
-    ({"alternatives": 2, "format": "png"}, ["png"]),
+@pytest.mark.parametrize("extra, code, words", [
+    ({"alternatives": 6}, "validation_error", ["alternatives"]),
+    ({"alternatives": 0}, "validation_error", ["alternatives"]),
+    ({"max_stretch": 0.9}, "validation_error", ["max_stretch"]),
+    ({"max_shared": 1.5}, "validation_error", ["max_shared"]),
+    ({"alternatives": 2, "format": "png"}, "unsupported_combination", ["png"]),
 ])
-def test_bad_alternatives_are_refused(served, extra, words):
-    refused(served[0].post("/rasters/ring/route", json={**RING, **extra}), 422,
-            "validation_error", *words)
+def test_bad_alternatives_are_refused(served, extra, code, words):
+    refused(served[0].post("/rasters/ring/route", json={**RING, **extra}), 422, code, *words)
 
 
 STEP = {"start": centre(10, 3), "destination": centre(2, 3), "then": [centre(2, 36)],

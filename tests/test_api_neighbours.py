@@ -9,7 +9,7 @@ import pytest
 from conftest import ORIGIN, served_folder
 
 from service.engine.reference import reference_least_cost16, reference_time_step16
-from service.rasters import load_raster
+from service.raster.files import load_raster
 
 X0, Y0 = ORIGIN
 

@@ -10,11 +10,12 @@ import pytest
 import rasterio
 from rasterio.io import MemoryFile
 
-from service import concealed
+import calls as concealed
 from service.engine.reference import reference_least_cost
-from service.engine.slope import reference_least_cost_3d
+from service.engine.reference import reference_least_cost_3d
 from service.errors import RasterLoadError, RequestTooLarge
-from service.rasters import CostRaster, Registry
+from service.raster.memory import CostRaster
+from service.raster.registry import LoadOptions, Registry
 from tests.conftest import REPO, corridor, corridor_heights, write_raster
 
 #: A 2 m eye at col 4, row 0 of the corridor: the 6 m ridge of row 3 hides rows 4..9
@@ -160,14 +161,14 @@ def test_bad_observers_are_refused(api, body, where):
     assert answer.status_code == 422 and where in answer.json()["detail"], answer.text
 
 
-def test_png_of_a_slope_route_is_refused(api):
-    answer = api.post("/rasters/corridor/route", json={
-        "start": [0, 0], "destination": [2, 2], "crs": "pixel", "slope_distance": True,
-        "format": "png"})
-    assert answer.status_code == 422 and "planar" in answer.json()["detail"]
+def test_png_of_a_slope_route_draws_the_slope_true_route(api):
+    body = {"start": [0, 0], "destination": [2, 2], "crs": "pixel", "slope_distance": True}
+    answer = api.post("/rasters/corridor/route", json={**body, "format": "png"})
+    assert answer.status_code == 200 and answer.headers["content-type"] == "image/png"
+    assert answer.content.startswith(b"\x89PNG")
 
 
-def test_viewshed_work_and_geotiff_size_are_bounded(monkeypatch):
+def test_viewshed_work_and_geotiff_size_are_bounded():
     z = np.zeros((3000, 3000), dtype=np.float32)
     big = CostRaster(name="big", values=np.zeros((3000, 3000), np.uint8),
                      transform=rasterio.Affine(1, 0, 0, 0, -1, 3000),
@@ -176,9 +177,9 @@ def test_viewshed_work_and_geotiff_size_are_bounded(monkeypatch):
     far = [concealed.Observer((1500, 1500), range_m=1400)]
     with pytest.raises(RequestTooLarge, match="sight-line samples"):
         concealed.viewshed(big, far)
-    monkeypatch.setattr(concealed, "MAX_VIEWSHED_TIFF_CELLS", 100)
     with pytest.raises(RequestTooLarge, match="11 x 11 cells.*GeoTIFF"):
-        concealed.viewshed_geotiff(big, [concealed.Observer((1500, 1500), range_m=5)])
+        concealed.viewshed_geotiff(big, [concealed.Observer((1500, 1500), range_m=5)],
+                                   limits=concealed.Limits(viewshed_tiff_max_cells=100))
     assert concealed.viewshed(big, [concealed.Observer((1500, 1500), range_m=5)])[
         "visible_cells"] == sum(1 for r in range(-5, 6) for c in range(-5, 6)
                                 if r * r + c * c <= 25)
@@ -198,7 +199,7 @@ def test_sidecar_on_another_grid_or_alone_is_refused(tmp_path):
     write_raster(folder / "b.elevation.tif", np.zeros((10, 12), np.float32))
     with pytest.raises(RasterLoadError, match="no cost raster b.tif"):
         Registry.from_folder(folder)
-    skipped = Registry.from_folder(folder, on_bad="skip")
+    skipped = Registry.from_folder(folder, LoadOptions(on_bad="skip"))
     assert skipped.names() == ["a"] and "b.elevation.tif" in skipped.problems
 
 

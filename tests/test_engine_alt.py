@@ -18,7 +18,7 @@ from service.engine.reference import path_cost, reference_least_cost
 from service.engine.route import find_path
 from service.engine.window import windowed_path
 from service.errors import NoRoute, RequestTooLarge
-from service.routing import Router, RoutingOptions
+from service.engine.router import Router, RouterConfig
 from tests.test_engine_route import rasters
 
 EIGHT = np.ones((3, 3), dtype=bool)
@@ -129,7 +129,7 @@ def test_landmarks_serve_the_default_mode_despite_diagonal_gaps():
 def router_for(s, res, cache_bytes=1 << 24, tables=False):
     grid = grid_from_slowness(s)
     labels = {False: ndimage.label(np.isfinite(s))[0], True: labels_of(s)}
-    router = Router(grid, res, labels.__getitem__, RoutingOptions(cache_bytes=cache_bytes))
+    router = Router(grid, res, labels.__getitem__, RouterConfig(cache_bytes=cache_bytes))
     if tables:
         router.landmarks = build_landmarks(grid, res, labels[True], 4, min_region=1)
     return router

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from service.engine.paths import Graph
 from service.engine.alternatives import alternative_paths
 from service.engine.grid import grid_from_slowness
 from service.engine.reference import path_cost, reference_least_cost
@@ -49,7 +50,7 @@ def shares(a, b, width) -> float:
 @pytest.mark.parametrize("seed", range(6))
 def test_two_corridors_are_found_with_exact_costs(seed):
     s = ring(seed)
-    found = alternative_paths(grid_from_slowness(s), START, DEST, (1.0, 1.0), False, 2,
+    found = alternative_paths(grid_from_slowness(s), START, DEST, (1.0, 1.0), Graph(), 2,
                               max_stretch=3.0)
     want = sorted([forced(s, "upper"), forced(s, "lower")])
     assert [r.cost for r in found.routes] == pytest.approx(want, rel=1e-9)
@@ -64,7 +65,7 @@ def test_two_corridors_are_found_with_exact_costs(seed):
 def test_a_tight_stretch_says_why_fewer_came_back():
     s = ring(0)
     s[15:18, 5:35] = 3.0  # the lower lane is far dearer than 1.1x the upper one
-    found = alternative_paths(grid_from_slowness(s), START, DEST, (1.0, 1.0), False, 3,
+    found = alternative_paths(grid_from_slowness(s), START, DEST, (1.0, 1.0), Graph(), 3,
                               max_stretch=1.1)
     assert len(found.routes) == 1
     assert found.note.startswith("only 1 of 3 routes within 1.1x the optimum differ enough")
@@ -73,7 +74,7 @@ def test_a_tight_stretch_says_why_fewer_came_back():
 
 def test_one_cell_route_is_the_only_route():
     found = alternative_paths(grid_from_slowness(np.ones((3, 3))), (1, 1), (1, 1),
-                              (1.0, 1.0), False, 3)
+                              (1.0, 1.0), Graph(), 3)
     assert [r.cost for r in found.routes] == [0.0]
     assert "share a cell" in found.note
 
@@ -81,7 +82,7 @@ def test_one_cell_route_is_the_only_route():
 def test_bad_arguments_are_refused():
     with pytest.raises(ValueError):
         alternative_paths(grid_from_slowness(np.ones((3, 3))), (0, 0), (2, 2), (1.0, 1.0),
-                          False, 0)
+                          Graph(), 0)
 
 
 @st.composite
@@ -103,7 +104,7 @@ def test_routes_are_sorted_within_stretch_and_different(s, k, stretch, shared, w
     best = reference_least_cost(s, start, dest, corner_cutting=cut)
     if math.isinf(best):
         return
-    found = alternative_paths(grid_from_slowness(s), start, dest, (1.0, 1.0), cut, k,
+    found = alternative_paths(grid_from_slowness(s), start, dest, (1.0, 1.0), Graph(cut), k,
                               max_stretch=stretch, max_shared=shared, corridor_cells=width)
     costs = [r.cost for r in found.routes]
     assert 1 <= len(costs) <= k

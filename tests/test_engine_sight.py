@@ -13,7 +13,8 @@ from service.engine.grid import Grid, grid_from_slowness
 from service.engine.reference import reference_least_cost, reference_time_step
 from service.engine.resistance import time_step_walk
 from service.engine.route import find_path
-from service.engine.slope import find_path_3d, reference_least_cost_3d, step_lengths
+from service.engine.reference import reference_least_cost_3d
+from service.engine.slope import find_path_3d, step_lengths
 from service.engine.viewshed import add_viewshed, exposed_grid, reference_visible
 from service.errors import NoRoute
 

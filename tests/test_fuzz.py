@@ -16,7 +16,7 @@ from schemathesis import GenerationMode
 from schemathesis.specs.openapi.checks import positive_data_acceptance
 
 from service.config import Settings
-from service.main import create_app
+from service.api.app import create_app
 
 SCHEMA = schemathesis.openapi.from_dict(create_app(Settings(warm_kernels=False)).openapi())
 NAMES = ["corridor", "walled", "diagonal", "oblong", "tagged"]

@@ -14,7 +14,7 @@ import pytest
 
 from service.config import Settings
 from service.errors import Overloaded, RequestTimeout
-from service.pool import WorkerPool
+from service.api.pool import WorkerPool
 from tests.conftest import Server, corridor, write_raster
 
 TOKEN = "s3cret-token"

@@ -15,10 +15,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rasterio.crs import CRS
 
-from service import queries
+import calls as queries
 from service.engine.reference import reference_least_cost
 from service.errors import CostRasterKitError, EndpointNoGo, NoRoute, PointOutsideRaster
-from service.rasters import CostRaster, RasterLoadError, load_raster
+from service.errors import RasterLoadError
+from service.raster.files import load_raster
+from service.raster.memory import CostRaster
 from tests.conftest import write_raster
 
 CRS_3006 = CRS.from_epsg(3006)

@@ -9,10 +9,11 @@ from affine import Affine
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from service import queries
+import calls as queries
 from service.errors import NoRoute, RasterLoadError, RequestTooLarge
-from service.lazy import LazyCostRaster
-from service.rasters import Registry, load_raster, open_raster
+from service.raster.lazy import LazyCostRaster
+from service.raster.files import load_raster, open_raster
+from service.raster.registry import LoadOptions, Registry
 from tests.conftest import ORIGIN
 
 
@@ -136,5 +137,5 @@ def test_lazy_rasters_must_be_small_unsigned_integers(tmp_path):
         open_raster(path, lazy_min_cells=100)
     write_tiled(tmp_path / "ok.tif", np.zeros((20, 20), dtype=np.uint16))
     (tmp_path / "wide.tif").unlink()
-    kinds = {r.name: r.storage for r in Registry.from_folder(tmp_path, lazy_min_cells=300)}
+    kinds = {r.name: r.storage for r in Registry.from_folder(tmp_path, LoadOptions(lazy_min_cells=300))}
     assert kinds == {"ok": "lazy"}

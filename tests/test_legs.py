@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 from service.engine.line import straight_line_cells
 from service.engine.reference import reference_time_step
 from service.errors import EndpointNoGo, PointOutsideRaster
-from service.legs import resistance_along
-from service.rasters import load_raster
+from calls import resistance_along
+from service.raster.files import load_raster
 
 X0, Y0 = ORIGIN
 SHAPE = (9, 12)
@@ -85,7 +85,7 @@ def test_multi_leg_step_equals_one_walk_along_the_joined_legs(rasters, points, s
 
 
 def test_without_then_the_answer_is_the_single_leg_answer(rasters):
-    from service.queries import resistance
+    from calls import resistance
 
     raster = rasters["open"]
     a, b = centre((0, 0)), centre((8, 11))

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import shapely
 
-from service.api.page import STATIC
-from service.rasters import load_raster
+from service.api.routes.page import STATIC
+from service.raster.files import load_raster
 from service.render import draw, ramp
 from tests.conftest import DEFAULT_RASTERS, REPO
 

@@ -8,8 +8,8 @@ from conftest import ORIGIN, write_raster
 
 from service.engine.line import straight_line_cells
 from service.engine.reference import reference_least_cost
-from service.pathcheck import path_check
-from service.rasters import load_raster
+from calls import path_check
+from service.raster.files import load_raster
 
 X0, Y0 = ORIGIN
 

@@ -7,9 +7,10 @@ import pytest
 from affine import Affine
 from rasterio.warp import transform as warp_transform
 
-from service.coords import normalise_crs, point_to_cell
+from service.raster.coords import normalise_crs, point_to_cell
 from service.errors import InvalidInput, PointOutsideRaster, RasterLoadError
-from service.rasters import Registry, load_raster
+from service.raster.files import load_raster
+from service.raster.registry import Registry
 from tests.conftest import ORIGIN
 
 

@@ -15,10 +15,11 @@ from hypothesis import strategies as st
 from rasterio.io import MemoryFile
 from rasterio.warp import transform as warp
 
-from service import reach
+import calls as reach
+from service.ops.reach import reachable_polygon
 from service.config import Settings
 from service.engine.reference import reference_cost_distance
-from service.rasters import load_raster
+from service.raster.files import load_raster
 
 X0, Y0 = ORIGIN
 
@@ -228,7 +229,7 @@ def masks(draw):
 @given(masks(), st.sampled_from([(1.0, 1.0), (10.0, 20.0)]))
 def test_polygon_covers_exactly_the_masked_cells(mask, res):
     transform = rasterio.Affine(res[0], 0, 100.0, 0, -res[1], 500.0)
-    polygon = reach.reachable_polygon(mask, transform)
+    polygon = reachable_polygon(mask, transform)
     rows, cols = np.indices(mask.shape)
     xs, ys = rasterio.transform.xy(transform, rows.ravel(), cols.ravel())
     inside = shapely.contains(polygon, shapely.points(np.column_stack((xs, ys))))
@@ -242,7 +243,7 @@ def test_polygon_covers_exactly_the_masked_cells(mask, res):
 def test_lazy_raster_gives_the_in_memory_answer(tmp_path):
     from test_lazy import terrain, write_tiled
 
-    from service.rasters import open_raster
+    from service.raster.files import open_raster
 
     path = write_tiled(tmp_path / "big.tif", terrain(3))
     lazy, memory = open_raster(path, lazy_min_cells=100), load_raster(path)

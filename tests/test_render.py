@@ -13,8 +13,10 @@ from hypothesis import strategies as st
 from PIL import Image
 from rasterio.crs import CRS
 
+from service.ops.options import Limits, RouteOptions
 from service.errors import InvalidInput, PointOutsideRaster
-from service.rasters import CostRaster, load_raster
+from service.raster.files import load_raster
+from service.raster.memory import CostRaster
 from service.render import draw, preview, ramp
 from service.render.frame import MAX_SIDE_PX, Frame, fit_frame, parse_bbox, sample_shades
 from service.render.reference import reference_shades
@@ -223,7 +225,8 @@ def test_route_bbox_has_margin_and_stays_on_the_raster():
 
 def test_route_picture_draws_path_markers_and_scale_bar():
     raster = load_raster(DEFAULT_RASTERS / "goteborg.tif")
-    picture = route_png(raster, [314575, 6405775], [319575, 6395775], max_speed_mps=4,
+    picture = route_png(raster, [314575, 6405775], [319575, 6395775], RouteOptions(), Limits(),
+                        max_speed_mps=4,
                         epsilon_m=50)
     image = Image.open(io.BytesIO(picture.png)).convert("RGB")
     assert max(image.size) == 1024 and picture.crs == "EPSG:3006"

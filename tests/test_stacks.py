@@ -13,7 +13,7 @@ import rasterio
 from service.build import THESIS, build_layer_stack, compose, read_stack
 from service.config import Settings
 from service.errors import RasterLoadError
-from service.rasters import Registry
+from service.raster.registry import LoadOptions, Registry
 from tests.build_helpers import NORTH, RES, WEST, box, row_line, write_geojson, write_plane_dem
 from tests.conftest import REPO, Server, write_raster
 
@@ -84,7 +84,7 @@ def test_profiles_folder_can_be_given(tmp_path):
     elsewhere = tmp_path / "unit-classes"
     shutil.move(folder / "profiles", elsewhere)
     (elsewhere / "careful.toml").unlink()
-    assert Registry.from_folder(folder, profiles=elsewhere).names() == ["area-slow", "plain"]
+    assert Registry.from_folder(folder, LoadOptions(profiles=elsewhere)).names() == ["area-slow", "plain"]
     with pytest.raises(RasterLoadError, match="profiles folder .* does not exist"):
         Registry.from_folder(folder)
 

@@ -1,1 +1,2 @@
-"""HTTP layer: routers and pydantic schemas; request -> service.queries -> response."""
+"""The HTTP layer: the app factory, its state, pool and middleware, one router and one
+schema module per resource, and the one error -> status table. No NumPy math here."""

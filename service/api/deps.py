@@ -6,9 +6,11 @@ from typing import Annotated
 
 from fastapi import Depends, Path, Request
 
+from service.api.pool import WorkerPool
 from service.errors import InvalidInput
-from service.pool import WorkerPool
-from service.rasters import CostRaster, Registry
+from service.ops.options import Limits
+from service.raster.files import AnyRaster
+from service.raster.registry import Registry
 
 
 # Async on purpose: plain lookups, and FastAPI would otherwise run each sync
@@ -22,17 +24,23 @@ async def get_pool(request: Request) -> WorkerPool:
     return request.app.state.pool
 
 
+async def get_limits(request: Request) -> Limits:
+    """What one request may cost (from the settings, once)."""
+    return request.app.state.service.limits
+
+
 async def get_raster(
     request: Request,
     name: Annotated[str, Path(description="raster name (file stem)", examples=["goteborg"],
                               max_length=128)],
-) -> CostRaster:
+) -> AnyRaster:
     return request.app.state.service.registry.get(name)
 
 
 RegistryDep = Annotated[Registry, Depends(get_registry)]
-RasterDep = Annotated[CostRaster, Depends(get_raster)]
+RasterDep = Annotated[AnyRaster, Depends(get_raster)]
 PoolDep = Annotated[WorkerPool, Depends(get_pool)]
+LimitsDep = Annotated[Limits, Depends(get_limits)]
 
 
 async def reject_unknown_query(request: Request) -> None:

@@ -1,25 +1,124 @@
-"""Exception handlers: every error leaves as ``{"detail", "code"}`` with its status."""
+"""Errors leave as ``{"detail", "code"}`` with the status of the one table, keyed by class.
+
+:data:`STATUS` is the only place HTTP status codes are chosen: exception handlers answer
+with it, and :func:`error_responses` writes each endpoint's OpenAPI error responses from
+it, so the document lists exactly the statuses the service answers with.
+"""
 
 from __future__ import annotations
 
 import logging
+from collections import defaultdict
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from pydantic import ValidationError
+from pydantic import BaseModel, Field, ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from service.errors import CostRasterKitError, InvalidInput, http_status
+from service.errors import (
+    AdminDisabled,
+    BatchTooLarge,
+    CostDistanceTooLarge,
+    CostRasterKitError,
+    EndpointNoGo,
+    InvalidInput,
+    NoElevation,
+    NoRoute,
+    Overloaded,
+    PointOutsideRaster,
+    RasterLoadError,
+    RasterNotFound,
+    ReloadFailed,
+    RequestTimeout,
+    RequestTooLarge,
+    SearchTooLarge,
+    Unauthorized,
+    UnsupportedCombination,
+)
 
 log = logging.getLogger("costrasterkit")
 
-_HTTP_CODES = {404: "not_found", 405: "method_not_allowed", 413: "request_too_large"}
+
+class NotReady(CostRasterKitError):
+    code = "not_ready"
 
 
-def error_response(code: str, detail: str, headers: dict | None = None) -> JSONResponse:
-    return JSONResponse({"detail": detail, "code": code}, status_code=http_status(code),
-                        headers=headers)
+class NoEndpoint(CostRasterKitError, LookupError):
+    code = "not_found"
+
+
+class MethodNotAllowed(CostRasterKitError):
+    code = "method_not_allowed"
+
+
+class InternalError(CostRasterKitError):
+    code = "internal_error"
+
+
+#: The only place HTTP status codes are chosen; a subclass takes its nearest entry.
+STATUS: dict[type[CostRasterKitError], int] = {
+    RasterNotFound: 404,
+    NoEndpoint: 404,
+    MethodNotAllowed: 405,
+    PointOutsideRaster: 422,
+    EndpointNoGo: 422,
+    NoRoute: 422,
+    InvalidInput: 422,
+    UnsupportedCombination: 422,
+    NoElevation: 422,
+    SearchTooLarge: 422,
+    RequestTooLarge: 413,
+    CostDistanceTooLarge: 413,
+    BatchTooLarge: 413,
+    Unauthorized: 401,
+    AdminDisabled: 403,
+    ReloadFailed: 409,
+    Overloaded: 503,
+    NotReady: 503,
+    RequestTimeout: 504,
+    RasterLoadError: 500,
+    InternalError: 500,
+}
+
+#: What every endpoint that runs on the worker pool may also answer.
+POOL_ERRORS = (Overloaded, RequestTimeout)
+_NOTES = {Overloaded: "overloaded (with Retry-After)"}
+
+
+class ErrorBody(BaseModel):
+    detail: str = Field(description="what was wrong, with the offending value")
+    code: str = Field(description="stable machine-readable error code")
+
+
+def status_of(error: type[CostRasterKitError] | CostRasterKitError) -> int:
+    """The HTTP status of an error class (or instance): its own entry or its nearest base's."""
+    cls = error if isinstance(error, type) else type(error)
+    for base in cls.__mro__:
+        if base in STATUS:
+            return STATUS[base]  # type: ignore[index]
+    return 500
+
+
+def error_response(error: CostRasterKitError, headers: dict | None = None) -> JSONResponse:
+    """The one error body with the table's status."""
+    return JSONResponse({"detail": error.detail, "code": error.code},
+                        status_code=status_of(error), headers=headers)
+
+
+def error_responses(*errors: type[CostRasterKitError], pool: bool = True,
+                    raster: bool = True) -> dict[int | str, dict]:
+    """OpenAPI ``responses`` for the errors an endpoint may raise, grouped by the table's
+    status, each described by its codes; the worker pool's and raster_not_found unless
+    ``pool`` / ``raster`` is false."""
+    listed = [*errors, *(POOL_ERRORS if pool else ()), *((RasterNotFound,) if raster else ())]
+    codes: dict[int, list[str]] = defaultdict(list)
+    for cls in listed:
+        note = _NOTES.get(cls, cls.code)
+        if note not in codes[status_of(cls)]:
+            codes[status_of(cls)].append(note)
+    return {status: {"model": ErrorBody, "description": ", ".join(notes)}
+            for status, notes in sorted(codes.items())}
 
 
 def describe_validation(errors) -> str:
@@ -43,20 +142,25 @@ def describe_validation(errors) -> str:
     return "; ".join(parts) or "invalid request"
 
 
-def _not_found(request: Request) -> tuple[str, str]:
+#: What follows ``/rasters/{name}`` in an endpoint's path (longest first).
+_ENDPOINTS = ("/resistance/batch", "/route/concealed", "/path/check", "/cost-distance",
+              "/viewshed.tif", "/preview.png", "/resistance", "/waypoints", "/isochrone",
+              "/viewshed", "/route", "/line")
+
+
+def _not_found(request: Request) -> CostRasterKitError:
     """404 under /rasters/ for a name that is not loaded says so; otherwise no endpoint."""
     path = request.url.path
     if path.startswith("/rasters/"):
         name = path[len("/rasters/"):]
-        for suffix in ("/resistance/batch", "/resistance", "/route", "/waypoints", "/line",
-                       "/preview.png"):
+        for suffix in _ENDPOINTS:
             name = name.removesuffix(suffix)
         state = getattr(request.app.state, "service", None)
         registry = None if state is None else state.registry
         if registry is not None and name.split("/")[0] not in registry.names():
             known = ", ".join(registry.names()) or "none"
-            return "raster_not_found", f"no raster named {name!r}; loaded rasters: {known}"
-    return "not_found", f"no endpoint {request.method} {path}; see /docs"
+            return RasterNotFound(f"no raster named {name!r}; loaded rasters: {known}")
+    return NoEndpoint(f"no endpoint {request.method} {path}; see /docs")
 
 
 class CatchUnexpected:
@@ -87,8 +191,8 @@ class CatchUnexpected:
             log.exception("unhandled error on %s %s", scope.get("method"), scope.get("path"))
             if started:
                 raise
-            response = error_response("internal_error",
-                                      "internal error; the server log has details")
+            response = error_response(
+                InternalError("internal error; the server log has details"))
             await response(scope, receive, send)
 
 
@@ -99,30 +203,36 @@ def install(app: FastAPI) -> None:
     async def _domain(request: Request, exc: CostRasterKitError) -> JSONResponse:
         retry = getattr(exc, "retry_after_s", None)
         headers = None if retry is None else {"retry-after": str(retry)}
-        return error_response(exc.code, exc.detail, headers=headers)
+        return error_response(exc, headers=headers)
 
     @app.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
-        return error_response(InvalidInput.code, describe_validation(exc.errors()))
+        return error_response(InvalidInput(describe_validation(exc.errors())))
 
     @app.exception_handler(ValidationError)
     async def _pydantic(request: Request, exc: ValidationError) -> JSONResponse:
-        return error_response(InvalidInput.code, describe_validation(exc.errors()))
+        return error_response(InvalidInput(describe_validation(exc.errors())))
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        error: CostRasterKitError
         if exc.status_code == 400:  # FastAPI could not decode the body at all
-            return error_response(InvalidInput.code, "the request body could not be read as "
-                                  "JSON; send UTF-8 JSON with content-type application/json")
-        code = _HTTP_CODES.get(exc.status_code, "http_error")
-        detail = exc.detail if isinstance(exc.detail, str) else "request refused"
-        if exc.status_code == 404:
-            code, detail = _not_found(request)
+            error = InvalidInput("the request body could not be read as JSON; send UTF-8 "
+                                 "JSON with content-type application/json")
+        elif exc.status_code == 404:
+            error = _not_found(request)
         elif exc.status_code == 405:
             allowed = (exc.headers or {}).get("Allow", "")
             detail = f"method {request.method} is not allowed on {request.url.path}"
-            detail += f"; allowed: {allowed}" if allowed else ""
-        response = JSONResponse({"detail": detail, "code": code}, status_code=exc.status_code)
+            error = MethodNotAllowed(detail + (f"; allowed: {allowed}" if allowed else ""))
+        elif exc.status_code == 413:
+            error = RequestTooLarge(exc.detail if isinstance(exc.detail, str)
+                                    else "request too large")
+        else:
+            detail = exc.detail if isinstance(exc.detail, str) else "request refused"
+            return JSONResponse({"detail": detail, "code": "http_error"},
+                                status_code=exc.status_code, headers=exc.headers)
+        response = error_response(error)
         for key, value in (exc.headers or {}).items():
             response.headers[key] = value
         return response

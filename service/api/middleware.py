@@ -12,6 +12,7 @@ import logging
 import re
 import time
 import uuid
+from typing import Any
 
 from service.api.errors import error_response
 from service.errors import RequestTooLarge, Unauthorized
@@ -49,7 +50,7 @@ class RequestContext:
         request_id = given if given and _REQUEST_ID.match(given) else uuid.uuid4().hex
         scope.setdefault("state", {})["request_id"] = request_id
         started = time.perf_counter()
-        seen = {"status": 500, "code": None}
+        seen: dict[str, Any] = {"status": 500, "code": None}
 
         async def send_with_id(message) -> None:
             if message["type"] == "http.response.start":
@@ -127,9 +128,8 @@ class BodyLimit:
 
     async def _refuse(self, scope, receive, send, size: int) -> None:
         response = error_response(
-            RequestTooLarge.code,
-            f"request body of {size} bytes or more exceeds the limit of {self.max_bytes} "
-            "bytes (COSTRASTERKIT_MAX_BODY_BYTES)",
+            RequestTooLarge(f"request body of {size} bytes or more exceeds the limit of "
+                            f"{self.max_bytes} bytes (COSTRASTERKIT_MAX_BODY_BYTES)"),
             headers={"connection": "close"})
         await response(scope, receive, send)
 
@@ -150,8 +150,7 @@ class BearerAuth:
         given = _header(scope, b"authorization")
         detail = ("this service needs a bearer token: send 'Authorization: Bearer <token>'"
                   if not given else "the bearer token is not valid")
-        response = error_response(Unauthorized.code, detail,
-                                  headers={"www-authenticate": "Bearer"})
+        response = error_response(Unauthorized(detail), headers={"www-authenticate": "Bearer"})
         await response(scope, receive, send)
 
     def allowed(self, scope) -> bool:

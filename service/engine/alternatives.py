@@ -20,8 +20,7 @@ from scipy import ndimage
 
 from service.engine import astar
 from service.engine.grid import Grid
-from service.engine.line import step_lengths
-from service.engine.route import find_path
+from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
 
 #: Most times one cell's slowness is multiplied by the penalty.
 MAX_LEVEL = 12
@@ -45,14 +44,6 @@ class Alternatives:
     searches: int
     note: str | None = None
     rejected: dict = field(default_factory=dict)
-
-
-def path_cost(cells: np.ndarray, grid: Grid, sampling: tuple[float, float]) -> float:
-    """Summed step costs of ``cells`` on ``grid`` (``inf`` if a cell is NO-GO)."""
-    if len(cells) < 2:
-        return 0.0
-    s = grid.slowness_at(cells[:, 0], cells[:, 1])
-    return float((step_lengths(cells, sampling) * (s[:-1] + s[1:]) / 2.0).sum())
 
 
 def _box(cells: np.ndarray, margin: int, shape: tuple[int, int]) -> tuple[int, int, int, int]:
@@ -81,7 +72,7 @@ def shared_share(cells: np.ndarray, other: np.ndarray, width: int, shape: tuple[
     >>> shared_share(a, a[:3], 0, (1, 5), (1.0, 1.0))
     0.5
     """
-    lengths = step_lengths(cells, sampling)
+    lengths = step_lengths(cells, sampling, Graph())
     total = float(lengths.sum())
     if total == 0.0:
         return 1.0
@@ -109,11 +100,12 @@ def _penalised(grid: Grid, level: np.ndarray, penalty: float) -> Grid:
     return Grid(grid.codes.astype(dtype) + level.astype(dtype) * size, lut)
 
 
-def _polish(grid: Grid, cells: np.ndarray, sampling, corner_cutting, width) -> np.ndarray:
+def _polish(grid: Grid, cells: np.ndarray, sampling, graph: Graph, width) -> np.ndarray:
     """The real-cost optimum between the ends of ``cells`` inside its corridor.
 
     The corridor is at least one cell wide so a diagonal step of the path keeps the
-    orthogonal neighbours that make it legal without corner cutting.
+    orthogonal neighbours that make it legal without corner cutting (and the two cells a
+    knight's move crosses).
     """
     (r0, r1, c0, c1), mask = corridor(cells, max(width, 1), grid.shape)
     size = grid.lut.size
@@ -121,14 +113,14 @@ def _polish(grid: Grid, cells: np.ndarray, sampling, corner_cutting, width) -> n
     codes[~mask] = size
     sub = Grid(np.ascontiguousarray(codes), np.append(grid.lut, np.inf))
     offset = np.array([r0, c0])
-    found = find_path(sub, tuple(cells[0] - offset), tuple(cells[-1] - offset), sampling,
-                      corner_cutting)
+    found = shortest_path(sub, tuple(cells[0] - offset), tuple(cells[-1] - offset), sampling,
+                          graph.window(r0, r1, c0, c1))
     return found.cells + offset
 
 
 def alternative_paths(
     grid: Grid, start: tuple[int, int], dest: tuple[int, int],
-    sampling: tuple[float, float], corner_cutting: bool, k: int, *,
+    sampling: tuple[float, float], graph: Graph, k: int, *,
     max_stretch: float = 1.3, max_shared: float = 0.5, corridor_cells: int = 3,
     penalty: float = 2.0, max_searches: int | None = None,
     optimum: tuple[np.ndarray, float] | None = None,
@@ -138,7 +130,10 @@ def alternative_paths(
     Parameters
     ----------
     grid : Grid
-        The real cost grid; ``start`` and ``dest`` passable and connected.
+        The cost grid whose path costs are minimised and reported; ``start`` and ``dest``
+        passable and connected.
+    graph : Graph
+        The moves paths may make (neighbours, corner cutting, 3-D lengths).
     k : int
         Routes wanted, ``>= 1``.
     max_stretch : float
@@ -167,7 +162,7 @@ def alternative_paths(
     shape = grid.shape
     workspace = astar.Workspace(shape[0] * shape[1])
     if optimum is None:
-        found = find_path(grid, start, dest, sampling, corner_cutting, workspace=workspace)
+        found = shortest_path(grid, start, dest, sampling, graph, workspace=workspace)
         optimum = (found.cells, found.cost)
     routes = [Alternative(np.asarray(optimum[0]), float(optimum[1]), 0.0)]
     limit = max_stretch * routes[0].cost * (1.0 + 1e-12)
@@ -183,11 +178,11 @@ def alternative_paths(
         if searches > budget:
             note = "searches"
             break
-        found = find_path(_penalised(grid, level, penalty), start, dest, sampling,
-                          corner_cutting, workspace=workspace)
+        found = shortest_path(_penalised(grid, level, penalty), start, dest, sampling, graph,
+                              workspace=workspace)
         searches += 1
-        cells = _polish(grid, found.cells, sampling, corner_cutting, corridor_cells)
-        cost = path_cost(cells, grid, sampling)
+        cells = _polish(grid, found.cells, sampling, graph, corridor_cells)
+        cost = path_cost(cells, grid, sampling, graph)
         if cost > limit:
             rejected["stretch"] += 1
             note = "stretch"
@@ -198,10 +193,20 @@ def alternative_paths(
             rejected["similar"] += 1
             continue
         routes.append(Alternative(cells, cost, share))
-    routes.sort(key=lambda r: r.cost)
+    routes = _ranked(routes, corridor_cells, shape, sampling)
     if len(routes) < k:
         note = _why(len(routes), k, note, max_stretch, max_shared, corridor_cells, searches)
     return Alternatives(routes, searches, note, rejected)
+
+
+def _ranked(routes: list[Alternative], width, shape, sampling) -> list[Alternative]:
+    """Cheapest first, each ``shared_share`` measured against the cheaper routes only
+    (the penalised searches need not find them in order of cost)."""
+    ranked: list[Alternative] = []
+    for route in sorted(routes, key=lambda r: r.cost):
+        share = _pairwise(route.cells, ranked, width, shape, sampling) if ranked else 0.0
+        ranked.append(Alternative(route.cells, route.cost, share))
+    return ranked
 
 
 def _raise_level(level: np.ndarray, cells: np.ndarray, width: int) -> None:

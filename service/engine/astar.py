@@ -25,6 +25,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from service.engine.heap import grow, push, sift_down
+
 # Neighbour offsets; the first four are orthogonal, the rest diagonal.
 DR = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
 DC = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
@@ -196,23 +198,15 @@ def _target_row(target, cols, res_y, res_x, hscale, tables, row_of):  # pragma: 
     return tr, tc, hy, hx, hd, tt, k_count
 
 
-@numba.njit(cache=True, nogil=True)
-def _grow(a, need):  # pragma: no cover
-    if need <= a.size:
-        return a
-    b = np.empty(max(need, 2 * a.size), dtype=a.dtype)
-    b[: a.size] = a
-    return b
-
 
 @numba.njit(cache=True, nogil=True)
 def _seed(roots, target, cols, res_y, res_x, hscale, tables, row_of, g, state, gen, hkey,
           hnode, visited):  # pragma: no cover
     tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables,
                                                   row_of)
-    hkey = _grow(hkey, roots.size)
-    hnode = _grow(hnode, roots.size)
-    visited = _grow(visited, roots.size)
+    hkey = grow(hkey, roots.size)
+    hnode = grow(hnode, roots.size)
+    visited = grow(visited, roots.size)
     size = 0
     nvis = 0
     for i in range(roots.size):
@@ -225,7 +219,7 @@ def _seed(roots, target, cols, res_y, res_x, hscale, tables, row_of, g, state, g
         nvis += 1
         h = _heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, row_of, tt,
                        k_count)
-        _push(hkey, hnode, size, h, v)
+        push(hkey, hnode, size, h, v)
         size += 1
     return hkey, hnode, visited, size, nvis
 
@@ -236,9 +230,9 @@ def _restore(ids, gs, flags, target, cols, res_y, res_x, hscale, tables, row_of,
     tr, tc, hy, hx, hd, tt, k_count = _target_row(target, cols, res_y, res_x, hscale, tables,
                                                   row_of)
     n = ids.size
-    hkey = _grow(hkey, n)
-    hnode = _grow(hnode, n)
-    visited = _grow(visited, n)
+    hkey = grow(hkey, n)
+    hnode = grow(hnode, n)
+    visited = grow(visited, n)
     size = 0
     for i in range(n):
         v = ids[i]
@@ -248,7 +242,7 @@ def _restore(ids, gs, flags, target, cols, res_y, res_x, hscale, tables, row_of,
         if not flags[i] & CLOSED:
             h = _heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, row_of, tt,
                        k_count)
-            _push(hkey, hnode, size, gs[i] + h, v)
+            push(hkey, hnode, size, gs[i] + h, v)
             size += 1
     return hkey, hnode, visited, size, n
 
@@ -271,7 +265,7 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
         u = hnode[0]
         size -= 1
         if size > 0:
-            _sift_down(hkey, hnode, size, hkey[size], hnode[size])
+            sift_down(hkey, hnode, size, hkey[size], hnode[size])
         su_state = state[u]
         if su_state & CLOSED:
             continue  # a stale entry: u was settled through a cheaper one
@@ -289,8 +283,8 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
             return BORDER, gu, expanded, hkey, hnode, visited, size, nvis
         inner = r0 < ur < r1 - 1 and c0 < uc < c1 - 1
         if size + 8 > hkey.size:
-            hkey = _grow(hkey, size + 8)
-            hnode = _grow(hnode, size + 8)
+            hkey = grow(hkey, size + 8)
+            hnode = grow(hnode, size + 8)
         su = lut[flat[u]]
         for k in range(8):
             vr = ur + DR[k]
@@ -311,7 +305,7 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
             nd = gu + half[k] * (su + sv)
             if fresh:
                 if nvis == visited.size:
-                    visited = _grow(visited, nvis + 1)
+                    visited = grow(visited, nvis + 1)
                 visited[nvis] = v
                 nvis += 1
             elif nd >= g[v]:
@@ -320,7 +314,7 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
             state[v] = stamp | k
             h = _heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, row_of, tt,
                        k_count)
-            _push(hkey, hnode, size, nd + h, v)
+            push(hkey, hnode, size, nd + h, v)
             size += 1
         if found:
             # The target's steps are relaxed before returning: every settled cell's
@@ -329,42 +323,6 @@ def _run(codes, lut, target, r0, r1, c0, c1, top, bottom, left, right, res_y, re
     return EXHAUSTED, np.inf, expanded, hkey, hnode, visited, size, nvis
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _push(key, node, i, value, v):  # pragma: no cover
-    """Sift a new entry up from slot ``i`` of the 4-ary heap."""
-    while i > 0:
-        p = (i - 1) >> 2
-        if key[p] <= value:
-            break
-        key[i] = key[p]
-        node[i] = node[p]
-        i = p
-    key[i] = value
-    node[i] = v
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _sift_down(key, node, size, value, v):  # pragma: no cover
-    """Place ``(value, v)`` (the old last entry) from the root down."""
-    i = 0
-    while True:
-        c = 4 * i + 1
-        if c >= size:
-            break
-        best = c
-        bk = key[c]
-        end = min(c + 4, size)
-        for j in range(c + 1, end):
-            if key[j] < bk:
-                bk = key[j]
-                best = j
-        if bk >= value:
-            break
-        key[i] = bk
-        node[i] = node[best]
-        i = best
-    key[i] = value
-    node[i] = v
 
 
 @numba.njit(cache=True, nogil=True)

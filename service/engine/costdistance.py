@@ -19,9 +19,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from service.engine.astar import _push
 from service.engine.grid import Grid, as_grid
-from service.engine.heap import pop, room
+from service.engine.heap import pop, push, room
 
 SOURCE, UNREACHED = 0, 255
 #: ``code -> (d_row, d_col)`` of the back-link step (row grows southward).
@@ -111,7 +110,7 @@ def _dijkstra(codes, lut, sources, res_y, res_x, corner_cutting, max_cost, cost,
             continue
         cost[r, c] = 0.0
         back[r, c] = 0
-        _push(hkey, hnode, size, 0.0, r * cols + c)
+        push(hkey, hnode, size, 0.0, r * cols + c)
         size += 1
     while size > 0:
         u, du, size = pop(hkey, hnode, size)
@@ -139,5 +138,5 @@ def _dijkstra(codes, lut, sources, res_y, res_x, corner_cutting, max_cost, cost,
                 continue
             cost[vr, vc] = nd
             back[vr, vc] = _BACK[k]
-            _push(hkey, hnode, size, nd, vr * cols + vc)
+            push(hkey, hnode, size, nd, vr * cols + vc)
             size += 1

@@ -19,9 +19,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from service.engine.astar import _push
 from service.engine.grid import Grid
-from service.engine.heap import pop, room
+from service.engine.heap import pop, push, room
 from service.engine.route import PathResult
 from service.errors import NoRoute
 
@@ -45,7 +44,8 @@ def crossed_cells(ra: int, ca: int, rb: int, cb: int) -> tuple[tuple[int, int], 
 
 
 def find_path16(grid: Grid, start: tuple[int, int], dest: tuple[int, int],
-                sampling: tuple[float, float], corner_cutting: bool) -> PathResult:
+                sampling: tuple[float, float], corner_cutting: bool,
+                elevation: np.ndarray | None = None) -> PathResult:
     """The least-cost 16-neighbour path from ``start`` to ``dest`` (both passable).
 
     Parameters
@@ -58,6 +58,10 @@ def find_path16(grid: Grid, start: tuple[int, int], dest: tuple[int, int],
     corner_cutting : bool
         Allow diagonal king's moves between two NO-GO cells (knight's moves never cross
         NO-GO).
+    elevation : 2-D float array, optional
+        Ground height per cell (m): every move is then ``sqrt(s**2 + dz**2)`` long
+        (slope-true distance, :mod:`.slope`), ``dz`` between its end cells; the bound
+        stays the planar Euclidean one, which a 3-D length never undercuts.
 
     Raises
     ------
@@ -74,10 +78,16 @@ def find_path16(grid: Grid, start: tuple[int, int], dest: tuple[int, int],
     """
     rows, cols = grid.shape
     lut, codes = grid.lut, grid.codes
+    if elevation is None:
+        heights = np.zeros((0, 0), dtype=np.float32)
+    elif elevation.shape != grid.shape:
+        raise ValueError(f"elevation shape {elevation.shape} is not the grid's {grid.shape}")
+    else:
+        heights = elevation
     if np.isinf(lut[codes[start]]) or np.isinf(lut[codes[dest]]):
         raise NoRoute(f"no route from cell {tuple(start)} to cell {tuple(dest)}: an "
                       "endpoint is NO-GO")
-    cost, expanded, ids = _astar16(codes, lut, int(start[0]) * cols + int(start[1]),
+    cost, expanded, ids = _astar16(codes, lut, heights, int(start[0]) * cols + int(start[1]),
                                    int(dest[0]) * cols + int(dest[1]), float(sampling[0]),
                                    float(sampling[1]), bool(corner_cutting), grid.min_slowness)
     if ids.size == 0:
@@ -112,7 +122,7 @@ def _step_cost(codes, lut, ur, uc, k, su, sv, length, corner_cutting):  # pragma
 
 
 @numba.njit(cache=True, nogil=True)
-def _astar16(codes, lut, start, dest, res_y, res_x, corner_cutting,
+def _astar16(codes, lut, elev, start, dest, res_y, res_x, corner_cutting,
              hscale):  # pragma: no cover - compiled
     rows, cols = codes.shape
     n = rows * cols
@@ -128,7 +138,7 @@ def _astar16(codes, lut, start, dest, res_y, res_x, corner_cutting,
     hnode = np.empty(1024, dtype=np.int32)
     g[start] = 0.0
     sr0 = start // cols
-    _push(hkey, hnode, 0, np.hypot((sr0 - tr) * res_y, (start - sr0 * cols - tc) * res_x)
+    push(hkey, hnode, 0, np.hypot((sr0 - tr) * res_y, (start - sr0 * cols - tc) * res_x)
           * hscale, start)
     size = 1
     expanded = 0
@@ -156,13 +166,18 @@ def _astar16(codes, lut, start, dest, res_y, res_x, corner_cutting,
             sv = lut[codes[vr, vc]]
             if sv == np.inf:
                 continue
-            nd = g[u] + _step_cost(codes, lut, ur, uc, k, su, sv, length[k], corner_cutting)
+            step = length[k]
+            if elev.shape[0] > 0:
+                dz = np.float64(elev[vr, vc]) - np.float64(elev[ur, uc])
+                if dz == dz:  # NaN: an unknown height counts the move as level
+                    step = np.sqrt(step * step + dz * dz)
+            nd = g[u] + _step_cost(codes, lut, ur, uc, k, su, sv, step, corner_cutting)
             if nd >= g[v]:
                 continue
             g[v] = nd
             parent[v] = k
             h = np.hypot((vr - tr) * res_y, (vc - tc) * res_x) * hscale
-            _push(hkey, hnode, size, nd + h, v)
+            push(hkey, hnode, size, nd + h, v)
             size += 1
     if not done[dest]:
         return np.inf, expanded, np.empty(0, dtype=np.int64)

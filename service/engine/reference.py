@@ -98,6 +98,8 @@ def reference_rdp(points, epsilon):
         return keep(i, k) + [k] + keep(k, j)
 
     return [0, *keep(0, n - 1), n - 1]
+
+
 _KNIGHT_MOVES = [(-1, -2), (-1, 2), (1, -2), (1, 2), (-2, -1), (-2, 1), (2, -1), (2, 1)]
 
 
@@ -112,11 +114,21 @@ def _pieces(ra, ca, rb, cb):
     return [(ra, ca), (mid, ca), (mid, cb), (rb, cb)]
 
 
-def _dijkstra(slowness, sources, sampling, corner_cutting, moves, dest=None):
+def _length(ra, ca, rb, cb, sampling, elevation):
+    """Centre-to-centre length of a step: planar, or 3-D over ``elevation`` (NaN: level)."""
+    planar = math.hypot((rb - ra) * sampling[0], (cb - ca) * sampling[1])
+    if elevation is None:
+        return planar
+    rise = float(elevation[rb, cb]) - float(elevation[ra, ca])
+    rise = 0.0 if math.isnan(rise) else rise
+    return math.sqrt(planar * planar + rise * rise)
+
+
+def _dijkstra(slowness, sources, sampling, corner_cutting, moves, dest=None, elevation=None):
     """Settled costs ``{cell: cost}`` from the sources (stopping once ``dest`` settles).
 
-    A step costs its length times the mean slowness of the cells its segment crosses
-    (:func:`_pieces`), and is impossible if one of them is NO-GO.
+    A step costs its length (3-D with ``elevation``) times the mean slowness of the cells
+    its segment crosses (:func:`_pieces`), and is impossible if one of them is NO-GO.
     """
     rows, cols = slowness.shape
     best, queue, done = {}, [], {}
@@ -142,7 +154,7 @@ def _dijkstra(slowness, sources, sampling, corner_cutting, moves, dest=None):
             if len(cells) == 2 and dr and dc and not corner_cutting:
                 if math.isinf(slowness[r, vc]) and math.isinf(slowness[vr, c]):
                     continue
-            length = math.hypot(dr * sampling[0], dc * sampling[1])
+            length = _length(r, c, vr, vc, sampling, elevation)
             nd = d + length * sum(slowness[p] for p in cells) / len(cells)
             if nd < best.get((vr, vc), math.inf):
                 best[(vr, vc)] = nd
@@ -150,35 +162,68 @@ def _dijkstra(slowness, sources, sampling, corner_cutting, moves, dest=None):
     return done
 
 
-def reference_cost_distance(slowness, sources, sampling=(1.0, 1.0), corner_cutting=False):
+def reference_route_cost(slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False,
+                         neighbours=8, elevation=None):
+    """Cost of the cheapest path in any graph the service offers (``inf`` if none).
+
+    ``neighbours`` 8 (king's moves) or 16 (also knight's moves); ``elevation`` makes step
+    lengths 3-D. The one plain reference every route-like answer is held to.
+    """
+    moves = _MOVES + (_KNIGHT_MOVES if neighbours == 16 else [])
+    done = _dijkstra(slowness, [tuple(start)], sampling, corner_cutting, moves, tuple(dest),
+                     elevation)
+    return done.get(tuple(dest), math.inf)
+
+
+def reference_path_cost(cells, slowness, sampling=(1.0, 1.0), elevation=None):
+    """Summed step costs of a given cell path (king's or knight's steps), plain loops."""
+    total = 0.0
+    for (ra, ca), (rb, cb) in zip(cells[:-1], cells[1:]):
+        ra, ca, rb, cb = int(ra), int(ca), int(rb), int(cb)
+        pieces = _pieces(ra, ca, rb, cb)
+        length = _length(ra, ca, rb, cb, sampling, elevation)
+        total += length * sum(slowness[p] for p in pieces) / len(pieces)
+    return total
+
+
+def reference_cost_distance(slowness, sources, sampling=(1.0, 1.0), corner_cutting=False,
+                            neighbours=8, elevation=None):
     """Accumulated cost from the nearest source to every cell (``inf`` if unreachable),
     as nested lists."""
-    done = _dijkstra(slowness, sources, sampling, corner_cutting, _MOVES)
+    moves = _MOVES + (_KNIGHT_MOVES if neighbours == 16 else [])
+    done = _dijkstra(slowness, sources, sampling, corner_cutting, moves, None, elevation)
     rows, cols = slowness.shape
     return [[done.get((r, c), math.inf) for c in range(cols)] for r in range(rows)]
 
 
-def reference_least_cost16(slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False):
+def reference_least_cost16(slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False,
+                           elevation=None):
     """Cost of the cheapest 16-neighbour path (king's and knight's moves), by Dijkstra.
 
     A knight's move costs its length times the mean slowness of the four cells its
     segment crosses, and is impossible if any of them is NO-GO.
     """
-    done = _dijkstra(slowness, [start], sampling, corner_cutting, _MOVES + _KNIGHT_MOVES,
-                     tuple(dest))
-    return done.get(tuple(dest), math.inf)
+    return reference_route_cost(slowness, start, dest, sampling, corner_cutting, 16, elevation)
 
 
-def reference_time_step16(cells, slowness, sampling, vmax, time_step, corner_cutting=False):
+def reference_least_cost_3d(slowness, elevation, start, dest, sampling=(1.0, 1.0),
+                            corner_cutting=False):
+    """Cost of the cheapest 8-neighbour path with 3-D step lengths (``inf`` if none)."""
+    return reference_route_cost(slowness, start, dest, sampling, corner_cutting, 8, elevation)
+
+
+def reference_time_step16(cells, slowness, sampling, vmax, time_step, corner_cutting=False,
+                          elevation=None):
     """:func:`reference_time_step` for paths that may hold knight's moves: each step is
-    walked in equal pieces through the cells its segment crosses (two, or four)."""
+    walked in equal pieces through the cells its segment crosses (two, or four), its
+    length 3-D with ``elevation``."""
     cells = [tuple(int(v) for v in cell) for cell in cells]
     if math.isinf(slowness[cells[0]]):
         return 0.0, time_step, True, False
     distance, clock = 0.0, 0.0
     for (ra, ca), (rb, cb) in zip(cells[:-1], cells[1:]):
         pieces = _pieces(ra, ca, rb, cb)
-        part = math.hypot((rb - ra) * sampling[0], (cb - ca) * sampling[1]) / len(pieces)
+        part = _length(ra, ca, rb, cb, sampling, elevation) / len(pieces)
         squeeze = (
             len(pieces) == 2 and ra != rb and ca != cb and not corner_cutting
             and math.isinf(slowness[rb, ca]) and math.isinf(slowness[ra, cb])

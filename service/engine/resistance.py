@@ -90,12 +90,10 @@ def time_step_walk(
     if not np.isfinite(start_slowness):
         return _stuck_at_start(start, time_step_s)
     vmax, limit = float(max_speed_mps), float(time_step_s)
-    if len(cells) > 1 and np.abs(np.diff(cells, axis=0)).max() > 1:
-        if elevation is not None:
-            raise ValueError("knight's moves are walked on planar lengths only")
-        return _walk_with_knight_steps(cells, grid, sampling, vmax, limit, corner_cutting,
-                                       start_slowness)
     lengths = step_lengths(cells, sampling, elevation)
+    if len(cells) > 1 and np.abs(np.diff(cells, axis=0)).max() > 1:
+        return _walk_with_knight_steps(cells, grid, lengths, vmax, limit, corner_cutting,
+                                       start_slowness)
     kind, distance, time_used, half, fraction = _walk(
         cells, grid.codes, grid.lut, lengths, vmax, limit, bool(corner_cutting))
     if kind == _PARTIAL:
@@ -153,13 +151,12 @@ def _walk(cells, codes, lut, lengths, vmax, limit, corner_cutting):  # pragma: n
     return _REACHED, distance, clock, 0, 0.0
 
 
-def _walk_with_knight_steps(cells, grid, sampling, vmax, limit, corner_cutting,
+def _walk_with_knight_steps(cells, grid, lengths, vmax, limit, corner_cutting,
                             start_slowness) -> TimeStep:
     """The walk of a 16-neighbour path: a knight's move is walked a quarter in each of
     the four cells its segment crosses (:mod:`.knight`), a king's move half in each."""
     kind, distance, time_used, step, piece, pieces, fraction = _walk_pieces(
-        cells, grid.codes, grid.lut, float(sampling[0]), float(sampling[1]), vmax, limit,
-        bool(corner_cutting))
+        cells, grid.codes, grid.lut, lengths, vmax, limit, bool(corner_cutting))
     if kind == _REACHED:
         end = (float(cells[-1, 0]), float(cells[-1, 1]))
         return _result(distance, time_used, start_slowness, vmax, end, reached=True,
@@ -191,12 +188,12 @@ def _piece_cell(a, b, piece: int, pieces: int) -> tuple[int, int]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _walk_pieces(cells, codes, lut, res_y, res_x, vmax, limit,
+def _walk_pieces(cells, codes, lut, lengths, vmax, limit,
                  corner_cutting):  # pragma: no cover - compiled
     """``(kind, distance, time used, step, piece, pieces, fraction through the piece)``.
 
     Each step is walked in equal pieces through the cells its segment crosses: two for
-    a king's move, four for a knight's; a piece in NO-GO (or the second half of a
+    a king's move, four for a knight's (``lengths`` per step, planar or 3-D); a piece in NO-GO (or the second half of a
     diagonal squeeze) stops the unit where it would begin.
     """
     clock = 0.0
@@ -220,7 +217,7 @@ def _walk_pieces(cells, codes, lut, res_y, res_x, vmax, limit,
         piece_r[n - 1], piece_c[n - 1] = rb, cb
         squeeze = (n == 2 and not corner_cutting and ra != rb and ca != cb
                    and lut[codes[rb, ca]] == np.inf and lut[codes[ra, cb]] == np.inf)
-        part = np.hypot(dr * res_y, dc * res_x) / n
+        part = lengths[i] / n
         for j in range(n):
             sj = lut[codes[piece_r[j], piece_c[j]]]
             if sj == np.inf or (squeeze and j == 1):

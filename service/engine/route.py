@@ -159,9 +159,3 @@ def path_length(cells: np.ndarray, sampling: tuple[float, float]) -> float:
     d = np.diff(cells, axis=0).astype(np.float64)
     return float(np.hypot(d[:, 0] * sampling[0], d[:, 1] * sampling[1]).sum())
 
-
-def warm_up() -> None:
-    """Compile (or load from cache) the kernels so the first request is not slow."""
-    from service.engine.warm import warm_up as warm_all
-
-    warm_all()

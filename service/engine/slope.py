@@ -6,7 +6,8 @@ along it) instead of its planar length ``s``, and costs that length times
 ``(slowness_i + slowness_j) / 2``. An unknown (NaN) height on either side counts the
 step as level. The search is A* with the octile distance times the smallest slowness:
 a 3-D step is never shorter than its planar one, so the bound stays consistent and
-the cost exact. :func:`reference_least_cost_3d` is the plain check.
+the cost exact. :func:`service.engine.reference.reference_least_cost_3d` is the plain
+check.
 """
 
 from __future__ import annotations
@@ -133,37 +134,3 @@ def _octile(a, b, hy, hx, hd):  # pragma: no cover
         return a * hd + (b - a) * hx
     return b * hd + (a - b) * hy
 
-
-def reference_least_cost_3d(slowness, elevation, start, dest, sampling=(1.0, 1.0),
-                            corner_cutting=False):
-    """Cost of the cheapest path with 3-D step lengths (``inf`` if none): plain Dijkstra."""
-    rows, cols = slowness.shape
-    best = {tuple(start): 0.0}
-    queue = [(0.0, tuple(start))]
-    settled = set()
-    while queue:
-        cost, here = heapq.heappop(queue)
-        if here == tuple(dest):
-            return cost
-        if here in settled:
-            continue
-        settled.add(here)
-        r, c = here
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                there = (r + dr, c + dc)
-                if there == here or not (0 <= there[0] < rows and 0 <= there[1] < cols):
-                    continue
-                if math.isinf(slowness[there]):
-                    continue
-                squeeze = math.isinf(slowness[r, c + dc]) and math.isinf(slowness[r + dr, c])
-                if dr and dc and squeeze and not corner_cutting:
-                    continue
-                rise = float(elevation[there]) - float(elevation[here])
-                rise = 0.0 if math.isnan(rise) else rise
-                length = math.sqrt((dr * sampling[0]) ** 2 + (dc * sampling[1]) ** 2 + rise ** 2)
-                total = cost + length * (slowness[here] + slowness[there]) / 2.0
-                if total < best.get(there, math.inf):
-                    best[there] = total
-                    heapq.heappush(queue, (total, there))
-    return math.inf

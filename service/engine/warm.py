@@ -42,6 +42,9 @@ def warm_up() -> None:
         assert len(knight.cells) >= 2
         heights = np.zeros((4, 4), dtype=np.float32)
         find_path_3d(grid, heights, (0, 0), (3, 3), (1.0, 1.0), False)
+        find_path16(grid, (0, 0), (3, 2), (1.0, 1.0), False, heights)
+        time_step_walk(np.array([[0, 0], [1, 2]]), grid, (1.0, 1.0), 1.0, 2.0,
+                       elevation=heights)
     add_viewshed(np.zeros((4, 4), dtype=bool), heights, (0, 0), (1.0, 1.0), 1.0, 1.0, 9.0)
     xy = found.cells[:, ::-1].astype(np.float64)
     safe_waypoints(found.cells, xy, 0.5, np.isinf(lut)[codes])

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.errors import InvalidInput, PointOutsideRaster
-from service.rasters import CostRaster
+from service.raster.memory import CostRaster
 from service.render.ramp import OUTSIDE_INDEX, shade_of
 
 #: Largest picture side in pixels (width or height).

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from PIL import Image
 
-from service.rasters import CostRaster
+from service.raster.memory import CostRaster
 from service.render.frame import Frame, sample_shades
 from service.render.ramp import OUTSIDE_INDEX, PALETTE
 

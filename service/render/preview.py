@@ -9,7 +9,7 @@ import weakref
 
 from PIL import Image
 
-from service.rasters import CostRaster
+from service.raster.memory import CostRaster
 from service.render import draw
 from service.render.frame import Frame, check_bbox, fit_frame, parse_bbox
 from service.render.picture import Picture, encode, terrain, terrain_paletted

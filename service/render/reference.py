@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from service.rasters import CostRaster
+from service.raster.memory import CostRaster
 from service.render.frame import Frame
 from service.render.ramp import OUTSIDE_INDEX, shade_of
 

@@ -5,10 +5,12 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageDraw
 
-from service import queries
-from service.engine.route import path_length
+from service.engine.paths import step_lengths
 from service.engine.waypoints import safe_waypoints
-from service.rasters import CostRaster
+from service.ops.endpoints import locate
+from service.ops.options import Limits, RouteOptions
+from service.ops.paths import least_cost, real_cost
+from service.raster.memory import CostRaster
 from service.render import draw
 from service.render.frame import Bbox, Frame, fit_frame
 from service.render.picture import Picture, encode, terrain
@@ -52,24 +54,26 @@ def _caption(raster, length_m, cost_m, max_speed_mps, waypoint_count, epsilon_m)
     return lines
 
 
-def route_png(raster: CostRaster, start, dest, *, crs=None, max_speed_mps=None,
-              corner_cutting=False, epsilon_m=None, neighbours=8) -> Picture:
+def route_png(raster: CostRaster, start, dest, options: RouteOptions, limits: Limits, *,
+              crs=None, max_speed_mps=None, epsilon_m=None) -> Picture:
     """The least-cost route over the raster, cropped to it; way points if ``epsilon_m``.
 
     Raises the same errors as the JSON route (``PointOutsideRaster``, ``EndpointNoGo``,
-    ``NoRoute``, ``InvalidInput``).
+    ``NoRoute``, ``InvalidInput``, ``UnsupportedCombination``).
     """
-    ends = queries.locate(raster, start, dest, crs)
-    cells, cost = queries.least_cost_cells(raster, ends, corner_cutting, neighbours)
+    found = least_cost(raster, locate(raster, start, dest, crs), options, limits, crs=crs)
+    cells, cost = found.cells + found.view.offset, real_cost(found)
     xy = raster.cell_centres(cells[:, 0], cells[:, 1])
     waypoints = None
     if epsilon_m is not None:
-        waypoints = xy[safe_waypoints(cells, xy, epsilon_m, raster.no_go, corner_cutting)]
+        waypoints = xy[safe_waypoints(cells, xy, epsilon_m, raster.no_go,
+                                      options.corner_cutting)]
     frame = fit_frame(route_bbox(raster, xy), None, ROUTE_LONG_SIDE_PX)
     base = terrain(raster, frame)
     overlay = Image.new("RGBA", base.size, (0, 0, 0, 0))
     _draw_route(overlay, frame, xy, waypoints)
-    draw.caption(overlay, _caption(raster, path_length(cells, raster.sampling), cost,
+    length = float(step_lengths(found.cells, found.view.sampling, found.graph).sum())
+    draw.caption(overlay, _caption(raster, length, cost,
                                    max_speed_mps, None if waypoints is None else len(waypoints),
                                    epsilon_m))
     draw.scale_bar(overlay, frame.metres_per_px)

@@ -1,0 +1,123 @@
+"""``create_app(settings)``: the FastAPI application, its lifespan loading the rasters."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import signal
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from starlette.middleware.cors import CORSMiddleware
+
+from service import __version__
+from service.api import errors, openapi
+from service.api.middleware import BearerAuth, BodyLimit, RequestContext
+from service.api.pool import WorkerPool
+from service.api.routes import (
+    admin,
+    batch,
+    health,
+    line,
+    metrics,
+    page,
+    pathcheck,
+    pictures,
+    rasters,
+    reach,
+    resistance,
+    route,
+    sight,
+)
+from service.api.state import ServiceState
+from service.config import Settings
+from service.errors import ReloadFailed
+from service.raster.registry import Registry
+
+log = logging.getLogger("costrasterkit")
+
+DESCRIPTION = """
+Cost rasters in memory; terrain resistance over one simulation time step, least-cost
+routes and way points.
+
+**Model.** A cell's resistance is `r = value / max_cost` (NO-GO at `max_cost`, nodata).
+A unit moves at `v = max_speed * (1 - r)`. Over one time step the service walks the path
+and returns `speed_factor = mean_speed / max_speed` and **`resistance = 1 - speed_factor`**:
+the simulator multiplies its unit's speed by `1 - resistance`.
+
+Every error is `{"detail": "...", "code": "..."}`.
+"""
+
+
+def create_app(settings: Settings | None = None, registry: Registry | None = None) -> FastAPI:
+    """Build the app; the rasters load in the lifespan (or ``registry`` is used as given)."""
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        if registry is not None:
+            state = ServiceState(settings, registry, settings.limits())
+        else:
+            state = await asyncio.to_thread(ServiceState.load, settings)
+        app.state.service = state
+        app.state.pool = WorkerPool(settings.workers, settings.queue_limit,
+                                    settings.request_timeout_s)
+        if settings.warm_kernels:
+            from service.engine.warm import warm_up
+
+            await asyncio.to_thread(warm_up)
+        state.start_routing()  # landmark tables build in the background; plain A* until then
+        # Searches inside one batch run side by side here (compiled, the GIL released).
+        app.state.search_pool = ThreadPoolExecutor(settings.search_workers,
+                                                   thread_name_prefix="costrasterkit-search")
+        _reload_on_sighup(state)
+        log.info("serving rasters: %s", ", ".join(state.registry.names()))
+        try:
+            yield
+        finally:
+            app.state.pool.shutdown()
+            app.state.search_pool.shutdown(wait=True, cancel_futures=True)
+            state.stop_routing()
+
+    app = FastAPI(title="costrasterkit", version=__version__, description=DESCRIPTION,
+                  lifespan=lifespan)
+    app.state.settings = settings
+    _install_middleware(app, settings)
+    for module in (health, admin, rasters, resistance, batch, route, line, pictures, metrics,
+                   pathcheck, reach, sight):
+        app.include_router(module.router)
+    page.install(app)
+    openapi.install(app, token_required=settings.token is not None)
+    return app
+
+
+def _install_middleware(app: FastAPI, settings: Settings) -> None:
+    """Innermost first: error catching, body limit, token, CORS, request context."""
+    errors.install(app)
+    app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    if settings.token is not None:
+        app.add_middleware(BearerAuth, token=settings.token.get_secret_value())
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["GET", "POST"], allow_headers=["*"])
+    app.state.metrics = metrics.Metrics(app)
+    app.add_middleware(RequestContext, metrics=app.state.metrics,
+                       log_requests=settings.access_log)
+
+
+def _reload_on_sighup(state: ServiceState) -> None:
+    """``kill -HUP`` reloads the rasters (only where the loop runs in the main thread)."""
+    loop = asyncio.get_running_loop()
+
+    def reload_quietly() -> None:
+        try:
+            state.reload()
+        except ReloadFailed as exc:
+            log.error("SIGHUP reload: %s", exc.detail)
+
+    try:
+        loop.add_signal_handler(signal.SIGHUP, lambda: loop.run_in_executor(None,
+                                                                            reload_quietly))
+    except (ValueError, RuntimeError, NotImplementedError, AttributeError):
+        log.debug("SIGHUP reload not available in this thread or platform")

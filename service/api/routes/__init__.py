@@ -1,0 +1,1 @@
+"""One router per resource; each turns a request into one operation call."""

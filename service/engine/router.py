@@ -1,0 +1,249 @@
+"""Least-cost routing for one raster: workspaces, landmark preprocessing, reuse cache.
+
+:class:`Router` answers ``path(start, dest, corner_cutting)`` exactly, the fastest way
+available: from a cached search tree toward ``dest`` (:mod:`service.engine.reuse`), by
+resuming one, or by a fresh A* — with landmark tables (ALT) once the background
+preprocessing has made them, with the octile bound until then. Searches run in one of
+``workspaces`` reusable workspaces (the numba kernels release the GIL, so that many run
+in parallel; more requests wait their turn instead of allocating more memory).
+
+A router is made whole, with its :class:`RouterConfig`, when its raster is loaded; what
+one search may spend (``budget``) comes with each call.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterable
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.engine import astar
+from service.engine import route as engine_route
+from service.engine.grid import Grid
+from service.engine.landmarks import Landmarks, build_landmarks, plan, table_bytes
+from service.engine.reuse import SearchTree, TreeCache
+
+log = logging.getLogger("costrasterkit")
+
+MIB = 1 << 20
+
+
+@dataclass(frozen=True)
+class RouterConfig:
+    """What a router may keep and prepare (from ``service.config.Settings``)."""
+
+    workspaces: int = 2
+    cache_bytes: int = 256 * MIB
+    landmarks: int = 16
+    landmark_max_bytes: int = 1024 * MIB
+    landmark_min_cells: int = 1_000_000
+    landmark_min_region: int = 1000
+
+
+class SearchNeeded(Exception):
+    """Raised by ``path(..., search=False)`` when the route is not in the reuse cache."""
+
+
+@dataclass(frozen=True)
+class Route:
+    """A least-cost path (``cells`` start to destination), its cost and how it was found.
+
+    ``method`` is ``"reuse"`` (read off a cached tree), ``"alt"`` (A* with landmark
+    tables) or ``"astar"`` (A* with the octile bound); ``resumed`` says whether a cached
+    tree was grown rather than a fresh search started.
+    """
+
+    cells: np.ndarray
+    cost: float
+    expanded: int
+    method: str
+    resumed: bool = False
+
+
+class Router:
+    """Exact least-cost paths on one grid, with its caches and preprocessing state."""
+
+    def __init__(self, grid: Grid, sampling: tuple[float, float],
+                 labels: Callable[[bool], np.ndarray],
+                 config: RouterConfig | None = None) -> None:
+        self.grid = grid
+        self.sampling = (float(sampling[0]), float(sampling[1]))
+        self._labels = labels
+        self.landmarks: Landmarks | None = None
+        self._progress = 0
+        self._preprocessing_info: dict = {}
+        self.config = config or RouterConfig()
+        self.cache = TreeCache(self.config.cache_bytes)
+        self._workspaces: queue.LifoQueue[astar.Workspace] = queue.LifoQueue()
+        self._made = 0
+        self._made_lock = threading.Lock()
+        self.preprocessing_state = "queued" if self.wants_landmarks() else "off"
+
+    # -- queries ------------------------------------------------------------------------
+
+    def path(self, start: tuple[int, int], dest: tuple[int, int],
+             corner_cutting: bool, search: bool = True, budget: int = 0) -> Route:
+        """The least-cost path from ``start`` to ``dest`` (both passable).
+
+        With ``search=False`` only a cached tree may answer (in microseconds);
+        ``budget`` bounds the cells a search may expand (0: no limit).
+
+        Raises
+        ------
+        NoRoute
+            If ``dest`` cannot be reached from ``start``.
+        SearchNeeded
+            If ``search`` is false and no cached tree holds the answer.
+        SearchTooLarge
+            If the search expands more than ``budget`` cells.
+        """
+        cols = self.grid.shape[1]
+        start_id = int(start[0]) * cols + int(start[1])
+        dest_id = int(dest[0]) * cols + int(dest[1])
+        key = (dest_id, bool(corner_cutting))
+        tree = self.cache.get(key) if self.cache.max_bytes > 0 else None
+        if tree is not None:
+            found = tree.lookup(start_id, cols)
+            if found is not None:
+                self.cache.count(hit=True)
+                return Route(found[0], found[1], 0, "reuse")
+        if not search:
+            raise SearchNeeded
+        landmarks = self.landmarks
+        bounds = astar.NO_BOUNDS if landmarks is None else landmarks.bounds
+        resume = tree if tree is not None and tree.resumable else None
+        with self._workspace() as ws:
+            cost, expanded = engine_route.search(
+                self.grid, ws, start_id, dest_id, self.sampling, corner_cutting,
+                self.grid.min_slowness, bounds, resume, budget)
+            ids = astar.trace_ids(ws, start_id, cols)
+            cells = np.column_stack((ids // cols, ids % cols))
+            if self.cache.max_bytes > 0:
+                settled, g, flag = ws.saved()
+                saved = SearchTree(dest_id, settled, g, flag, ids, cells, ws.g[ids])
+                if saved.nbytes > self.cache.entry_limit:
+                    saved = saved.path_only()
+                self.cache.put(key, saved)
+        self.cache.count(hit=False, resumed=resume is not None)
+        method = "astar" if landmarks is None else "alt"
+        return Route(cells, cost, expanded, method, resumed=resume is not None)
+
+    @contextmanager
+    def _workspace(self):
+        try:
+            ws = self._workspaces.get_nowait()
+        except queue.Empty:
+            with self._made_lock:
+                fresh = self._made < max(self.config.workspaces, 1)
+                self._made += int(fresh)
+            rows, cols = self.grid.shape
+            ws = astar.Workspace(rows * cols) if fresh else self._workspaces.get()
+        try:
+            yield ws
+        finally:
+            self._workspaces.put(ws)
+
+    # -- preprocessing ------------------------------------------------------------------
+
+    def wants_landmarks(self) -> bool:
+        rows, cols = self.grid.shape
+        return self.config.landmarks > 0 and rows * cols >= self.config.landmark_min_cells
+
+    def landmark_count(self) -> int:
+        """Landmarks the memory budget allows with dense tables (up to the configured
+        number); compact tables, chosen when most cells are NO-GO, may allow more."""
+        rows, cols = self.grid.shape
+        per = table_bytes(rows * cols, 1)
+        return int(min(self.config.landmarks, self.config.landmark_max_bytes // per))
+
+    def preprocess(self, should_stop: Callable[[], bool] = lambda: False) -> None:
+        """Build the landmark tables (run by the background thread)."""
+        if not self.wants_landmarks() or self.landmarks is not None:
+            return
+        self.preprocessing_state = "running"
+        began = time.perf_counter()
+        labels = self._labels(True)  # tables on the corner-cutting graph serve both modes
+        opts = self.config
+        count, compact = plan(labels, opts.landmarks, opts.landmark_min_region,
+                              opts.landmark_max_bytes)
+        if count < 1:
+            self.preprocessing_state = "off"
+            self._preprocessing_info = {"reason": "landmark_max_bytes is below one table"}
+            return
+        landmarks = build_landmarks(self.grid, self.sampling, labels, count,
+                                    opts.landmark_min_region, should_stop,
+                                    self._set_progress, compact)
+        if landmarks is None:
+            self.preprocessing_state = "queued" if should_stop() else "off"
+            if not should_stop():
+                self._preprocessing_info = {
+                    "reason": f"no region of {self.config.landmark_min_region} passable "
+                              "cells or more (smaller ones are searched with the octile bound)"}
+            return
+        self.landmarks = landmarks
+        self._preprocessing_info = {"seconds": round(time.perf_counter() - began, 3),
+                                    "kappa": landmarks.kappa,
+                                    "compact": landmarks.row_of.size > 0}
+        self.preprocessing_state = "ready"
+
+    def _set_progress(self, done: int) -> None:
+        self._progress = done
+
+    def stats(self) -> dict:
+        """Preprocessing state and reuse-cache counters, for ``GET /rasters/{name}``."""
+        landmarks = self.landmarks
+        if landmarks is not None:
+            count = landmarks.count
+        else:
+            count = self.landmark_count() if self.wants_landmarks() else 0
+        info = {
+            "state": self.preprocessing_state,
+            "landmarks": count,
+            "bytes": landmarks.nbytes if landmarks is not None else 0,
+            **self._preprocessing_info,
+        }
+        if self.preprocessing_state == "running":
+            info["done"] = self._progress
+        return {"preprocessing": info, "route_cache": self.cache.stats()}
+
+
+class Preprocessor:
+    """One background thread that builds landmark tables for each router in turn."""
+
+    def __init__(self, routers: Iterable[tuple[str, Router]]) -> None:
+        self._routers = list(routers)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="costrasterkit-preprocess",
+                                        daemon=True)
+
+    def start(self) -> Preprocessor:
+        self._thread.start()
+        return self
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Ask the thread to stop between tables (a running table is finished first)."""
+        self._stop.set()
+        self._thread.join(timeout)
+
+    def join(self, timeout: float | None = None) -> None:
+        self._thread.join(timeout)
+
+    def _run(self) -> None:
+        for name, router in self._routers:
+            if self._stop.is_set():
+                return
+            try:
+                router.preprocess(self._stop.is_set)
+            except Exception:  # a failed table must not take the service down
+                log.exception("landmark preprocessing failed for raster %r", name)
+                router.preprocessing_state = "failed"
+            else:
+                if router.preprocessing_state == "ready":
+                    log.info("landmarks ready for raster %r: %s", name,
+                             router.stats()["preprocessing"])

@@ -1,0 +1,76 @@
+"""Request points -> the cells they lie in, and how those cells are echoed to the caller.
+
+Each query runs on a *view*: the raster itself when it is held in memory, or, for a
+raster read window by window, the window piece it needs. Views carry an ``offset``;
+cells reported to the caller are always whole-raster cells.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from service.errors import EndpointNoGo
+from service.raster.coords import normalise_crs, point_to_cell
+
+Point = Sequence[float]
+
+
+@dataclass(frozen=True)
+class Endpoints:
+    """The start and destination cells ``(row, col)`` of a request."""
+
+    start: tuple[int, int]
+    dest: tuple[int, int]
+
+    def within(self, view) -> Endpoints:
+        """The same cells in the coordinates of a window ``view``."""
+        r, c = view.offset
+        return Endpoints((self.start[0] - r, self.start[1] - c),
+                         (self.dest[0] - r, self.dest[1] - c))
+
+
+def locate(raster, start: Point, dest: Point, crs: str | None) -> Endpoints:
+    """Cells of both request points (raises ``PointOutsideRaster``, ``InvalidInput``)."""
+    crs = normalise_crs(crs)
+    return Endpoints(
+        point_to_cell(raster, start, crs, "start"),
+        point_to_cell(raster, dest, crs, "destination"),
+    )
+
+
+def locate_all(raster, points: Sequence[Point], crs: str | None, what: str
+               ) -> list[tuple[int, int]]:
+    """Cells of several points, each named ``what[i]`` in an error."""
+    crs = normalise_crs(crs)
+    return [point_to_cell(raster, p, crs, f"{what}[{i}]") for i, p in enumerate(points)]
+
+
+def view_around(raster, ends: Endpoints):
+    """``(view, ends in it)``: the raster, or the window piece holding both endpoints."""
+    view = raster.view_around(ends.start, ends.dest)
+    return view, ends.within(view)
+
+
+def cell_echo(view, cell: tuple[int, int]) -> dict:
+    """Where a request point landed: the cell and its centre in map coordinates.
+
+    ``cell`` is a cell of ``view``; the echo gives whole-raster col and row.
+    """
+    row, col = int(cell[0]), int(cell[1])
+    x, y = view.cell_centre(row, col)
+    whole_row, whole_col = view.global_cell(row, col)
+    return {"col": whole_col, "row": whole_row, "x": x, "y": y,
+            "resistance": view.resistance_of(row, col)}
+
+
+def require_passable(view, cell: tuple[int, int], what: str) -> None:
+    """Raise ``EndpointNoGo`` naming the cell if ``cell`` of ``view`` is NO-GO."""
+    if view.no_go[cell]:
+        x, y = view.cell_centre(*cell)
+        row, col = view.global_cell(*cell)
+        raise EndpointNoGo(
+            f"{what} lies in NO-GO cell [col {col}, row {row}] (centre [{x:.2f}, {y:.2f}]) "
+            f"of raster {view.name!r}: value {int(view.values[cell])} with max_cost "
+            f"{view.max_cost}; move it onto passable ground"
+        )

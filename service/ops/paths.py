@@ -1,0 +1,147 @@
+"""The one place a least-cost path is sought: options in, the engine for them chosen.
+
+:func:`least_cost` takes the request's :class:`~service.ops.options.RouteOptions` whole
+and picks the search: the raster's router (landmarks, reuse cache) or window search for
+the 8-neighbour planar graph, the plain engine search for 16 neighbours, slope-true
+distance or a weighted (exposure) grid. Every route-like operation calls it, so every
+option reaches every answer; a combination no engine offers is refused here with
+``unsupported_combination``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.engine.grid import Grid
+from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
+from service.engine.router import SearchNeeded
+from service.engine.viewshed import exposed_grid
+from service.errors import NoRoute, RequestTooLarge, UnsupportedCombination
+from service.ops.endpoints import Endpoints, cell_echo, require_passable, view_around
+from service.ops.options import Limits, RouteOptions
+from service.ops.visibility import Visibility, visibility
+from service.raster.files import require_elevation
+
+__all__ = ["Found", "SearchNeeded", "graph_of", "least_cost", "path_xy", "real_cost",
+           "route_fields", "summary"]
+
+
+@dataclass(frozen=True, eq=False)
+class Found:
+    """A least-cost path in the cells of ``view``, with what it was sought on.
+
+    ``cost`` is the searched cost: on ``grid``, which is the view's own unless the
+    options weigh exposure (``seen``); ``graph`` the moves it may make.
+    """
+
+    view: object
+    local: Endpoints
+    cells: np.ndarray
+    cost: float
+    grid: Grid
+    graph: Graph
+    seen: Visibility | None = None
+
+
+def graph_of(view, options: RouteOptions) -> Graph:
+    """The graph ``options`` ask for on ``view`` (its elevation for slope distance)."""
+    heights = require_elevation(view, "slope_distance") if options.slope_distance else None
+    return Graph(options.corner_cutting, options.neighbours, heights)
+
+
+def least_cost(raster, ends: Endpoints, options: RouteOptions, limits: Limits, *,
+               crs: str | None = None, search: bool = True) -> Found:
+    """The least-cost path between the two cells, as ``options`` ask.
+
+    ``search=False`` answers only from the reuse cache (raises ``SearchNeeded``
+    otherwise): cheap enough for the event loop. ``crs`` is that of the observers'
+    points when ``options.exposure`` is set.
+
+    Raises ``EndpointNoGo``, ``NoRoute`` (at once when NO-GO separates the endpoints),
+    ``NoElevation``, ``UnsupportedCombination``, ``SearchTooLarge``, and for a raster read
+    window by window ``RequestTooLarge`` if the route needs more than its window limit.
+    """
+    lazy = raster.storage != "memory"
+    plain = options.neighbours == 8 and not options.slope_distance and options.exposure is None
+    if not search and (lazy or not plain):
+        raise SearchNeeded
+    if lazy and options.neighbours == 16:
+        raise UnsupportedCombination(
+            f"neighbours 16 is not offered on raster {raster.name!r}, which is read window "
+            "by window; use neighbours 8")
+    graph = graph_of(raster, options)
+    view, local = view_around(raster, ends)
+    require_passable(view, local.start, "start")
+    require_passable(view, local.dest, "destination")
+    if plain:
+        view, route = raster.fast_path(ends.start, ends.dest, options.corner_cutting,
+                                       search=search, budget=limits.max_search_cells)
+        return Found(view, ends.within(view), route.cells, route.cost, view.grid, graph)
+    # A memory raster from here on. Knight's moves only join cells that are 4-connected
+    # through passable ones, so the 8-neighbour regions hold for 16 neighbours too.
+    _require_connected(raster, ends, options.corner_cutting)
+    grid, seen = raster.grid, None
+    if options.exposure is not None:
+        seen = visibility(raster, options.exposure.observers, crs, limits)
+        codes, lut = exposed_grid(raster.codes, raster.lut, seen.visible,
+                                  options.exposure.weight)
+        grid = Grid(codes, lut)
+    found = shortest_path(grid, ends.start, ends.dest, raster.sampling, graph)
+    return Found(raster, ends, found.cells, found.cost, grid, graph, seen)
+
+
+def _require_connected(raster, ends: Endpoints, corner_cutting: bool) -> None:
+    labels = raster.components(corner_cutting)
+    if labels[ends.start] != labels[ends.dest]:
+        raise NoRoute(
+            f"no route in raster {raster.name!r}: start and destination lie in regions "
+            "separated by NO-GO cells"
+            + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)"))
+
+
+def real_cost(found: Found) -> float:
+    """The path's cost on the real raster (the searched one unless exposure weighed it)."""
+    if found.grid is found.view.grid:
+        return found.cost
+    return path_cost(found.cells, found.view.grid, found.view.sampling, found.graph)
+
+
+def path_xy(view, cells: np.ndarray, limits: Limits) -> np.ndarray:
+    """Map coordinates of the path's cell centres (``RequestTooLarge`` past the limit)."""
+    if len(cells) > limits.max_path_cells:
+        raise RequestTooLarge(
+            f"the path has {len(cells)} cells, more than the limit of {limits.max_path_cells}"
+            " a response may list; ask for way points instead")
+    return view.cell_centres(cells[:, 0], cells[:, 1])
+
+
+def route_fields(view, cells: np.ndarray, cost: float, max_speed_mps: float | None,
+                 graph: Graph) -> dict:
+    """Cost, travel time, length, mean resistance and cell count of a cell path."""
+    length = float(step_lengths(cells, view.sampling, graph).sum())
+    if cost > 0:
+        mean_resistance = 1.0 - length / cost
+    else:
+        mean_resistance = float(view.resistance_at(cells[:1, 0], cells[:1, 1])[0])
+    return {
+        "cost_m": cost,
+        "travel_time_s": None if max_speed_mps is None else cost / max_speed_mps,
+        "length_m": length,
+        "mean_resistance": mean_resistance,
+        "cell_count": int(len(cells)),
+    }
+
+
+def summary(found: Found, options: RouteOptions, max_speed_mps: float | None) -> dict:
+    """The fields every route-like answer starts with, measured on the real raster."""
+    view = found.view
+    return {
+        "raster": view.name,
+        "crs": view.crs_name,
+        **options.echo(),
+        **route_fields(view, found.cells, real_cost(found), max_speed_mps, found.graph),
+        "start_cell": cell_echo(view, found.local.start),
+        "destination_cell": cell_echo(view, found.local.dest),
+    }

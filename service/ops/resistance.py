@@ -1,0 +1,133 @@
+"""Resistance over one time step, along the straight line or the least-cost path.
+
+With ``then`` (the way points after ``destination``) the step's time is spent leg by leg
+(each leg least-cost or straight as ``path`` says): a unit that reaches a way point with
+time left goes on toward the next. The answer is that of the last leg walked, with
+distance, time, speed factor and resistance over the whole step, ``waypoints_passed``
+and the first leg's start and destination cells. Walking the legs one after another is
+walking their concatenated cell paths, so the multi-leg answer equals one walk along
+them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from service.engine.line import straight_line_cells
+from service.engine.resistance import TimeStep, time_step_walk
+from service.engine.router import SearchNeeded
+from service.errors import EndpointNoGo, NoRoute
+from service.ops.endpoints import Endpoints, cell_echo, locate, locate_all, view_around
+from service.ops.options import Limits, RouteOptions
+from service.ops.paths import graph_of, least_cost
+
+__all__ = ["SearchNeeded", "resistance", "resistance_along", "walk_leg"]
+
+
+def walk_leg(raster, ends: Endpoints, options: RouteOptions, limits: Limits, *,
+             time_step_s, max_speed_mps, path, search=True):
+    """``(view, ends in it, cells, TimeStep)``: one time step along one leg.
+
+    ``search=False`` walks only what needs no search and no disk read (a straight line,
+    a cached route) and raises ``SearchNeeded`` otherwise: cheap enough for the event loop.
+    """
+    if not search and raster.storage != "memory":
+        raise SearchNeeded
+    graph = graph_of(raster, options)
+    view, local = view_around(raster, ends)
+    if path == "straight":
+        cells = straight_line_cells(local.start, local.dest)
+    elif view.no_go[local.start]:
+        cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
+    else:
+        found = least_cost(raster, ends, options, limits, search=search)
+        view, local, cells = found.view, found.local, found.cells
+        graph = found.graph
+    step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps, time_step_s,
+                          options.corner_cutting, elevation=graph.elevation)
+    return view, local, cells, step
+
+
+def resistance(raster, start, dest, options: RouteOptions, limits: Limits, *, time_step_s,
+               max_speed_mps, path="least_cost", crs=None, search=True) -> dict:
+    """The time-step walk along the straight line or the least-cost path (see
+    :func:`walk_leg` for ``search``)."""
+    ends = locate(raster, start, dest, crs)
+    view, local, cells, step = walk_leg(raster, ends, options, limits,
+                                        time_step_s=time_step_s,
+                                        max_speed_mps=max_speed_mps, path=path,
+                                        search=search)
+    return _answer(raster, view, local, cells, step, path, options)
+
+
+def resistance_along(raster, start, dest, options: RouteOptions, limits: Limits, *,
+                     time_step_s, max_speed_mps, then=(), path="least_cost",
+                     crs=None) -> dict:
+    """The time-step walk from ``start`` through ``dest`` and the way points ``then``."""
+    ends = locate(raster, start, dest, crs)
+    later = locate_all(raster, then, crs, "then")
+    legs = [ends] + [Endpoints(a, b) for a, b in zip([ends.dest] + later[:-1], later)]
+    walk = {"max_speed_mps": max_speed_mps, "path": path}
+    first = walk_leg(raster, ends, options, limits, time_step_s=time_step_s, **walk)
+    view, local, cells, step = first
+    distance, used, passed, path_cells = step.distance_m, step.time_s, 0, len(cells)
+    while step.reached_destination:
+        passed += 1
+        if passed == len(legs):
+            break
+        try:  # with no time left, a leg of zero length is still passed
+            view, local, cells, step = walk_leg(raster, legs[passed], options, limits,
+                                                time_step_s=max(time_step_s - used, 0.0),
+                                                **walk)
+        except (EndpointNoGo, NoRoute) as exc:
+            raise type(exc)(f"leg {passed + 1} (to then[{passed - 1}]): {exc.detail}") from None
+        distance, used = distance + step.distance_m, used + step.time_s
+        path_cells += len(cells)
+    whole = _whole(first[3], step, distance, used, max_speed_mps)
+    answer = _answer(raster, view, local, cells, whole, path, options)
+    return {**answer, "reached_destination": passed == len(legs), "waypoints_passed": passed,
+            "waypoints_total": len(legs), "path_cells": path_cells,
+            "start_cell": cell_echo(first[0], first[1].start),
+            "destination_cell": cell_echo(first[0], first[1].dest)}
+
+
+def _answer(raster, view, local: Endpoints, cells, step: TimeStep, path,
+            options: RouteOptions) -> dict:
+    """The resistance response for a time step walked along ``cells`` in ``view``."""
+    pos = view.cell_centre(*step.position)
+    blocked_at = None
+    if step.blocked_cell is not None:
+        blocked_at = cell_echo(view, step.blocked_cell)
+    return {
+        "raster": raster.name,
+        "crs": raster.crs_name,
+        "path": path,
+        **options.echo(),
+        "resistance": step.resistance,
+        "speed_factor": step.speed_factor,
+        "mean_speed_mps": step.mean_speed_mps,
+        "distance_m": step.distance_m,
+        "time_s": step.time_s,
+        "position": [pos[0], pos[1]],
+        "reached_destination": step.reached_destination,
+        "blocked": step.blocked,
+        "blocked_at": blocked_at,
+        "blocked_reason": step.blocked_reason,
+        "path_cells": int(len(cells)),
+        "start_cell": cell_echo(view, local.start),
+        "destination_cell": cell_echo(view, local.dest),
+        "waypoints_passed": int(step.reached_destination),
+        "waypoints_total": 1,
+    }
+
+
+def _whole(first: TimeStep, last: TimeStep, distance, used, vmax) -> TimeStep:
+    """The last leg's step with distance, time and speeds over the whole step."""
+    if last is first:
+        return first
+    mean = distance / used if used > 0 else first.mean_speed_mps
+    factor = min(max(mean / vmax, 0.0), 1.0)
+    return replace(last, distance_m=distance, time_s=used, mean_speed_mps=mean,
+                   speed_factor=factor, resistance=1.0 - factor)

@@ -1,0 +1,127 @@
+"""Routes: the least-cost path, its way points, alternatives, and routes out of sight.
+
+One operation serves ``/route``, ``/waypoints`` and ``/route/concealed``: the options
+say how the path is sought (neighbours, corner cutting, slope distance, exposure to
+observers) and how many routes are wanted; ``epsilon_m`` asks for way points instead of
+the full path. The main fields are always those of the least-cost route, measured on
+the real raster; with ``alternatives.count > 1`` the answer lists every route found
+(the optimum first), each costed on the real raster too. On a raster read window by
+window, alternatives are sought inside the window that proved the optimum.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from service.engine.alternatives import alternative_paths
+from service.engine.paths import path_cost, step_lengths, step_means
+from service.engine.waypoints import safe_waypoints
+from service.ops.endpoints import locate
+from service.ops.geojson import line_feature
+from service.ops.options import Limits, RouteOptions
+from service.ops.paths import Found, least_cost, path_xy, route_fields, summary
+
+
+def route(raster, start, dest, options: RouteOptions, limits: Limits, *, crs=None,
+          max_speed_mps=None, epsilon_m=None, geojson=False) -> dict:
+    """The least-cost route: summary plus the cell-centre path, or (with ``epsilon_m``)
+    its way points; a GeoJSON Feature, or with alternatives a FeatureCollection."""
+    found = least_cost(raster, locate(raster, start, dest, crs), options, limits, crs=crs)
+    return _answer(found, options, limits, max_speed_mps, epsilon_m, geojson)
+
+
+def concealed_route(raster, start, dest, options: RouteOptions, limits: Limits, *,
+                    crs=None, max_speed_mps=None, epsilon_m=None, geojson=False) -> dict:
+    """A route with ``options.exposure``: always the full path, and with ``epsilon_m``
+    its way points as well (as ``/route/concealed`` answers)."""
+    found = least_cost(raster, locate(raster, start, dest, crs), options, limits, crs=crs)
+    answer = _answer(found, options, limits, max_speed_mps, None, geojson)
+    if epsilon_m is None or options.alternatives.count > 1:
+        return answer
+    waypoints = _points(found, found.cells, options, limits, epsilon_m).tolist()
+    if geojson:
+        answer["properties"].update(epsilon_m=epsilon_m, waypoints=waypoints)
+        return answer
+    return {**answer, "epsilon_m": epsilon_m, "waypoints": waypoints}
+
+
+def _answer(found: Found, options: RouteOptions, limits: Limits, max_speed_mps, epsilon_m,
+            geojson) -> dict:
+    answer = summary(found, options, max_speed_mps)
+    if options.exposure is not None:
+        answer.update(exposure_fields(found, found.cells, found.cost, options, max_speed_mps))
+    if epsilon_m is not None:
+        answer["epsilon_m"] = epsilon_m
+    if options.alternatives.count > 1:
+        return _with_alternatives(found, answer, options, limits, max_speed_mps, epsilon_m,
+                                  geojson)
+    xy = _points(found, found.cells, options, limits, epsilon_m)
+    if geojson:
+        return line_feature(found.view, xy, answer)
+    return {**answer, ("path" if epsilon_m is None else "waypoints"): xy.tolist()}
+
+
+def _points(found: Found, cells: np.ndarray, options: RouteOptions, limits: Limits,
+            epsilon_m) -> np.ndarray:
+    """The path's cell centres, or its way points (no straight leg crosses NO-GO)."""
+    view = found.view
+    if epsilon_m is None:
+        return path_xy(view, cells, limits)
+    xy = view.cell_centres(cells[:, 0], cells[:, 1])
+    return xy[safe_waypoints(cells, xy, epsilon_m, view.no_go, options.corner_cutting)]
+
+
+def exposure_fields(found: Found, cells: np.ndarray, weighted: float,
+                    options: RouteOptions, max_speed_mps) -> dict:
+    """How much of a path's time observers see, measured on the real raster."""
+    assert found.seen is not None and options.exposure is not None
+    view, visible = found.view, found.seen.visible
+    lengths = step_lengths(cells, view.sampling, found.graph)
+    cost = path_cost(cells, view.grid, view.sampling, found.graph)
+    if len(cells) > 1:
+        seen_slowness = step_means(cells, lambda r, c: view.grid.slowness_at(r, c)
+                                   * visible[r, c])
+        exposed = float((lengths * seen_slowness).sum())
+    else:
+        exposed = 0.0
+    seen_here = visible[cells[:, 0], cells[:, 1]]
+    return {
+        "exposure_weight": options.exposure.weight,
+        "weighted_cost_m": weighted,
+        "exposed_cost_m": exposed,
+        "exposed_time_s": None if max_speed_mps is None else exposed / max_speed_mps,
+        "exposed_share": exposed / cost if cost > 0 else float(bool(seen_here[0])),
+        "visible_cells_on_path": int(seen_here.sum()),
+        "observers": found.seen.observers,
+    }
+
+
+def _with_alternatives(found: Found, answer: dict, options: RouteOptions, limits: Limits,
+                       max_speed_mps, epsilon_m, geojson) -> dict:
+    view, local, wanted = found.view, found.local, options.alternatives
+    routes = alternative_paths(found.grid, local.start, local.dest, view.sampling,
+                               found.graph, wanted.count, max_stretch=wanted.max_stretch,
+                               max_shared=wanted.max_shared,
+                               corridor_cells=wanted.corridor_cells,
+                               optimum=(found.cells, found.cost))
+    extra = {**wanted.echo(), "alternatives_note": routes.note, "searches": routes.searches}
+    listed = []
+    for rank, alternative in enumerate(routes.routes):
+        cells = alternative.cells
+        real = (alternative.cost if found.grid is view.grid
+                else path_cost(cells, view.grid, view.sampling, found.graph))
+        fields = {**route_fields(view, cells, real, max_speed_mps, found.graph),
+                  "shared_share": alternative.shared_share}
+        if options.exposure is not None:
+            fields.update(exposure_fields(found, cells, alternative.cost, options,
+                                          max_speed_mps))
+            fields.pop("observers")
+        listed.append((rank, _points(found, cells, options, limits, epsilon_m), fields))
+    key = "path" if epsilon_m is None else "waypoints"
+    if geojson:
+        features = [line_feature(view, xy, {"rank": rank, **fields})
+                    for rank, xy, fields in listed]
+        return {"type": "FeatureCollection", "features": features,
+                "properties": {**answer, **extra}}
+    routes_out = [{**fields, key: xy.tolist()} for _, xy, fields in listed]
+    return {**answer, **extra, key: routes_out[0][key], "alternatives": routes_out}

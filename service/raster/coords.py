@@ -1,0 +1,149 @@
+"""Points in requests -> cells of a raster, and map coordinates -> lon/lat.
+
+A point maps to the cell that contains it (floor of the inverse transform), as
+rasterio's ``rowcol`` does; a point exactly on the raster's outer edge belongs to
+the edge cell.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+from rasterio.crs import CRS
+from rasterio.errors import CRSError, RasterioError
+from rasterio.warp import transform as warp_transform
+
+from service.errors import InvalidInput, PointOutsideRaster
+from service.raster.georef import Georeferenced
+
+PIXEL = "pixel"
+LONLAT = "EPSG:4326"
+
+
+def normalise_crs(crs: str | None) -> str | None:
+    """``None`` (the raster's CRS), ``"pixel"`` or an upper-case ``EPSG:<code>``.
+
+    Raises
+    ------
+    InvalidInput
+        If the value is neither ``pixel`` nor an EPSG code PROJ knows.
+    """
+    if crs is None:
+        return None
+    text = crs.strip()
+    if text.lower() == PIXEL:
+        return PIXEL
+    if text.upper().startswith("EPSG:"):
+        code = text.upper()
+        try:
+            _crs(code)
+        except CRSError:
+            pass
+        else:
+            return code
+    raise InvalidInput(
+        f"crs {crs!r} is not understood; use 'EPSG:4326' for [lon, lat], 'pixel' for "
+        "[col, row], an EPSG code, or leave it out for the raster's own CRS"
+    )
+
+
+@lru_cache(maxsize=64)
+def _crs(code: str) -> CRS:
+    return CRS.from_user_input(code)
+
+
+def _same_crs(raster: Georeferenced, crs: str | None) -> bool:
+    return crs is None or _crs(crs) == raster.crs
+
+
+def to_map(raster: Georeferenced, point: Sequence[float], crs: str | None) -> tuple[float, float]:
+    """The point in the raster's CRS (``crs`` already normalised, not ``pixel``).
+
+    Returns ``(nan, nan)`` where PROJ cannot transform the point (e.g. latitude 95°).
+    """
+    x, y = float(point[0]), float(point[1])
+    if _same_crs(raster, crs):
+        return x, y
+    if crs == LONLAT and not (-180.0 <= x <= 180.0 and -90.0 <= y <= 90.0):
+        return math.nan, math.nan
+    try:
+        xs, ys = warp_transform(_crs(crs), raster.crs, [x], [y])
+    except RasterioError:
+        return math.nan, math.nan
+    return float(xs[0]), float(ys[0])
+
+
+def point_to_cell(
+    raster: Georeferenced, point: Sequence[float], crs: str | None, what: str
+) -> tuple[int, int]:
+    """The ``(row, col)`` of the cell holding ``point``.
+
+    Raises
+    ------
+    PointOutsideRaster
+        If the point falls outside the raster (message gives bounds or shape).
+    """
+    rows, cols = raster.shape
+    if crs == PIXEL:
+        col_f, row_f = float(point[0]), float(point[1])
+        col, row = _floor(col_f), _floor(row_f)
+        if not (0 <= row < rows and 0 <= col < cols):
+            raise PointOutsideRaster(
+                f"{what} pixel [{_fmt(col_f)}, {_fmt(row_f)}] is outside raster "
+                f"{raster.name!r}: columns 0..{cols - 1}, rows 0..{rows - 1}"
+            )
+        return row, col
+    x, y = to_map(raster, point, crs)
+    col_f, row_f = raster.fractional_cell(x, y)
+    col = _floor_on_edge(col_f, cols, _tolerance(x, raster.res_x))
+    row = _floor_on_edge(row_f, rows, _tolerance(y, raster.res_y))
+    if not (math.isfinite(col_f) and math.isfinite(row_f)) or not (
+        0 <= row < rows and 0 <= col < cols
+    ):
+        given = f"[{_fmt(point[0])}, {_fmt(point[1])}]"
+        if not _same_crs(raster, crs):
+            where = (f"[{_fmt(x)}, {_fmt(y)}] in {raster.crs_name}"
+                     if math.isfinite(x) and math.isfinite(y) else "not transformable")
+            given += f" ({crs}; {where})"
+        b = ", ".join(_fmt(v) for v in raster.bounds)
+        raise PointOutsideRaster(
+            f"{what} {given} is outside raster {raster.name!r} bounds [{b}] ({raster.crs_name})"
+        )
+    return row, col
+
+
+def _floor(value: float) -> int:
+    return math.floor(value) if math.isfinite(value) else -1
+
+
+def _tolerance(coordinate: float, res: float) -> float:
+    """How far (in cells) rounding of a map coordinate can move a point on an edge."""
+    if not math.isfinite(coordinate):
+        return 0.0
+    return 16 * math.ulp(max(abs(coordinate), 1.0)) / res + 1e-9
+
+
+def _floor_on_edge(value: float, size: int, tolerance: float) -> int:
+    """Floor, except that a map point on an outer edge belongs to the edge cell."""
+    if not math.isfinite(value):
+        return -1
+    if -tolerance <= value < 0:
+        return 0
+    if size <= value <= size + tolerance:
+        return size - 1
+    return math.floor(value)
+
+
+def _fmt(value: float) -> str:
+    return f"{float(value):.10g}"
+
+
+def map_to_lonlat(raster: Georeferenced, xy: np.ndarray) -> np.ndarray:
+    """Map coordinates ``(n, 2)`` in the raster's CRS as ``(n, 2)`` lon/lat."""
+    if len(xy) == 0:
+        return np.empty((0, 2))
+    lon, lat = warp_transform(raster.crs, _crs(LONLAT), xy[:, 0].tolist(), xy[:, 1].tolist())
+    return np.column_stack((lon, lat))
