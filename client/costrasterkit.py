@@ -17,6 +17,7 @@ Example (the thesis' listing 6.1, then one time step's speed and the way points)
     r = terrain.timesliceResistance((314575, 6405775), (319575, 6395775), 60, 4)
     speed = top_speed * (1 - r)                     # this time step's speed
     legs = terrain.shortest_path_waypoints((314575, 6405775), (319575, 6395775))
+    rs = terrain.timeslicesResistance([(a, b, 60, 4), (c, d, 60, 2)])  # many units at once
 
 How SANDIS applies ``resistance``: every time step, for every moving unit, ask
 ``timesliceResistance(position, next_way_point, time_step_s, top_speed)`` and move the
@@ -28,15 +29,24 @@ position, and when a way point is reached ask towards the next one. ``resistance
 Points are map coordinates ``(x, y)`` in the raster's CRS; ``coordinates="pixel"`` (on
 the constructor or per call) takes ``(col, row)`` and gives way points as ``(col, row)``.
 
-``Client(url=None, timeout=None)`` is the plain API for new code: one method per
-endpoint, returning the service's JSON as dicts and lists (see its docstring).
+``Client(url=None, timeout=None, retries=0, backoff_s=0.5, max_wait_s=30)`` is the plain
+API for new code: one method per endpoint, returning the service's JSON as dicts and
+lists (see its docstring).
+
+Arguments are checked before anything is sent: ``TypeError`` for a wrong type or shape
+(a point that is not a pair of numbers, ``True`` where a number belongs), ``ValueError``
+for a value out of range (a negative speed, NaN). The service's own limits (speed at most
+1000 m/s, ``neighbours`` 8 or 16, ...) come back as ``InvalidRequest``.
 
 Every call has a timeout (``DEFAULT_TIMEOUT_S`` seconds unless told otherwise, for the
 connection and for each read). Errors are raised, never replaced by a default value::
 
-    CostRasterError                  anything this module raises about the service
-    +-- ServiceUnavailable           nothing reachable at the URL (refused, reset, DNS)
+    CostRasterError                  anything this module raises about the service (.url)
+    +-- ServiceUnavailable           transient: worth trying again later (.retry_after)
     |   +-- ServiceTimeout           no answer within the timeout
+    |   +-- ConnectionDropped        the connection broke mid-answer (.status if known)
+    |   +-- ServiceBusy (APIError)   HTTP 502, 503 overloaded, 504 timeout (.status,
+    |                                .code, .detail; .code None without the service's body)
     +-- BadResponse                  an answer that is not the service's JSON (.status)
     +-- MaxCostMismatch (ValueError) costRaster's maxCost differs from the service's
     +-- APIError                     the service refused: .status, .code, .detail;
@@ -46,20 +56,35 @@ connection and for each read). Errors are raised, never replaced by a default va
         +-- EndpointNoGo        (ValueError)   endpoint_no_go
         +-- NoRoute             (ValueError)   no_route
         +-- InvalidRequest      (ValueError)   validation_error
-        +-- RequestTooLarge     (ValueError)   request_too_large
+        +-- RequestTooLarge     (ValueError)   request_too_large, search_too_large, ...
+        +-- NoElevation         (ValueError)   no_elevation
 
-If the service is down, calls raise ``ServiceUnavailable`` (its message names the URL
-and how to start the service); the simulator decides what to do (pause the scenario,
-or run that step without terrain), the client never guesses.
+``ServiceUnavailable`` covers everything transient: connection refused or reset, a
+server that dies mid-answer, 502/503/504, timeouts. Its ``retry_after`` is the seconds of
+the answer's ``Retry-After`` header, else None. With ``retries=N`` the client itself tries
+a transient failure up to N more times (never a 4xx or another refusal), waiting
+``backoff_s``, then twice that, ... or the server's ``Retry-After`` if longer, at most
+``max_wait_s``; a ``Retry-After`` beyond ``max_wait_s`` is raised at once. If the service
+stays down, the error names the URL and how to start the service; the simulator decides
+what to do (pause the scenario, or run that step without terrain), the client never
+guesses.
+
+Text on Python 2.7: ``str(error)`` is UTF-8 bytes and ``unicode(error)`` the text, so
+an error formats into both ``str`` and ``unicode`` strings and ``logging``; ``.code`` is
+a native ``str``; every text the client hands back (``.detail``, the JSON answers) is
+``str`` when ASCII, else ``unicode``.
 """
 
 import errno
 import json
+import math
 import numbers
 import os
 import re
 import socket
 import sys
+import time
+from email.utils import mktime_tz, parsedate_tz
 
 try:  # Python 3
     from http.client import HTTPException
@@ -73,14 +98,15 @@ except ImportError:  # Python 2.7
     from urlparse import urlsplit
 
 PY2 = sys.version_info[0] == 2
-_TEXT = (str, type(u""))  # str and unicode on Python 2
+_UNICODE = type(u"")
+_TEXT = (str, _UNICODE)  # str and unicode on Python 2
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 __all__ = [
-    "APIError", "BadResponse", "Client", "CostRasterError", "DEFAULT_TIMEOUT_S",
-    "DEFAULT_URL", "EndpointNoGo", "InvalidRequest", "MaxCostMismatch", "NoRoute",
-    "PointOutsideRaster", "RasterNotFound", "RequestTooLarge", "ServiceTimeout",
-    "ServiceUnavailable", "costRaster",
+    "APIError", "BadResponse", "Client", "ConnectionDropped", "CostRasterError",
+    "DEFAULT_TIMEOUT_S", "DEFAULT_URL", "EndpointNoGo", "InvalidRequest", "MaxCostMismatch",
+    "NoElevation", "NoRoute", "PointOutsideRaster", "RasterNotFound", "RequestTooLarge",
+    "ServiceBusy", "ServiceTimeout", "ServiceUnavailable", "costRaster",
 ]
 
 DEFAULT_URL = "http://127.0.0.1:8000"
@@ -91,13 +117,49 @@ START_HINT = ("start it with `make serve` in the costrasterkit folder (or `costr
               "with url=... or the environment variable " + URL_ENV)
 _LOOPBACK = ("127.0.0.1", "localhost", "::1")
 _REFUSED = (errno.ECONNREFUSED, 10061)  # 10061: WSAECONNREFUSED on Windows
+#: The connection was made, then lost (10053/10054: their Windows codes).
+_DROPPED = (errno.ECONNRESET, errno.ECONNABORTED, errno.EPIPE, 10053, 10054)
+#: Statuses of a service that is there but cannot answer now (or a gateway before it).
+_BUSY = (502, 503, 504)
+
+
+def _text(value):
+    """A message part as text (``unicode`` on Python 2; UTF-8 or Latin-1 bytes decoded)."""
+    if isinstance(value, _UNICODE):
+        return value
+    if isinstance(value, bytes):
+        try:
+            return value.decode("utf-8")
+        except UnicodeDecodeError:
+            return value.decode("latin-1")
+    return _text(str(value))
 
 
 def _native(text):
-    """A message Python 2 can print (str, not unicode); unchanged on Python 3."""
-    if PY2 and isinstance(text, type(u"")):
+    """A message Python 2 can print (UTF-8 ``str``, not unicode); unchanged on Python 3."""
+    if PY2 and isinstance(text, _UNICODE):
         return text.encode("utf-8")
     return text
+
+
+def _tidy(text):
+    """Text to hand back: on Python 2 a ``str`` if it is ASCII (it then mixes with any
+    ``str`` and ``unicode``), else ``unicode``; unchanged on Python 3."""
+    if PY2 and isinstance(text, _UNICODE):
+        try:
+            return text.encode("ascii")
+        except UnicodeEncodeError:
+            return text
+    return text
+
+
+def _tidy_json(value):
+    """A decoded JSON answer with every string :func:`_tidy` (Python 2 only)."""
+    if isinstance(value, dict):
+        return dict((_tidy(k), _tidy_json(v)) for k, v in value.items())
+    if isinstance(value, list):
+        return [_tidy_json(v) for v in value]
+    return _tidy(value)
 
 
 # -- errors ---------------------------------------------------------------------------
@@ -107,20 +169,51 @@ class CostRasterError(Exception):
     """Root of every error this module raises about the service; ``.url`` it concerns."""
 
     def __init__(self, message, url=None):
-        Exception.__init__(self, _native(message))
-        self.url = url
+        self._message = _text(message)
+        Exception.__init__(self, _native(self._message))
+        self.url = None if url is None else _tidy(_text(url))
+
+    def __str__(self):
+        return _native(self._message)
+
+    def __unicode__(self):  # Python 2's unicode(error), and u"%s" % error
+        return self._message
+
+    def _add(self, text):
+        """Append ``text`` to the message (e.g. how many attempts were made)."""
+        self._message += _text(text)
+        self.args = (_native(self._message),)
 
 
 class ServiceUnavailable(CostRasterError):
-    """Nothing answers at the URL (connection refused or reset, unknown host)."""
+    """Transient: nothing answers at the URL (refused, reset, unknown host), or see the
+    subclasses. ``.retry_after``: seconds the server asked to wait, else None;
+    ``.attempts``: requests made before giving up."""
+
+    retry_after = None
+    attempts = 1
+
+    def __init__(self, message, url=None, retry_after=None):
+        CostRasterError.__init__(self, message, url)
+        self.retry_after = retry_after
 
 
 class ServiceTimeout(ServiceUnavailable):
     """No answer within the timeout (while connecting, or waiting for the answer)."""
 
 
+class ConnectionDropped(ServiceUnavailable):
+    """The connection broke before the whole answer came (a server stopped or killed
+    mid-answer): no status line, cut-short headers or body, reset. ``.status`` if the
+    status line arrived."""
+
+    def __init__(self, message, url=None, status=None):
+        ServiceUnavailable.__init__(self, message, url)
+        self.status = status
+
+
 class BadResponse(CostRasterError):
-    """An answer that is not the service's JSON: not HTTP, cut short, not JSON."""
+    """An answer that is not the service's JSON: not HTTP, not JSON, a missing field."""
 
     def __init__(self, message, url=None, status=None):
         CostRasterError.__init__(self, message, url)
@@ -132,14 +225,34 @@ class MaxCostMismatch(CostRasterError, ValueError):
 
 
 class APIError(CostRasterError):
-    """The service refused the request: ``.status`` (HTTP), ``.code``, ``.detail``."""
+    """The service refused the request: ``.status`` (HTTP), ``.code``, ``.detail``.
+
+    For an item of a batch, ``.status`` is None and ``.index`` the item's position.
+    """
+
+    index = None
 
     def __init__(self, status, code, detail, url=None, where=None):
-        message = "%s (code %s, HTTP %s from %s)" % (detail, code, status, where or url)
+        tail = (where or url) if status is None else "HTTP %s from %s" % (status, where or url)
+        if code is not None:
+            tail = u"code %s, %s" % (_text(code), _text(tail))
+        message = u"%s (%s)" % (_text(detail), _text(tail))
         CostRasterError.__init__(self, message, url)
         self.status = status
-        self.code = code
-        self.detail = detail
+        self.code = None if code is None else _tidy(_text(code))
+        self.detail = _tidy(_text(detail))
+
+
+class ServiceBusy(ServiceUnavailable, APIError):
+    """HTTP 502, 503 (``overloaded``) or 504 (``timeout``): the service, or a gateway in
+    front of it, cannot answer now. An ``APIError`` too (``.status``, ``.code``,
+    ``.detail``; ``.code`` is None if the body is not the service's error body)."""
+
+    def __init__(self, status, code, detail, url=None, where=None, retry_after=None):
+        APIError.__init__(self, status, code, detail, url, where)
+        self.retry_after = retry_after
+        if retry_after is not None:
+            self._add("; Retry-After %g s" % retry_after)
 
 
 class RasterNotFound(APIError, LookupError):
@@ -159,11 +272,12 @@ class NoRoute(APIError, ValueError):
 
 
 class InvalidRequest(APIError, ValueError):
-    """validation_error: a malformed value (speed <= 0, NaN, unknown path or crs, ...)."""
+    """validation_error: a value the service refuses (speed over its limit, an unknown
+    path or crs, neighbours other than 8 or 16, ...)."""
 
 
 class RequestTooLarge(APIError, ValueError):
-    """request_too_large: the answer would list more cells than the service allows."""
+    """request_too_large and kin: the work or answer would exceed the service's limits."""
 
 
 class NoElevation(APIError, ValueError):
@@ -179,8 +293,173 @@ _ERROR_CLASSES = {
     "request_too_large": RequestTooLarge,
     "cost_distance_too_large": RequestTooLarge,
     "search_too_large": RequestTooLarge,
+    "batch_too_large": RequestTooLarge,
     "no_elevation": NoElevation,
 }
+
+
+# -- arguments, checked before anything is sent ----------------------------------------
+
+
+def _number(value, what, above=None, minimum=None, integral=False):
+    """``value`` as a float (an int if ``integral``): TypeError unless a real number (not
+    a bool; NumPy numbers are), ValueError if not finite, not > ``above``, < ``minimum``."""
+    kind = numbers.Integral if integral else numbers.Real
+    if isinstance(value, bool) or not isinstance(value, kind):
+        raise TypeError("%s must be %s, got %r" % (
+            what, "a whole number" if integral else "a number", value))
+    number = int(value) if integral else float(value)
+    if math.isnan(number) or math.isinf(number):
+        raise ValueError("%s must be a finite number, got %r" % (what, value))
+    if above is not None and not number > above:
+        raise ValueError("%s must be > %g, got %r" % (what, above, value))
+    if minimum is not None and number < minimum:
+        raise ValueError("%s must be >= %g, got %r" % (what, minimum, value))
+    return number
+
+
+def _optional_number(value, what, **limits):
+    return None if value is None else _number(value, what, **limits)
+
+
+def _flag(value, what):
+    """A yes/no option: a bool (or 0/1, NumPy's bool too); None stays None."""
+    if value is None or isinstance(value, bool):
+        return value
+    if (isinstance(value, numbers.Integral) or type(value).__name__ == "bool_") \
+            and value in (0, 1):
+        return bool(value)
+    raise TypeError("%s must be True or False, got %r" % (what, value))
+
+
+def _word(value, what):
+    """A text option (``crs``, ``path``, ``format``, ...): the service checks its value."""
+    if value is None or isinstance(value, _TEXT):
+        return value
+    raise TypeError("%s must be a string, got %r" % (what, value))
+
+
+def _sequence(value, what, example):
+    """``value`` as a list: TypeError for text, dicts, sets and anything not iterable."""
+    if isinstance(value, _TEXT + (bytes, dict, set, frozenset)):
+        raise TypeError("%s must be %s, got %r" % (what, example, value))
+    try:
+        return list(value)
+    except TypeError:
+        pass  # raised below, so Python 3 shows no chained trace
+    raise TypeError("%s must be %s, got %r" % (what, example, value))
+
+
+def _point(point, what):
+    """``(x, y)`` as a JSON list of two finite floats (NumPy numbers and arrays too)."""
+    values = _sequence(point, what, "a pair of numbers such as (x, y)")
+    if len(values) != 2:
+        raise TypeError("%s must be a pair of numbers such as (x, y), got %d values: %r"
+                        % (what, len(values), point))
+    return [_number(v, "%s %s" % (what, "xy"[i])) for i, v in enumerate(values)]
+
+
+def _points(points, what="way point"):
+    """A list of ``(x, y)`` as JSON lists of floats (``None`` stays ``None``)."""
+    if points is None:
+        return None
+    listed = _sequence(points, what + "s", "a list of points (x, y)")
+    return [_point(p, "%s %d" % (what, i)) for i, p in enumerate(listed)]
+
+
+def _raster_path(name):
+    """``/rasters/{name}``, the name percent-encoded (as UTF-8)."""
+    if not isinstance(name, _TEXT):
+        raise TypeError("the raster name must be a string, got %r" % (name,))
+    if not name:
+        raise ValueError("the raster name is empty")
+    if PY2 and isinstance(name, _UNICODE):
+        name = name.encode("utf-8")
+    return "/rasters/" + quote(name, safe="")
+
+
+def _observers(observers):
+    """Observers as the service takes them: each a dict with ``point``."""
+    if isinstance(observers, dict) or not isinstance(observers, (list, tuple)) \
+            or not observers:
+        raise ValueError("observers must be a non-empty list of points (x, y) or dicts "
+                         "with 'point', got %r" % (observers,))
+    out = []
+    for i, observer in enumerate(observers):
+        if isinstance(observer, dict):
+            if "point" not in observer:
+                raise ValueError("observer %d has no 'point': %r" % (i, observer))
+            observer = dict(observer)
+            observer["point"] = _point(observer["point"], "observer %d" % i)
+            for key in ("eye_height_m", "target_height_m"):
+                _optional_number(observer.get(key), "observer %d %s" % (i, key), minimum=0)
+            _optional_number(observer.get("range_m"), "observer %d range_m" % i, above=0)
+            out.append(observer)
+        else:
+            out.append({"point": _point(observer, "observer %d" % i)})
+    return out
+
+
+def _put(body, **options):
+    """Copy the options that are not ``None`` into ``body``."""
+    for key, value in options.items():
+        if value is not None:
+            body[key] = value
+    return body
+
+
+def _route_options(max_speed_mps, corner_cutting, format, neighbours, slope_distance,
+                   alternatives, max_stretch, max_shared, corridor_cells):
+    """The options ``route`` and ``waypoints`` share, checked."""
+    return {"max_speed_mps": _optional_number(max_speed_mps, "max_speed_mps", above=0),
+            "corner_cutting": _flag(corner_cutting, "corner_cutting"),
+            "format": _word(format, "format"),
+            "neighbours": _optional_number(neighbours, "neighbours", integral=True),
+            "slope_distance": _flag(slope_distance, "slope_distance"),
+            "alternatives": _optional_number(alternatives, "alternatives", integral=True,
+                                             minimum=1),
+            "max_stretch": _optional_number(max_stretch, "max_stretch", minimum=1),
+            "max_shared": _optional_number(max_shared, "max_shared", minimum=0),
+            "corridor_cells": _optional_number(corridor_cells, "corridor_cells",
+                                               integral=True, minimum=0)}
+
+
+#: The keys of one resistance query (a ``POST /rasters/{name}/resistance`` body).
+_QUERY_KEYS = ("start", "destination", "time_step_s", "max_speed_mps", "path", "crs",
+               "corner_cutting", "then", "neighbours", "slope_distance")
+
+
+def _resistance_query(start, destination, time_step_s, max_speed_mps, path=None, crs=None,
+                      corner_cutting=None, then=None, neighbours=None,
+                      slope_distance=None, what=""):
+    """One resistance request body, checked (``what`` prefixes the messages)."""
+    body = {"start": _point(start, what + "start"),
+            "destination": _point(destination, what + "destination"),
+            "time_step_s": _number(time_step_s, what + "time_step_s", above=0),
+            "max_speed_mps": _number(max_speed_mps, what + "max_speed_mps", above=0)}
+    return _put(body, path=_word(path, what + "path"), crs=_word(crs, what + "crs"),
+                corner_cutting=_flag(corner_cutting, what + "corner_cutting"),
+                then=_points(then, what + "then way point"),
+                neighbours=_optional_number(neighbours, what + "neighbours", integral=True),
+                slope_distance=_flag(slope_distance, what + "slope_distance"))
+
+
+def _batch_query(index, query, defaults):
+    """``queries[index]`` of a batch, checked; ``defaults`` fill the keys it leaves out."""
+    what = "queries[%d]" % index
+    if not isinstance(query, dict):
+        raise TypeError("%s must be a dict with start, destination, time_step_s and "
+                        "max_speed_mps, got %r" % (what, query))
+    unknown = sorted(str(k) for k in query if k not in _QUERY_KEYS)
+    if unknown:
+        raise TypeError("%s has unknown keys %s; a query takes %s"
+                        % (what, ", ".join(unknown), ", ".join(_QUERY_KEYS)))
+    missing = [k for k in _QUERY_KEYS[:4] if k not in query]
+    if missing:
+        raise TypeError("%s lacks %s" % (what, ", ".join(missing)))
+    merged = dict((k, v) for k, v in defaults.items() if v is not None)
+    merged.update((str(k), v) for k, v in query.items())
+    return _resistance_query(what=what + " ", **merged)
 
 
 # -- the plain API --------------------------------------------------------------------
@@ -194,26 +473,39 @@ class Client(object):
     Optional arguments left as ``None`` are not sent, so the service's defaults apply.
     ``crs``: omit for the raster's own CRS, ``"EPSG:4326"`` for (lon, lat), ``"pixel"``
     for (col, row).
+
+    Retries (off by default): ``retries`` more attempts after a transient failure
+    (``ServiceUnavailable``: refused, reset, dropped mid-answer, 502/503/504, timeout),
+    never after a 4xx or any other refusal. Before retry n (1, 2, ...) the client waits
+    ``backoff_s * 2 ** (n - 1)`` seconds, or the server's ``Retry-After`` if longer, at
+    most ``max_wait_s``; an answer whose ``Retry-After`` exceeds ``max_wait_s`` is raised
+    at once. Retrying is safe for every endpoint, the POSTs included: each is a query
+    that changes nothing in the service, so asking twice gives the same answer.
     """
 
-    def __init__(self, url=None, timeout=None):
+    def __init__(self, url=None, timeout=None, retries=0, backoff_s=0.5, max_wait_s=30.0):
         url = url or os.environ.get(URL_ENV) or DEFAULT_URL
+        if not isinstance(url, _TEXT):
+            raise TypeError("url must be a string such as http://HOST:PORT, got %r" % (url,))
         parts = urlsplit(url)
         if parts.scheme not in ("http", "https") or not parts.netloc:
             raise ValueError("the costrasterkit URL must look like http://HOST:PORT, got %r"
                              % (url,))
-        self.url = url.rstrip("/")
+        self.url = _tidy(_text(url.rstrip("/")))
         if timeout is None:
             timeout = DEFAULT_TIMEOUT_S
         if not _is_number(timeout) or not 0 < timeout < float("inf"):
             raise ValueError("timeout must be a number of seconds > 0, got %r" % (timeout,))
         self.timeout = float(timeout)
+        self.retries = _number(retries, "retries", minimum=0, integral=True)
+        self.backoff_s = _number(backoff_s, "backoff_s", minimum=0)
+        self.max_wait_s = _number(max_wait_s, "max_wait_s", minimum=0)
         # A proxy from the environment must not intercept a service on this machine.
         self._opener = build_opener(ProxyHandler({})) if parts.hostname in _LOOPBACK \
             else build_opener()
 
     def __repr__(self):
-        return "Client(%r, timeout=%r)" % (self.url, self.timeout)
+        return "Client(%r, timeout=%r, retries=%r)" % (self.url, self.timeout, self.retries)
 
     def healthz(self):
         """``GET /healthz``: status, version, loaded raster names, library versions."""
@@ -238,50 +530,89 @@ class Client(object):
         ``neighbours``: 8 (the default) or 16 (with knight's moves), as for ``route``;
         ``slope_distance=True``: 3-D step lengths (the raster needs elevation).
         """
-        return self._query(raster, "resistance", start, destination, crs,
-                           time_step_s=time_step_s, max_speed_mps=max_speed_mps,
-                           path=path, corner_cutting=corner_cutting, then=_points(then),
-                           neighbours=neighbours, slope_distance=slope_distance)
+        body = _resistance_query(start, destination, time_step_s, max_speed_mps, path=path,
+                                 crs=crs, corner_cutting=corner_cutting, then=then,
+                                 neighbours=neighbours, slope_distance=slope_distance)
+        return self._call(_raster_path(raster) + "/resistance", body)
+
+    def resistance_batch(self, raster, queries, path=None, crs=None, corner_cutting=None,
+                         neighbours=None, slope_distance=None):
+        """``POST /rasters/{raster}/resistance/batch``: many time steps in one request.
+
+        ``queries``: dicts with the keywords of :meth:`resistance` (``start``,
+        ``destination``, ``time_step_s``, ``max_speed_mps`` and any of ``path``, ``crs``,
+        ``corner_cutting``, ``then``, ``neighbours``, ``slope_distance``); the keyword
+        arguments here apply to every query that leaves them out. All are checked before
+        the request (TypeError/ValueError naming ``queries[i]``).
+
+        Returns one entry per query, in order: the service's answer dict for a query it
+        answered (the fields of :meth:`resistance`'s answer, plus ``"ok": True``), or,
+        not raised, the exception the single request would have raised for one it
+        refused (``PointOutsideRaster``, ``NoRoute``, ``InvalidRequest``, ...; its
+        ``.index`` is the query's position and ``.status`` is None). Errors of the whole
+        request (``ServiceUnavailable``, ``RequestTooLarge`` for more queries than the
+        service's ``COSTRASTERKIT_MAX_BATCH``, ...) are raised. A large batch may need a
+        larger ``timeout``.
+        """
+        defaults = {"path": path, "crs": crs, "corner_cutting": corner_cutting,
+                    "neighbours": neighbours, "slope_distance": slope_distance}
+        listed = _sequence(queries, "queries", "a list of dicts")
+        body = {"queries": [_batch_query(i, q, defaults) for i, q in enumerate(listed)]}
+        path_ = _raster_path(raster) + "/resistance/batch"
+        answer = self._call(path_, body)
+        results = _field(answer, "results", self.url)
+        if not isinstance(results, list) or len(results) != len(listed):
+            raise BadResponse("the service answered %s results to a batch of %d queries"
+                              % (len(results) if isinstance(results, list) else "no list of",
+                                 len(listed)), self.url + path_)
+        return [self._batch_entry(i, r, path_) for i, r in enumerate(results)]
+
+    def _batch_entry(self, index, result, path):
+        if isinstance(result, dict) and result.get("ok") is True:
+            return result
+        code = _field(result, "code", self.url)
+        detail = _field(result, "detail", self.url)
+        cls = _ERROR_CLASSES.get(code, APIError)
+        error = cls(None, code, detail, self.url + path,
+                    "queries[%d] of POST %s%s" % (index, self.url, path))
+        error.index = index
+        return error
 
     def route(self, raster, start, destination, max_speed_mps=None, crs=None,
               corner_cutting=None, format=None, alternatives=None, max_stretch=None,
               max_shared=None, corridor_cells=None, neighbours=None, slope_distance=None):
         """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``;
-        ``neighbours=16`` adds knight's moves).
+        ``neighbours=16`` adds knight's moves; ``slope_distance=True``: 3-D lengths).
 
         ``alternatives=k`` (1..5) adds ``alternatives``: up to k routes, cheapest first,
         within ``max_stretch`` of the optimum, sharing at most ``max_shared`` of length.
         """
-        return self._query(raster, "route", start, destination, crs,
-                           max_speed_mps=max_speed_mps, corner_cutting=corner_cutting,
-                           format=format, neighbours=neighbours,
-                           slope_distance=slope_distance,
-                           **_alternatives(alternatives, max_stretch, max_shared,
-                                           corridor_cells))
+        options = _route_options(max_speed_mps, corner_cutting, format, neighbours,
+                                 slope_distance, alternatives, max_stretch, max_shared,
+                                 corridor_cells)
+        return self._query(raster, "route", start, destination, crs, **options)
 
     def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
                   crs=None, corner_cutting=None, format=None, alternatives=None,
                   max_stretch=None, max_shared=None, corridor_cells=None, neighbours=None,
                   slope_distance=None):
         """``POST /rasters/{raster}/waypoints``: the route's way points and its summary
-        (``alternatives`` and ``neighbours`` as in :meth:`route`)."""
-        return self._query(raster, "waypoints", start, destination, crs,
-                           epsilon_m=epsilon_m, max_speed_mps=max_speed_mps,
-                           corner_cutting=corner_cutting, format=format,
-                           neighbours=neighbours, slope_distance=slope_distance,
-                           **_alternatives(alternatives, max_stretch, max_shared,
-                                           corridor_cells))
+        (``alternatives``, ``neighbours`` and ``slope_distance`` as in :meth:`route`)."""
+        options = _route_options(max_speed_mps, corner_cutting, format, neighbours,
+                                 slope_distance, alternatives, max_stretch, max_shared,
+                                 corridor_cells)
+        options["epsilon_m"] = _optional_number(epsilon_m, "epsilon_m", minimum=0)
+        return self._query(raster, "waypoints", start, destination, crs, **options)
 
     def path_check(self, raster, waypoints, max_speed_mps, crs=None, corner_cutting=None,
                    epsilon_m=None, format=None):
         """``POST /rasters/{raster}/path/check``: each leg's straight passability, first
         NO-GO point, straight time, and the least-cost detour of a blocked leg."""
-        body = {"waypoints": _points(waypoints), "max_speed_mps": max_speed_mps}
-        options = {"crs": crs, "corner_cutting": corner_cutting, "epsilon_m": epsilon_m,
-                   "format": format}
-        for key, value in options.items():
-            if value is not None:
-                body[key] = value
+        body = {"waypoints": _points(waypoints),
+                "max_speed_mps": _number(max_speed_mps, "max_speed_mps", above=0)}
+        _put(body, crs=_word(crs, "crs"), corner_cutting=_flag(corner_cutting, "corner_cutting"),
+             epsilon_m=_optional_number(epsilon_m, "epsilon_m", minimum=0),
+             format=_word(format, "format"))
         return self._call(_raster_path(raster) + "/path/check", body)
 
     def line(self, raster, start, destination, crs=None):
@@ -296,20 +627,31 @@ class Client(object):
         the default) or ``"direction"`` (uint8 back-link codes, 1 = east clockwise to
         8 = north-east, 0 = source, 255 = unreached).
         """
-        body = {"sources": [_point(p, "source") for p in sources]}
-        _put(body, max_cost_m=max_cost_m, corner_cutting=corner_cutting, output=output,
-             crs=crs)
+        body = {"sources": _points(sources, "source")}
+        _put(body, max_cost_m=_optional_number(max_cost_m, "max_cost_m", minimum=0),
+             corner_cutting=_flag(corner_cutting, "corner_cutting"),
+             output=_word(output, "output"), crs=_word(crs, "crs"))
         return self._call(_raster_path(raster) + "/cost-distance", body, tiff=True)
 
     def isochrone(self, raster, point, max_speed_mps, times_s, generalize_m=None,
-                  corner_cutting=None, format=None, crs=None):
+                  corner_cutting=None, format=None, crs=None, coordinates=None):
         """``POST /rasters/{raster}/isochrone``: a GeoJSON FeatureCollection (one polygon per
-        budget in ``times_s``), or with ``format="geotiff"`` the travel-time GeoTIFF's bytes."""
-        body = {"point": _point(point, "point"), "max_speed_mps": max_speed_mps,
-                "times_s": list(times_s)}
-        _put(body, generalize_m=generalize_m, corner_cutting=corner_cutting, format=format,
-             crs=crs)
+        budget in ``times_s``), or with ``format="geotiff"`` the travel-time GeoTIFF's bytes.
+
+        ``coordinates``: the polygons' coordinates, ``"lonlat"`` (the service's default,
+        RFC 7946) or ``"map"`` (the raster's CRS); ``crs`` is that of ``point``.
+        """
+        budgets = _sequence(times_s, "times_s", "a list of seconds")
+        body = {"point": _point(point, "point"),
+                "max_speed_mps": _number(max_speed_mps, "max_speed_mps", above=0),
+                "times_s": [_number(t, "times_s[%d]" % i, above=0)
+                            for i, t in enumerate(budgets)]}
+        _put(body, generalize_m=_optional_number(generalize_m, "generalize_m", minimum=0),
+             corner_cutting=_flag(corner_cutting, "corner_cutting"),
+             format=_word(format, "format"), crs=_word(crs, "crs"),
+             coordinates=_word(coordinates, "coordinates"))
         return self._call(_raster_path(raster) + "/isochrone", body, tiff=format == "geotiff")
+
     # -- sight ---------------------------------------------------------------------------
 
     def viewshed(self, raster, observers, crs=None):
@@ -318,9 +660,7 @@ class Client(object):
         ``observers``: points ``(x, y)`` or dicts ``{"point": (x, y), "eye_height_m": 2,
         "target_height_m": 2, "range_m": 3000}`` (omitted keys: the service's defaults).
         """
-        body = {"observers": _observers(observers)}
-        if crs is not None:
-            body["crs"] = crs
+        body = _put({"observers": _observers(observers)}, crs=_word(crs, "crs"))
         return self._call(_raster_path(raster) + "/viewshed", body)
 
     def concealed_route(self, raster, start, destination, observers, exposure_weight=None,
@@ -329,26 +669,28 @@ class Client(object):
         """``POST /rasters/{raster}/route/concealed``: the route minimising ``time +
         exposure_weight * exposed time``, with its exposed time and share (and, with
         ``epsilon_m``, its way points)."""
-        return self._query(raster, "route/concealed", start, destination, crs,
-                           observers=_observers(observers), exposure_weight=exposure_weight,
-                           max_speed_mps=max_speed_mps, corner_cutting=corner_cutting,
-                           slope_distance=slope_distance, epsilon_m=epsilon_m,
-                           format=format)
+        return self._query(
+            raster, "route/concealed", start, destination, crs,
+            observers=_observers(observers),
+            exposure_weight=_optional_number(exposure_weight, "exposure_weight", minimum=0),
+            max_speed_mps=_optional_number(max_speed_mps, "max_speed_mps", above=0),
+            corner_cutting=_flag(corner_cutting, "corner_cutting"),
+            slope_distance=_flag(slope_distance, "slope_distance"),
+            epsilon_m=_optional_number(epsilon_m, "epsilon_m", minimum=0),
+            format=_word(format, "format"))
 
     # -- HTTP ---------------------------------------------------------------------------
 
     def _query(self, raster, endpoint, start, destination, crs, **options):
         body = {"start": _point(start, "start"),
                 "destination": _point(destination, "destination")}
-        options["crs"] = crs
-        for key, value in options.items():
-            if value is not None:
-                body[key] = value
-        return self._call(_raster_path(raster) + "/" + endpoint, body)
+        options["crs"] = _word(crs, "crs")
+        return self._call(_raster_path(raster) + "/" + endpoint, _put(body, **options))
 
     def _call(self, path, body=None, tiff=False):
-        """Send one request; the decoded JSON answer (with ``tiff``: the GeoTIFF's bytes),
-        or one of this module's errors."""
+        """Send one request, again after a transient failure as ``retries`` allows; the
+        decoded JSON answer (with ``tiff``: the GeoTIFF's bytes), or one of this module's
+        errors."""
         url = self.url + path
         headers = {"Accept": "image/tiff, application/json" if tiff else "application/json",
                    "User-Agent": "costrasterkit-client/%s (Python %s)"
@@ -358,6 +700,35 @@ class Client(object):
             data = json.dumps(body).encode("utf-8")
             headers["Content-Type"] = "application/json"
         where = "%s %s" % ("GET" if data is None else "POST", url)
+        attempt = 1
+        while True:
+            try:
+                return self._send(url, data, headers, where, tiff)
+            except ServiceUnavailable as exc:
+                wait = self._wait_before_retry(exc, attempt)
+                if wait is None:
+                    exc.attempts = attempt
+                    if attempt > 1:
+                        exc._add(" (gave up after %d attempts)" % attempt)
+                    raise
+            time.sleep(wait)
+            attempt += 1
+
+    def _wait_before_retry(self, exc, attempt):
+        """Seconds to wait before attempt ``attempt + 1``, or None to give up."""
+        if attempt > self.retries:
+            return None
+        wait = min(self.backoff_s * 2 ** (attempt - 1), self.max_wait_s)
+        if exc.retry_after is not None:
+            if exc.retry_after > self.max_wait_s:
+                exc._add(" (not retried: Retry-After %g s is longer than max_wait_s %g s)"
+                         % (exc.retry_after, self.max_wait_s))
+                return None
+            wait = max(wait, exc.retry_after)
+        return wait
+
+    def _send(self, url, data, headers, where, tiff):
+        """One request: the answer, or raises one of this module's errors."""
         error = None  # raised after the except blocks, so Python 3 shows no chained trace
         try:
             response = self._opener.open(Request(url, data, headers), timeout=self.timeout)
@@ -370,10 +741,11 @@ class Client(object):
         except socket.timeout as exc:
             error = self._unreachable(exc, where, url)
         except HTTPException as exc:  # before socket.error: RemoteDisconnected is both
-            error = BadResponse("the answer to %s is not valid HTTP or was cut short (%s: "
-                                "%s)" % (where, type(exc).__name__, exc), url)
+            error = _broken(exc, where, url)
         except socket.error as exc:
             error = self._unreachable(exc, where, url)
+        except ConnectionDropped as exc:
+            error = exc
         if error is None and tiff:
             if kind.startswith("image/tiff"):
                 return raw
@@ -391,63 +763,114 @@ class Client(object):
                 "no answer from the costrasterkit service at %s within %g s (%s); it may be "
                 "busy or stuck: check %s/healthz, or pass a larger timeout=" %
                 (self.url, self.timeout, where, self.url), url)
-        if getattr(reason, "errno", None) in _REFUSED:
+        if isinstance(reason, HTTPException):
+            return _broken(reason, where, url)
+        code = getattr(reason, "errno", None)
+        if code in _REFUSED:
             return ServiceUnavailable(
                 "connection refused: no costrasterkit service is listening at %s (%s); %s"
                 % (self.url, where, START_HINT), url)
+        if code in _DROPPED:
+            return ConnectionDropped(
+                "the connection to the costrasterkit service at %s was lost during %s (%s); "
+                "was it stopped or restarted?" % (self.url, where, reason), url)
         return ServiceUnavailable(
             "cannot reach the costrasterkit service at %s (%s): %s; is it running? %s"
             % (self.url, where, reason, START_HINT), url)
 
     def _refusal(self, exc, where, url):
-        """An HTTP error status: the service's ``{"detail", "code"}`` as an APIError."""
+        """An HTTP error status: the service's ``{"detail", "code"}`` as an APIError
+        (ServiceBusy for 502/503/504, with or without that body)."""
+        status = exc.code
+        retry_after = _retry_after(exc.info())
         try:
-            raw = _read(exc, where, url)
-        except BadResponse as bad:
-            return bad
+            raw = _read(exc, where, url, empty_is_dropped=False)
+        except ConnectionDropped as dropped:
+            dropped.retry_after = retry_after
+            return dropped
         except (HTTPException, socket.error) as read_error:
-            return BadResponse("HTTP %s from %s with an unreadable body (%s: %s)"
-                               % (exc.code, where, type(read_error).__name__, read_error),
-                               url, exc.code)
-        answer, bad = _decode(raw, where, url, exc.code)
-        if bad is not None:
-            return bad
-        if not (isinstance(answer, dict) and isinstance(answer.get("code"), _TEXT)
+            return ConnectionDropped("HTTP %s from %s with an unreadable body (%s: %s)"
+                                     % (status, where, type(read_error).__name__,
+                                        read_error), url, status)
+        answer, bad = _decode(raw, where, url, status)
+        if not (bad is None and isinstance(answer, dict)
+                and isinstance(answer.get("code"), _TEXT)
                 and isinstance(answer.get("detail"), _TEXT)):
-            return BadResponse("HTTP %s from %s, not a costrasterkit error body: %s"
-                               % (exc.code, where, _excerpt(raw)), url, exc.code)
+            if status in _BUSY:
+                detail = ("HTTP %s %s without the service's error body (a gateway or proxy "
+                          "in front of it?): %s" % (status, exc.msg, _excerpt(raw)))
+                return ServiceBusy(status, None, detail, url, where, retry_after)
+            return bad or BadResponse("HTTP %s from %s, not a costrasterkit error body: %s"
+                                      % (status, where, _excerpt(raw)), url, status)
+        if status in _BUSY:
+            return ServiceBusy(status, answer["code"], answer["detail"], url, where,
+                               retry_after)
         cls = _ERROR_CLASSES.get(answer["code"], APIError)
-        return cls(exc.code, answer["code"], answer["detail"], url, where)
+        return cls(status, answer["code"], answer["detail"], url, where)
 
 
-def _put(body, **options):
-    """Copy the options that are not ``None`` into ``body``."""
-    for key, value in options.items():
-        if value is not None:
-            body[key] = value
+def _broken(exc, where, url):
+    """An HTTP-level failure: ConnectionDropped if the server hung up mid-answer (no
+    status line, a cut-short status line, headers or body), else BadResponse (not HTTP)."""
+    line = getattr(exc, "line", None)
+    name = type(exc).__name__
+    if name in ("IncompleteRead", "RemoteDisconnected") or (
+            name == "BadStatusLine" and (line in ("", "''") or str(line).startswith(
+                ("No status line", "HTTP/")))):
+        return ConnectionDropped("the costrasterkit service closed the connection before "
+                                 "its whole answer to %s (%s: %s); was it stopped or "
+                                 "restarted?" % (where, name, exc), url)
+    return BadResponse("the answer to %s is not valid HTTP (%s: %s)" % (where, name, exc),
+                       url)
 
 
-def _read(response, where, url):
-    """The whole body; BadResponse if it is shorter than its Content-Length said."""
+def _retry_after(headers):
+    """Seconds from a ``Retry-After`` header (seconds or an HTTP date), else None."""
+    value = (headers.get("Retry-After") or "").strip() if headers is not None else ""
+    if not value:
+        return None
+    try:
+        seconds = float(value)
+    except ValueError:
+        date = parsedate_tz(value)
+        if date is None:
+            return None
+        seconds = mktime_tz(date) - time.time()
+    if math.isnan(seconds) or math.isinf(seconds):
+        return None
+    return max(0.0, seconds)
+
+
+def _read(response, where, url, empty_is_dropped=True):
+    """The whole body; ConnectionDropped if it is shorter than its Content-Length said,
+    or (``empty_is_dropped``) empty without one: the server hung up after the headers."""
     try:
         raw = response.read()
     finally:
         response.close()
-    length = response.info().get("Content-Length")
+    info = response.info()
+    length = info.get("Content-Length")
     if length is not None and length.strip().isdigit() and len(raw) != int(length):
         # Python 3 raises IncompleteRead itself; Python 2 hands over what it got.
-        raise BadResponse("the answer to %s was cut short: %d of %s bytes"
-                          % (where, len(raw), length.strip()), url, response.getcode())
+        raise ConnectionDropped("the answer to %s was cut short: %d of %s bytes; was the "
+                                "service stopped or restarted?"
+                                % (where, len(raw), length.strip()), url, response.getcode())
+    chunked = "chunked" in info.get("Transfer-Encoding", "")
+    if empty_is_dropped and not raw and length is None and not chunked:
+        raise ConnectionDropped("the answer to %s was cut short: headers without an end or "
+                                "a body; was the service stopped or restarted?" % (where,),
+                                url, response.getcode())
     return raw
 
 
 def _decode(raw, where, url, status):
     """``(answer, None)``, or ``(None, BadResponse)`` if ``raw`` is not UTF-8 JSON."""
     try:
-        return json.loads(raw.decode("utf-8")), None
+        answer = json.loads(raw.decode("utf-8"))
     except ValueError:  # also UnicodeDecodeError and json's decode error
         return None, BadResponse("the answer to %s (HTTP %s) is not JSON: %s"
                                  % (where, status, _excerpt(raw)), url, status)
+    return (_tidy_json(answer) if PY2 else answer), None
 
 
 def _is_number(value):
@@ -459,31 +882,12 @@ def _excerpt(raw, limit=200):
     return repr(text) + (" ... (%d bytes)" % len(raw) if len(raw) > limit else "")
 
 
-def _raster_path(name):
-    if PY2 and isinstance(name, type(u"")):
-        name = name.encode("utf-8")
-    return "/rasters/" + quote(name if isinstance(name, _TEXT) else str(name), safe="")
-
-
-def _point(point, what):
-    """``(x, y)`` as a JSON list of floats (NumPy numbers included); the service checks it."""
-    try:
-        return [float(value) for value in point]
-    except (TypeError, ValueError):
-        pass
-    raise TypeError("%s must be a pair of numbers such as (x, y), got %r" % (what, point))
-
-
-def _points(points):
-    """A list of ``(x, y)`` as JSON lists of floats (``None`` stays ``None``)."""
-    if points is None:
-        return None
-    return [_point(p, "way point %d" % i) for i, p in enumerate(points)]
-
-
-def _alternatives(alternatives, max_stretch, max_shared, corridor_cells):
-    return {"alternatives": alternatives, "max_stretch": max_stretch,
-            "max_shared": max_shared, "corridor_cells": corridor_cells}
+def _field(answer, key, url):
+    """``answer[key]``, or BadResponse if the service's answer lacks it."""
+    if not isinstance(answer, dict) or key not in answer:
+        raise BadResponse("the service at %s answered without %r: %s"
+                          % (url, key, _excerpt(json.dumps(answer).encode("utf-8"))), url)
+    return answer[key]
 
 
 # -- the thesis' interface --------------------------------------------------------------
@@ -494,31 +898,41 @@ class costRaster(object):  # the thesis' name
 
     ``filename``: the raster's name on the service, or a path whose stem is that name;
     ``maxCost``: must equal the service's ``max_cost`` for it (else ``MaxCostMismatch``);
-    ``epsilon``: way-point tolerance in metres; ``coordinates``: ``"map"`` (x, y in the
-    raster's CRS) or ``"pixel"`` (col, row). Contacts the service at once, so a wrong
-    name, URL or max cost fails here rather than during the simulation.
+    ``epsilon``: way-point tolerance in metres (>= 0); ``coordinates``: ``"map"`` (x, y in
+    the raster's CRS) or ``"pixel"`` (col, row); ``url``, ``timeout``, ``retries``,
+    ``backoff_s``, ``max_wait_s``: as for :class:`Client` (retries are off by default;
+    every request is a query, safe to retry). Arguments are checked first (TypeError,
+    ValueError), then the service is contacted at once, so a wrong name, URL or max cost
+    fails here rather than during the simulation.
     """
 
     def __init__(self, filename, maxCost, epsilon, url=None, timeout=None,
-                 coordinates="map"):
-        if not _is_number(maxCost):
-            raise TypeError("maxCost must be a number (the raster's max cost), got %r"
-                            % (maxCost,))
+                 coordinates="map", retries=0, backoff_s=0.5, max_wait_s=30.0):
+        if hasattr(filename, "__fspath__"):  # a pathlib.Path on Python 3
+            filename = filename.__fspath__()
+        if not isinstance(filename, _TEXT):
+            raise TypeError("filename must be the raster's name or a path, got %r"
+                            % (filename,))
+        name = _tidy(_text(filename))
+        name = re.split(r"[\\/]", name)[-1].rsplit(".", 1)[0]  # a path's stem
+        if not name:
+            raise ValueError("filename %r names no raster" % (filename,))
+        maxCost = _number(maxCost, "maxCost (the raster's max cost)", above=0)
+        self.epsilon = _number(epsilon, "epsilon (the way-point tolerance in metres)",
+                               minimum=0)
         _crs_of(coordinates)  # refuses anything but "map" and "pixel" before any request
         self.coordinates = coordinates
-        self.client = Client(url, timeout)
+        self.client = Client(url, timeout, retries, backoff_s, max_wait_s)
         self.filename = filename
-        name = filename if isinstance(filename, _TEXT) else str(filename)
-        self.name = re.split(r"[\\/]", name)[-1].rsplit(".", 1)[0]  # a path's stem
-        self.epsilon = epsilon
+        self.name = name
         self.info = self.client.raster(self.name)
         service_max = _field(self.info, "max_cost", self.client.url)
         if maxCost != service_max:
             raise MaxCostMismatch(
-                "maxCost %s does not match raster %r on %s, whose max_cost is %s (from "
-                "its GeoTIFF tag COSTRASTERKIT_MAX_COST, else 90); pass %s, or rebuild "
-                "the raster" % (maxCost, self.name, self.client.url, service_max,
-                                service_max), self.client.url)
+                u"maxCost %s does not match raster '%s' on %s, whose max_cost is %s (from "
+                u"its GeoTIFF tag COSTRASTERKIT_MAX_COST, else 90); pass %s, or rebuild "
+                u"the raster" % (_text("%g" % maxCost), _text(self.name), _text(self.client.url),
+                                 service_max, service_max), self.client.url)
         self.maxCost = service_max
 
     def __repr__(self):
@@ -526,28 +940,71 @@ class costRaster(object):  # the thesis' name
                                                    self.client.url)
 
     def timesliceResistance(self, start, dest, time, unitRawSpeed, shpath=True,
-                            coordinates=None):
+                            coordinates=None, neighbours=None, slope_distance=None):
         """Resistance in [0, 1] over one time step of ``time`` s at top speed
-        ``unitRawSpeed`` m/s, along the least-cost path (``shpath``) or the straight line.
-        """
+        ``unitRawSpeed`` m/s, along the least-cost path (``shpath``) or the straight line
+        (``neighbours=16``: knight's moves too; ``slope_distance=True``: 3-D lengths)."""
         answer = self.client.resistance(
-            self.name, start, dest, time, unitRawSpeed,
-            path="least_cost" if shpath else "straight", crs=self._crs(coordinates))
+            self.name, start, dest, time, unitRawSpeed, path=_path_of(shpath),
+            crs=self._crs(coordinates), neighbours=neighbours, slope_distance=slope_distance)
+        return self._resistance_of(answer)
+
+    def timeslicesResistance(self, steps, shpath=True, coordinates=None, neighbours=None,
+                             slope_distance=None):
+        """Resistances of many time steps in one request: ``steps`` is a list of
+        ``(start, dest, time, unitRawSpeed)`` as for :meth:`timesliceResistance`.
+
+        Returns a list in the order of ``steps``: a float in [0, 1] for each step the
+        service answered, and for a step it refused the exception the single call would
+        have raised (not raised: ``PointOutsideRaster``, ``EndpointNoGo``, ``NoRoute``,
+        ...; ``.index`` is the step's position), so one unit off the map does not stop
+        the others, and ``top_speed * (1 - r)`` on a refused step fails loudly::
+
+            for unit, r in zip(units, terrain.timeslicesResistance(steps)):
+                if isinstance(r, CostRasterError):
+                    unit.stop(r)                      # or pause, log r.detail, ...
+                else:
+                    unit.speed = unit.top_speed * (1 - r)
+
+        A bad argument raises (TypeError/ValueError naming ``queries[i]``), as does a
+        failure of the whole request (``ServiceUnavailable``, ``RequestTooLarge`` beyond
+        the service's batch limit, 2000 steps by default).
+        """
+        listed = _sequence(steps, "steps", "a list of (start, dest, time, unitRawSpeed)")
+        queries = []
+        for i, step in enumerate(listed):
+            parts = _sequence(step, "steps[%d]" % i, "(start, dest, time, unitRawSpeed)")
+            if len(parts) != 4:
+                raise TypeError("steps[%d] must be (start, dest, time, unitRawSpeed), got %r"
+                                % (i, step))
+            queries.append(dict(zip(_QUERY_KEYS, parts)))
+        path, crs = _path_of(shpath), self._crs(coordinates)
+        if not queries:
+            return []
+        results = self.client.resistance_batch(
+            self.name, queries, path=path, crs=crs, neighbours=neighbours,
+            slope_distance=slope_distance)
+        return [r if isinstance(r, CostRasterError) else self._resistance_of(r)
+                for r in results]
+
+    def _resistance_of(self, answer):
         resistance = _field(answer, "resistance", self.client.url)
         if not _is_number(resistance) or not 0.0 <= resistance <= 1.0:
             raise BadResponse("the service answered resistance %r, not a number in [0, 1]"
                               % (resistance,), self.client.url)
         return float(resistance)
 
-    def shortest_path_waypoints(self, start, dest, coordinates=None):
+    def shortest_path_waypoints(self, start, dest, coordinates=None, neighbours=None,
+                                slope_distance=None):
         """Way points ``[(x, y), ...]`` of the least-cost route, start and dest included."""
         crs = self._crs(coordinates)
         answer = self.client.waypoints(self.name, start, dest, epsilon_m=self.epsilon,
-                                       crs=crs)
-        return self._waypoints_of(answer, crs)
+                                       crs=crs, neighbours=neighbours,
+                                       slope_distance=slope_distance)
+        return self._waypoints_of(answer, answer, crs)
 
     def concealed_waypoints(self, start, dest, observers, exposureWeight=None,
-                            coordinates=None):
+                            coordinates=None, slope_distance=None):
         """Way points ``[(x, y), ...]`` of the route that keeps out of the observers'
         sight (minimising time + ``exposureWeight`` x exposed time), start and dest
         included. ``observers`` as for :meth:`Client.concealed_route`, in the same
@@ -555,28 +1012,21 @@ class costRaster(object):  # the thesis' name
         crs = self._crs(coordinates)
         answer = self.client.concealed_route(self.name, start, dest, observers,
                                              exposure_weight=exposureWeight,
-                                             epsilon_m=self.epsilon, crs=crs)
-        return self._waypoints_of(answer, crs)
+                                             epsilon_m=self.epsilon, crs=crs,
+                                             slope_distance=slope_distance)
+        return self._waypoints_of(answer, answer, crs)
 
-    def _waypoints_of(self, answer, crs):
-        points = [(float(x), float(y)) for x, y in _field(answer, "waypoints", self.client.url)]
-        if crs == "pixel":  # the service answers cell centres; it also knows their cells
-            return [self._cell_of(point) for point in points]
-        return points
-
-    def alternative_routes(self, start, dest, k, coordinates=None):
+    def alternative_routes(self, start, dest, k, coordinates=None, neighbours=None,
+                           slope_distance=None):
         """Up to ``k`` good routes, cheapest first, each as way points ``[(x, y), ...]``
         (the first is :meth:`shortest_path_waypoints`); fewer if no more differ enough."""
+        k = _number(k, "k (the number of routes)", integral=True, minimum=1)
         crs = self._crs(coordinates)
         answer = self.client.waypoints(self.name, start, dest, epsilon_m=self.epsilon,
-                                       crs=crs, alternatives=k)
+                                       crs=crs, alternatives=k, neighbours=neighbours,
+                                       slope_distance=slope_distance)
         routes = _field(answer, "alternatives", self.client.url) if k > 1 else [answer]
-        found = []
-        for route in routes:
-            points = [(float(x), float(y))
-                      for x, y in _field(route, "waypoints", self.client.url)]
-            found.append([self._cell_of(p) for p in points] if crs == "pixel" else points)
-        return found
+        return [self._waypoints_of(route, answer, crs) for route in routes]
 
     def check_path(self, waypoints, unitRawSpeed=1.0, coordinates=None):
         """The service's check of a path of way points (times at ``unitRawSpeed`` m/s):
@@ -586,31 +1036,53 @@ class costRaster(object):  # the thesis' name
                                       crs=self._crs(coordinates), epsilon_m=self.epsilon)
 
     def _crs(self, coordinates):
-        return _crs_of(coordinates or self.coordinates)
+        return _crs_of(self.coordinates if coordinates is None else coordinates)
 
-    def _cell_of(self, point):
-        cell = _field(self.client.line(self.name, point, point), "start_cell", self.client.url)
-        return (int(_field(cell, "col", self.client.url)),
-                int(_field(cell, "row", self.client.url)))
+    def _waypoints_of(self, route, answer, crs):
+        """``route``'s way points as floats, or as cells in pixel mode (``answer``: the
+        whole answer, whose ``start_cell`` anchors the grid)."""
+        points = [(float(x), float(y)) for x, y in _field(route, "waypoints", self.client.url)]
+        if crs != "pixel":
+            return points
+        cell_of = _grid(self.info, _field(answer, "start_cell", self.client.url),
+                        self.client.url)
+        return [cell_of(point) for point in points]
 
 
-def _observers(observers):
-    """Observers as the service takes them: each a dict with ``point``."""
-    if isinstance(observers, dict) or not isinstance(observers, (list, tuple)) \
-            or not observers:
-        raise ValueError("observers must be a non-empty list of points (x, y) or dicts "
-                         "with 'point', got %r" % (observers,))
-    out = []
-    for i, observer in enumerate(observers):
-        if isinstance(observer, dict):
-            if "point" not in observer:
-                raise ValueError("observer %d has no 'point': %r" % (i, observer))
-            observer = dict(observer)
-            observer["point"] = _point(observer["point"], "observer %d" % i)
-            out.append(observer)
-        else:
-            out.append({"point": _point(observer, "observer %d" % i)})
-    return out
+def _grid(info, anchor, url):
+    """A function from map ``(x, y)`` to ``(col, row)`` on the raster of ``info`` (its
+    bounds and resolution), oriented by ``anchor``, a cell of the answer (col, row, x, y).
+    So pixel mode needs no request per way point."""
+    try:
+        minx, miny, maxx, maxy = [float(v) for v in info["bounds"]]
+        res_x, res_y = [float(v) for v in info["resolution"]]
+        col, row = int(anchor["col"]), int(anchor["row"])
+        x, y = float(anchor["x"]), float(anchor["y"])
+        ok = res_x > 0 and res_y > 0
+    except (KeyError, TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise BadResponse("the service at %s gave no bounds, resolution or start_cell to "
+                          "turn way points into cells: %r, %r" % (url, info, anchor), url)
+    # Which edge is column 0 and row 0 on? North-up grids: west and north.
+    x0, step_x = (minx, res_x) if abs((x - minx) / res_x - (col + 0.5)) < 0.01 \
+        else (maxx, -res_x)
+    y0, step_y = (maxy, -res_y) if abs((maxy - y) / res_y - (row + 0.5)) < 0.01 \
+        else (miny, res_y)
+
+    def cell_of(point):
+        return (int(math.floor((point[0] - x0) / step_x)),
+                int(math.floor((point[1] - y0) / step_y)))
+
+    if cell_of((x, y)) != (col, row):
+        raise BadResponse("the service at %s answered a start cell %r that is not on the "
+                          "grid of bounds %r and resolution %r" % (url, anchor, info["bounds"],
+                                                                   info["resolution"]), url)
+    return cell_of
+
+
+def _path_of(shpath):
+    return "least_cost" if _flag(shpath, "shpath") else "straight"
 
 
 def _crs_of(coordinates):
@@ -621,11 +1093,3 @@ def _crs_of(coordinates):
         return "pixel"
     raise ValueError("coordinates must be 'map' (x, y) or 'pixel' (col, row), got %r"
                      % (coordinates,))
-
-
-def _field(answer, key, url):
-    """``answer[key]``, or BadResponse if the service's answer lacks it."""
-    if not isinstance(answer, dict) or key not in answer:
-        raise BadResponse("the service at %s answered without %r: %s"
-                          % (url, key, _excerpt(json.dumps(answer).encode("utf-8"))), url)
-    return answer[key]

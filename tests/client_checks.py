@@ -29,10 +29,10 @@ import costrasterkit as ck  # noqa: E402
 X0, Y0, RES = 600000.0, 6700000.0, 10.0
 NAMES = ["corridor", "diagonal", "oblong", "tagged", "walled"]
 
-#: Top-level modules of the Python 2.7 standard library the client may import.
+#: Modules of the Python 2.7 standard library the client may import.
 STDLIB_27 = frozenset("""
-    __future__ base64 binascii calendar codecs collections contextlib copy datetime errno
-    functools hashlib httplib io itertools json logging math numbers os platform random re
+    __future__ base64 binascii calendar codecs collections contextlib copy datetime email.utils
+    errno functools hashlib httplib io itertools json logging math numbers os platform random re
     socket string struct sys threading time traceback types urllib urllib2 urlparse uuid
     warnings zlib
 """.split())
@@ -382,7 +382,7 @@ def check_no_route(urls):
 def check_invalid_request(urls):
     client = ck.Client(urls["server"])
     error = raises(ck.InvalidRequest, client.resistance, "corridor", centre(0, 5),
-                   centre(7, 5), -1, 4)
+                   centre(7, 5), 2e6, 4)  # beyond the service's longest time step
     assert (error.status, error.code) == (422, "validation_error"), error
     assert "time_step_s" in error.detail, error.detail
     # A message with non-ASCII text prints under Python 2 as well.
@@ -427,18 +427,21 @@ def check_not_json(urls):
 
 
 def check_truncated(urls):
-    error = raises(ck.BadResponse, ck.Client(urls["canned"] + "/truncated").healthz)
-    assert "cut short" in str(error), str(error)
+    error = raises(ck.ConnectionDropped, ck.Client(urls["canned"] + "/truncated").healthz)
+    assert isinstance(error, ck.ServiceUnavailable) and error.retry_after is None, error
+    assert "closed the connection" in str(error) or "cut short" in str(error), str(error)
 
 
 def check_error_status_without_error_body(urls):
-    error = raises(ck.BadResponse, ck.Client(urls["canned"] + "/htmlerror").healthz)
-    assert error.status == 502 and "Bad Gateway" in str(error), str(error)
+    error = raises(ck.ServiceBusy, ck.Client(urls["canned"] + "/htmlerror").healthz)
+    assert isinstance(error, ck.ServiceUnavailable) and isinstance(error, ck.APIError)
+    assert (error.status, error.code, error.retry_after) == (502, None, None), error
+    assert "Bad Gateway" in str(error) and "Bad Gateway" in error.detail, str(error)
 
 
 def check_hang_up(urls):
-    error = raises(ck.BadResponse, ck.Client(urls["canned"] + "/hangup").healthz)
-    assert "cut short" in str(error), str(error)
+    error = raises(ck.ConnectionDropped, ck.Client(urls["canned"] + "/hangup").healthz)
+    assert "closed the connection" in str(error), str(error)
 
 
 def check_answer_missing_a_field(urls):
