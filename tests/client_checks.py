@@ -9,15 +9,24 @@ and runs this file as a script under a real Python 2.7 (and 3.8 if found)::
 which runs every check, prints ``ok NAME`` or ``FAIL NAME`` and a traceback for each, and
 exits 1 if any failed. ``urls``: ``server`` serves the test rasters of conftest's
 ``served_folder``; ``silent`` accepts connections and never answers; ``refused`` has
-nothing listening; ``canned`` answers with broken or odd HTTP (see test_client.py).
+nothing listening; ``canned`` answers with broken or odd HTTP; ``flaky`` fails on
+purpose (503, 504, 502, hang-ups), then forwards to ``server``, counting requests (see
+test_client.py).
 """
 
 import ast
 import json
+import logging
 import os
 import sys
 import time
 import traceback
+import uuid
+
+try:  # Python 3
+    from urllib.request import ProxyHandler, build_opener
+except ImportError:  # Python 2.7
+    from urllib2 import ProxyHandler, build_opener
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 CLIENT_FILE = os.path.join(os.path.dirname(HERE), "client", "costrasterkit.py")
@@ -505,6 +514,470 @@ def check_slope_distance(urls):
     close(step["time_s"], steep["cost_m"] / 4)
     raises(ck.NoElevation, client.route, "walled", (0, 0), (2, 2), crs="pixel",
            slope_distance=True)
+
+
+# -- issue 14: transient failures and retries (urls["flaky"], see test_client.py) -------
+
+
+def flaky(urls, scenario):
+    """``(url, key)``: a fresh key on the flaky server under ``scenario``."""
+    key = uuid.uuid4().hex
+    return "%s/%s/%s" % (urls["flaky"], scenario, key), key
+
+
+def served(urls, key):
+    """Requests the flaky server has seen for ``key``."""
+    opener = build_opener(ProxyHandler({}))
+    raw = opener.open(urls["flaky"] + "/count/" + key, timeout=10).read()
+    return json.loads(raw.decode("utf-8"))["count"]
+
+
+def check_busy_503_is_transient(urls):
+    url, key = flaky(urls, "503-9-2")
+    error = raises(ck.ServiceBusy, ck.Client(url).healthz)
+    assert isinstance(error, ck.ServiceUnavailable) and isinstance(error, ck.APIError)
+    assert (error.status, error.code, error.retry_after) == (503, "overloaded", 2.0), error
+    assert type(error.code) is str and error.attempts == 1, repr(error.code)
+    assert "already waiting" in error.detail and "Retry-After 2 s" in str(error), str(error)
+    assert served(urls, key) == 1
+    raises(ck.ServiceBusy, ck.costRaster, "corridor", 90, 12.5, url)
+    plain, _ = flaky(urls, "503-9-x")
+    assert raises(ck.ServiceBusy, ck.Client(plain).healthz).retry_after is None
+
+
+def check_timeout_504_is_transient(urls):
+    url, _ = flaky(urls, "504-9")
+    error = raises(ck.ServiceBusy, ck.Client(url).resistance, "corridor", centre(0, 5),
+                   centre(7, 5), 60, 4)
+    assert (error.status, error.code, error.retry_after) == (504, "timeout", None), error
+    assert "abandoned" in error.detail and "POST" in str(error), str(error)
+
+
+def check_bad_gateway_502_without_json(urls):
+    url, _ = flaky(urls, "502-9")
+    error = raises(ck.ServiceBusy, ck.Client(url).raster, "corridor")
+    assert (error.status, error.code) == (502, None), error
+    assert "Bad Gateway" in error.detail and "<html>" in str(error), str(error)
+
+
+def check_server_dies_mid_response(urls):
+    for where in ("none", "head", "body"):
+        url, key = flaky(urls, "drop-9-" + where)
+        error = raises(ck.ConnectionDropped, ck.Client(url).healthz)
+        assert isinstance(error, ck.ServiceUnavailable), (where, error)
+        assert "restarted" in str(error) and url in str(error), (where, str(error))
+        error = raises(ck.ConnectionDropped, ck.Client(url).resistance, "corridor",
+                       centre(0, 5), centre(7, 5), 60, 4)
+        assert "POST" in str(error), (where, str(error))
+        assert served(urls, key) == 2, where
+
+
+def check_refused_is_retried_with_exponential_backoff(urls):
+    began = time.time()
+    error = raises(ck.ServiceUnavailable, ck.Client(urls["refused"], retries=2,
+                                                    backoff_s=0.05).healthz)
+    elapsed = time.time() - began
+    assert error.attempts == 3 and "gave up after 3 attempts" in str(error), str(error)
+    assert "refused" in str(error) and 0.15 <= elapsed < 3, elapsed  # 0.05 + 0.1
+    url, key = flaky(urls, "504-9")
+    began = time.time()
+    raises(ck.ServiceBusy, ck.Client(url, retries=3, backoff_s=0.02).healthz)
+    assert served(urls, key) == 4 and time.time() - began >= 0.14  # 0.02 + 0.04 + 0.08
+
+
+def check_retries_then_succeeds(urls):
+    url, key = flaky(urls, "503-2-0")
+    assert ck.Client(url, retries=2, backoff_s=0.01).healthz()["status"] == "ok"
+    assert served(urls, key) == 3
+    url, key = flaky(urls, "503-2-0")
+    error = raises(ck.ServiceBusy, ck.Client(url, retries=1, backoff_s=0.01).healthz)
+    assert error.attempts == 2 and served(urls, key) == 2, error
+    for where in ("none", "head", "body"):  # the thesis' interface, through a hang-up
+        url, key = flaky(urls, "drop-1-" + where)
+        terrain = ck.costRaster("corridor", 90, 12.5, url, retries=1, backoff_s=0.01)
+        close(terrain.timesliceResistance(centre(6, 2), centre(10, 2), 60, 4, shpath=False),
+              0.9375)
+        assert served(urls, key) == 3, where
+    url, key = flaky(urls, "504-1")
+    rs = ck.Client(url, retries=1, backoff_s=0.01).resistance_batch(
+        "corridor", [{"start": centre(0, 5), "destination": centre(7, 5), "time_step_s": 1,
+                      "max_speed_mps": 4}])
+    assert rs[0]["resistance"] == 0.0 and served(urls, key) == 2, rs
+
+
+def check_retry_never_after_4xx(urls):
+    url, key = flaky(urls, "422-99")
+    error = raises(ck.InvalidRequest, ck.Client(url, retries=3, backoff_s=0.01).healthz)
+    assert served(urls, key) == 1 and error.status == 422, error
+    url, key = flaky(urls, "proxy-0")
+    client = ck.Client(url, retries=3, backoff_s=0.01)
+    raises(ck.RasterNotFound, client.raster, "nope")
+    raises(ck.PointOutsideRaster, client.line, "corridor", (0, 0), (99, 0), crs="pixel")
+    assert served(urls, key) == 2
+
+
+def check_retry_honours_retry_after(urls):
+    url, key = flaky(urls, "503-1-1")
+    began = time.time()
+    assert ck.Client(url, retries=1, backoff_s=0.001).healthz()["status"] == "ok"
+    assert 0.95 <= time.time() - began < 5 and served(urls, key) == 2
+    # A Retry-After longer than max_wait_s is not waited out: raised at once.
+    url, key = flaky(urls, "503-9-30")
+    began = time.time()
+    error = raises(ck.ServiceBusy, ck.Client(url, retries=3, max_wait_s=0.5).healthz)
+    assert time.time() - began < 1 and served(urls, key) == 1, error
+    assert error.retry_after == 30 and "not retried" in str(error), str(error)
+
+
+# -- issue 14: text under Python 2.7 ---------------------------------------------------
+
+GOTEBORG = u"g\u00f6teborg"
+
+
+class _Lines(object):
+    """A stream for logging.StreamHandler: keeps what is written."""
+
+    def __init__(self):
+        self.lines = []
+
+    def write(self, text):
+        self.lines.append(text)
+
+    def flush(self):
+        pass
+
+
+class _Strict(logging.StreamHandler):
+    """Raises what logging would otherwise print to stderr and swallow."""
+
+    def handleError(self, record):
+        raise
+
+
+def as_text(value):
+    return value.decode("utf-8") if isinstance(value, bytes) else value
+
+
+def assert_mixes(error, name):
+    """The formatting expressions a simulator writes work and keep ``name``."""
+    assert type(error.code) is str, repr(error.code)
+    for line in ["%s: %s" % (error.code, error), u"%s: %s" % (error.code, error),
+                 "%s (%s)" % (error, error.code), "%s" % error.detail,
+                 "%s / %s" % (error.detail, error), "%s" % error, u"%s" % error,
+                 str(error), "".join(traceback.format_exception_only(type(error), error))]:
+        assert name in as_text(line), repr(line)
+    stream = _Lines()
+    handler = _Strict(stream)
+    logger = logging.getLogger("costrasterkit-checks")
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        logger.error("%s (%s)", error, error.code)
+        logger.error(u"%s (%s)", error, error.code)
+        logger.error("%s: %s", error.code, error.detail)
+        try:
+            raise error
+        except ck.CostRasterError:
+            logger.exception("failed: %s", error)
+    finally:
+        logger.removeHandler(handler)
+    assert len(stream.lines) >= 4 and all(name in as_text(line) for line in stream.lines), \
+        stream.lines
+
+
+def check_unicode_raster_name_and_detail(urls):
+    error = raises(ck.RasterNotFound, ck.costRaster, GOTEBORG, 90, 12.5, urls["server"])
+    assert GOTEBORG in error.detail and error.code == "raster_not_found", error.detail
+    assert_mixes(error, GOTEBORG)
+    assert type(error.url) is str and "g%C3%B6teborg" in error.url, error.url
+    if ck.PY2:  # a UTF-8 byte string, as a 2.7 source file with a coding line has it
+        again = raises(ck.RasterNotFound, ck.costRaster, GOTEBORG.encode("utf-8"), 90, 12.5,
+                       urls["server"])
+        assert again.detail == error.detail, (again.detail, error.detail)
+    odd = raises(ck.InvalidRequest, ck.Client(urls["server"]).resistance, "corridor",
+                 centre(0, 5), centre(7, 5), 60, 4, path=u"\u00f6kv\u00e4g")
+    assert_mixes(odd, u"\u00f6kv\u00e4g")
+    url, _ = flaky(urls, "422-9")
+    assert_mixes(raises(ck.InvalidRequest, ck.Client(url).healthz), GOTEBORG)
+    busy, _ = flaky(urls, "503-9-1")
+    assert_mixes(raises(ck.ServiceBusy, ck.Client(busy).healthz), "waiting")
+    assert_mixes(ck.ServiceBusy(503, "overloaded", u"k\u00f6n full", urls["server"],
+                                retry_after=1), u"k\u00f6n")
+
+
+def check_answers_text_is_native_when_ascii(urls):
+    corridor = ck.Client(urls["server"]).raster("corridor")
+    assert type(corridor["name"]) is str and type(corridor["crs"]) is str, corridor
+    assert all(type(k) is str for k in corridor), corridor
+    line = "%s" % corridor["name"] + u"\u00e5"
+    assert line == u"corridor\u00e5"
+    answer = ck.Client(urls["server"]).resistance("corridor", centre(0, 5), centre(7, 5), 1, 4)
+    assert type(answer["path"]) is str, answer
+
+
+# -- issue 14: arguments are checked before anything is sent ---------------------------
+
+
+def local(kind, call, *args, **kwargs):
+    """``call`` raises ``kind`` without asking the service (none listens at its URL)."""
+    error = raises(kind, call, *args, **kwargs)
+    assert not isinstance(error, ck.CostRasterError), repr(error)
+    return error
+
+
+def check_costraster_arguments_checked_at_construction(urls):
+    at = urls["refused"]  # a request would raise ServiceUnavailable instead
+    nan, inf = float("nan"), float("inf")
+    for epsilon, kind in [("x", TypeError), (None, TypeError), (True, TypeError),
+                          ((1, 2), TypeError), (-1, ValueError), (nan, ValueError),
+                          (inf, ValueError)]:
+        error = local(kind, ck.costRaster, "corridor", 90, epsilon, at)
+        assert "epsilon" in str(error), str(error)
+    for max_cost, kind in [(True, TypeError), ("90", TypeError), (nan, ValueError),
+                           (0, ValueError), (-90, ValueError)]:
+        assert "maxCost" in str(local(kind, ck.costRaster, "corridor", max_cost, 12.5, at))
+    local(TypeError, ck.costRaster, None, 90, 12.5, at)
+    local(TypeError, ck.costRaster, 42, 90, 12.5, at)
+    local(ValueError, ck.costRaster, "", 90, 12.5, at)
+    local(ValueError, ck.costRaster, "C:\\geodata\\", 90, 12.5, at)
+    local(ValueError, ck.costRaster, "corridor", 90, 12.5, at, coordinates="lonlat")
+    local(ValueError, ck.costRaster, "corridor", 90, 12.5, at, timeout=-1)
+    local(ValueError, ck.costRaster, "corridor", 90, 12.5, at, retries=-1)
+    local(TypeError, ck.costRaster, "corridor", 90, 12.5, at, retries=1.5)
+    local(TypeError, ck.Client, at, retries=True)
+    local(ValueError, ck.Client, at, backoff_s=nan)
+    local(ValueError, ck.Client, at, max_wait_s=-1)
+    local(TypeError, ck.Client, 8000)
+    assert ck.costRaster("corridor", 90.0, 0, urls["server"]).epsilon == 0.0
+
+
+def check_costraster_arguments_checked_per_call(urls):
+    terrain = ck.costRaster("corridor", 90, 12.5, urls["server"])
+    terrain.client = ck.Client(urls["refused"])  # from now on, a request would fail
+    a, b = centre(0, 5), centre(7, 5)
+    nan = float("nan")
+    bad_points = [((1, 2, 3), TypeError), ((1,), TypeError), ("ab", TypeError),
+                  ({1: 2, 3: 4}, TypeError), (None, TypeError), (7, TypeError),
+                  ((True, 2), TypeError), (("1", "2"), TypeError), ((nan, 2), ValueError),
+                  ((1, float("inf")), ValueError)]
+    for point, kind in bad_points:
+        local(kind, terrain.timesliceResistance, point, b, 60, 4)
+        local(kind, terrain.timesliceResistance, a, point, 60, 4)
+        local(kind, terrain.shortest_path_waypoints, point, b)
+        local(kind, terrain.alternative_routes, a, point, 2)
+        local(kind, terrain.concealed_waypoints, point, b, [OBSERVER])
+        local(kind, terrain.check_path, [a, point])
+        local(kind, terrain.timeslicesResistance, [(a, b, 60, 4), (point, b, 60, 4)])
+    for time_s, speed, kind in [(60, True, TypeError), (60, "4", TypeError),
+                                (60, None, TypeError), (60, 0, ValueError),
+                                (60, -4, ValueError), (60, nan, ValueError),
+                                (True, 4, TypeError), ("60", 4, TypeError),
+                                (0, 4, ValueError), (nan, 4, ValueError)]:
+        local(kind, terrain.timesliceResistance, a, b, time_s, speed)
+        error = local(kind, terrain.timeslicesResistance, [(a, b, 60, 4), (a, b, time_s, speed)])
+        assert "queries[1]" in str(error), str(error)
+    local(TypeError, terrain.timesliceResistance, a, b, 60, 4, shpath="yes")
+    local(TypeError, terrain.timesliceResistance, a, b, 60, 4, neighbours=16.0)
+    local(TypeError, terrain.timesliceResistance, a, b, 60, 4, slope_distance="yes")
+    local(ValueError, terrain.timesliceResistance, a, b, 60, 4, coordinates="lonlat")
+    for k, kind in [(0, ValueError), (-1, ValueError), (2.5, TypeError), (True, TypeError),
+                    ("2", TypeError)]:
+        local(kind, terrain.alternative_routes, a, b, k)
+    local(ValueError, terrain.concealed_waypoints, a, b, [OBSERVER], exposureWeight=-1)
+    local(ValueError, terrain.concealed_waypoints, a, b, [])
+    local(TypeError, terrain.concealed_waypoints, a, b, [OBSERVER], slope_distance=1.5)
+    local(ValueError, terrain.check_path, [a, b], 0)
+    local(TypeError, terrain.check_path, [a, b], True)
+    local(TypeError, terrain.check_path, "ab")
+    for steps in ["abc", None, [(a, b, 60)], [(a, b, 60, 4, 1)], [a]]:
+        local(TypeError, terrain.timeslicesResistance, steps)
+
+
+def check_client_arguments_checked_per_call(urls):
+    client = ck.Client(urls["refused"])
+    a, b = centre(0, 5), centre(7, 5)
+    nan = float("nan")
+    local(TypeError, client.raster, None)
+    local(ValueError, client.raster, "")
+    local(TypeError, client.resistance, a, a, b, 60, 4)  # the raster name forgotten
+    local(TypeError, client.resistance, "corridor", a, b, 60, 4, then=[(1, 2, 3)])
+    local(TypeError, client.resistance, "corridor", a, b, 60, 4, then=a)
+    local(TypeError, client.resistance, "corridor", a, b, 60, 4, corner_cutting="no")
+    local(TypeError, client.resistance, "corridor", a, b, 60, 4, path=5)
+    local(TypeError, client.resistance, "corridor", a, b, 60, 4, crs=3006)
+    local(TypeError, client.resistance, "corridor", a, b, 60, 4, neighbours=True)
+    local(ValueError, client.route, "corridor", a, b, max_speed_mps=0)
+    local(ValueError, client.route, "corridor", a, b, alternatives=0)
+    local(TypeError, client.route, "corridor", a, b, alternatives=2.0)
+    local(ValueError, client.route, "corridor", a, b, max_stretch=nan)
+    local(ValueError, client.route, "corridor", a, b, corridor_cells=-1)
+    local(TypeError, client.route, "corridor", (1, 2, 3), b)
+    local(ValueError, client.waypoints, "corridor", a, b, epsilon_m=-1)
+    local(TypeError, client.waypoints, "corridor", a, b, slope_distance="true")
+    local(ValueError, client.path_check, "corridor", [a, b], nan)
+    local(TypeError, client.path_check, "corridor", [a, (1,)], 2)
+    local(TypeError, client.line, "corridor", a, (1, 2, 3))
+    local(TypeError, client.cost_distance, "corridor", [(0,)])
+    local(TypeError, client.cost_distance, "corridor", "ab")
+    local(ValueError, client.cost_distance, "corridor", [a], max_cost_m=-5)
+    local(ValueError, client.isochrone, "corridor", a, 2, [60, -1])
+    local(TypeError, client.isochrone, "corridor", a, 2, 60)
+    local(TypeError, client.isochrone, "corridor", a, True, [60])
+    local(TypeError, client.isochrone, "corridor", a, 2, [60], coordinates=1)
+    local(ValueError, client.isochrone, "corridor", a, 2, [60], generalize_m=-1)
+    local(ValueError, client.viewshed, "corridor", [{"point": a, "range_m": 0}])
+    local(TypeError, client.viewshed, "corridor", [(1, 2, 3)])
+    local(ValueError, client.concealed_route, "corridor", a, b, [a], exposure_weight=nan)
+    good = {"start": a, "destination": b, "time_step_s": 60, "max_speed_mps": 4}
+    local(TypeError, client.resistance_batch, "corridor", good)
+    local(TypeError, client.resistance_batch, "corridor", [good, (a, b, 60, 4)])
+    error = local(TypeError, client.resistance_batch, "corridor",
+                  [good, dict(good, speed=4)])
+    assert "queries[1]" in str(error) and "speed" in str(error), str(error)
+    missing = dict(good)
+    del missing["max_speed_mps"]
+    assert "max_speed_mps" in str(local(TypeError, client.resistance_batch, "corridor",
+                                        [missing]))
+    local(ValueError, client.resistance_batch, "corridor", [dict(good, time_step_s=-1)])
+    local(TypeError, client.resistance_batch, "corridor", [good], neighbours="16")
+
+
+# -- issue 14: the batch, pixel way points in one request, the missing pieces ----------
+
+
+def check_resistance_batch(urls):
+    client = ck.Client(urls["server"])
+    steps = [(centre(6, 2), centre(10, 2), 60, 4, "straight"),
+             ((0, 0), centre(1, 1), 60, 4, None),             # outside the raster
+             (centre(0, 5), centre(7, 5), 1, 4, None),
+             (centre(0, 5), centre(8, 2), 60, 4, None),       # into the NO-GO wall
+             (centre(0, 5), centre(7, 5), 2e6, 4, None),      # refused by the service
+             (centre(6, 2), centre(10, 2), 60, 2, None)]
+    queries = [{"start": s, "destination": d, "time_step_s": t, "max_speed_mps": v,
+                "path": p} for s, d, t, v, p in steps]
+    results = client.resistance_batch("corridor", queries)
+    assert len(results) == len(steps), results
+    kinds = [type(r) for r in results]
+    assert kinds == [dict, ck.PointOutsideRaster, dict, ck.EndpointNoGo, ck.InvalidRequest,
+                     dict], kinds
+    for i in (0, 2, 5):
+        s, d, t, v, p = steps[i]
+        single = client.resistance("corridor", s, d, t, v, path=p)
+        assert results[i]["ok"] is True, results[i]
+        assert dict((k, x) for k, x in results[i].items() if k != "ok") == single, i
+    for i in (1, 3, 4):
+        error = results[i]
+        assert error.index == i and error.status is None and type(error.code) is str, error
+        assert "queries[%d]" % i in str(error) and error.detail in str(error), str(error)
+    assert "start" in results[1].detail and "time_step_s" in results[4].detail
+    pixel = client.resistance_batch("corridor", [
+        {"start": (6, 2), "destination": (10, 2), "time_step_s": 60, "max_speed_mps": 4},
+        {"start": centre(6, 2), "destination": centre(10, 2), "time_step_s": 60,
+         "max_speed_mps": 4, "crs": None}], path="straight", crs="pixel", neighbours=16)
+    assert [r["resistance"] for r in pixel] == [0.9375, 0.9375], pixel
+    assert [r["neighbours"] for r in pixel] == [16, 16], pixel
+    assert client.resistance_batch("corridor", []) == []
+    raises(ck.RasterNotFound, client.resistance_batch, "nope", queries)
+
+
+def check_costraster_timeslices_resistance(urls):
+    url, key = flaky(urls, "proxy-0")
+    terrain = ck.costRaster("corridor", 90, 12.5, url, coordinates="pixel")
+    steps = [((6, 2), (10, 2), 60, 4), ((0, 0), (99, 0), 60, 4), ((0, 5), (7, 5), 1, 4)]
+    got = terrain.timeslicesResistance(steps, shpath=False)
+    assert served(urls, key) == 2, served(urls, key)  # the constructor's and the batch's
+    assert type(got[0]) is float and type(got[2]) is float, got
+    close(got[0], 0.9375)
+    assert got[2] == 0.0 and isinstance(got[1], ck.PointOutsideRaster), got
+    assert got[1].index == 1 and "pixel" in got[1].detail, got[1].detail
+    singles = [terrain.timesliceResistance(*steps[i]) for i in (0, 2)]
+    assert terrain.timeslicesResistance([steps[0], steps[2]]) == singles
+    assert terrain.timeslicesResistance([]) == []
+    in_map = ck.costRaster("corridor", 90, 12.5, urls["server"])
+    close(in_map.timeslicesResistance([(centre(6, 2), centre(10, 2), 60, 4)],
+                                      shpath=False)[0], 0.9375)
+
+
+def cells_by_the_service(urls, points, raster="corridor"):
+    """``(col, row)`` of each map point, asked of the service (the old way)."""
+    client = ck.Client(urls["server"])
+    cells = [client.line(raster, p, p)["start_cell"] for p in points]
+    return [(c["col"], c["row"]) for c in cells]
+
+
+def check_pixel_waypoints_take_one_request(urls):
+    url, key = flaky(urls, "proxy-0")
+    terrain = ck.costRaster("corridor", 90, 0.0, url, coordinates="pixel")
+    assert served(urls, key) == 1
+    cells = terrain.shortest_path_waypoints((0, 0), (11, 9), neighbours=16)
+    assert served(urls, key) == 2 and len(cells) >= 3, cells
+    in_map = ck.costRaster("corridor", 90, 0.0, urls["server"])
+    points = in_map.shortest_path_waypoints(centre(0, 0), centre(11, 9), neighbours=16)
+    assert cells == cells_by_the_service(urls, points), (cells, points)
+    assert all(type(c) is int for cell in cells for c in cell), cells
+    routes = terrain.alternative_routes((6, 2), (10, 2), 3)
+    assert served(urls, key) == 3 and routes[0][0] == (6, 2), routes
+    assert routes == [cells_by_the_service(urls, r) for r in
+                      in_map.alternative_routes(centre(6, 2), centre(10, 2), 3)], routes
+    hidden = terrain.concealed_waypoints((0, 1), (7, 1), [OBSERVER])
+    assert served(urls, key) == 4 and hidden[0] == (0, 1) and hidden[-1] == (7, 1), hidden
+    oblong = ck.costRaster("oblong", 90, 0.0, urls["server"])  # 10 m x 20 m cells
+    points = oblong.shortest_path_waypoints((0, 0), (5, 3), coordinates="pixel")
+    assert points[0] == (0, 0) and points[-1] == (5, 3), points
+    assert points == cells_by_the_service(urls, oblong.shortest_path_waypoints(
+        (X0 + 5, Y0 - 10), (X0 + 55, Y0 - 70)), "oblong"), points
+
+
+def check_costraster_neighbours_and_slope_distance(urls):
+    terrain = ck.costRaster("corridor", 90, 12.5, urls["server"])
+    client = terrain.client
+    a, b = centre(0, 0), centre(11, 9)
+    for options in ({"neighbours": 16}, {"slope_distance": True}):
+        want = client.resistance("corridor", a, b, 30, 1, **options)["resistance"]
+        assert terrain.timesliceResistance(a, b, 30, 1, **options) == want, options
+        want = client.waypoints("corridor", a, b, epsilon_m=12.5, **options)["waypoints"]
+        assert terrain.shortest_path_waypoints(a, b, **options) == [tuple(p) for p in want]
+        assert terrain.alternative_routes(a, b, 1, **options)[0] == [tuple(p) for p in want]
+        assert terrain.timeslicesResistance([(a, b, 30, 1)], **options) == [
+            terrain.timesliceResistance(a, b, 30, 1, **options)]
+    flat = terrain.timesliceResistance(a, b, 30, 1)
+    assert terrain.timesliceResistance(a, b, 30, 1, neighbours=16) != flat
+    steep = terrain.concealed_waypoints(centre(0, 1), centre(7, 1), [centre(4, 0)],
+                                        slope_distance=True)
+    assert steep[0] == centre(0, 1), steep
+    walled = ck.costRaster("walled", 90, 12.5, urls["server"], coordinates="pixel")
+    raises(ck.NoElevation, walled.timesliceResistance, (0, 0), (2, 2), 60, 4,
+           slope_distance=True)
+    raises(ck.NoElevation, walled.shortest_path_waypoints, (0, 0), (2, 2), slope_distance=True)
+    raises(ck.InvalidRequest, walled.timesliceResistance, (0, 0), (2, 2), 60, 4,
+           neighbours=12)
+
+
+def check_isochrone_coordinates(urls):
+    client = ck.Client(urls["server"])
+    in_map = client.isochrone("corridor", centre(0, 5), 2.0, [40], coordinates="map")
+    assert in_map["coordinates"] == "map", in_map
+    ring = in_map["features"][0]["geometry"]["coordinates"][0]
+    assert all(X0 <= x <= X0 + 120 and Y0 - 100 <= y <= Y0 for x, y in ring), ring
+    lonlat = client.isochrone("corridor", centre(0, 5), 2.0, [40])
+    assert lonlat["coordinates"] == "lonlat", lonlat
+    assert all(-180 <= x <= 180 for x, _ in lonlat["features"][0]["geometry"]
+               ["coordinates"][0])
+    raises(ck.InvalidRequest, client.isochrone, "corridor", centre(0, 5), 2.0, [40],
+           coordinates="pixel")
+
+
+def check_exported_names(urls):
+    for name in ck.__all__:
+        assert hasattr(ck, name), name
+    assert ck.__all__ == sorted(ck.__all__), ck.__all__
+    for name in ("NoElevation", "ServiceBusy", "ConnectionDropped", "ServiceTimeout"):
+        assert name in ck.__all__ and name in ck.__doc__, name
+        assert issubclass(getattr(ck, name), ck.CostRasterError), name
+    assert issubclass(ck.ServiceBusy, ck.ServiceUnavailable)
+    assert issubclass(ck.ServiceBusy, ck.APIError)
+    assert issubclass(ck.ConnectionDropped, ck.ServiceUnavailable)
+    assert not issubclass(ck.ConnectionDropped, ck.BadResponse)
 
 
 # -- the file itself ------------------------------------------------------------------

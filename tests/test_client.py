@@ -6,6 +6,8 @@ The checks themselves live in ``client_checks.py`` so that the very same code ru
 
 from __future__ import annotations
 
+import http.client
+import http.server
 import json
 import os
 import shutil
@@ -128,11 +130,112 @@ class Canned(socketserver.ThreadingTCPServer):
         self.thread.join(timeout=5)
 
 
+class _Flaky(http.server.BaseHTTPRequestHandler):
+    """``/<scenario>/<key>/<path>``: the scenario's failure for the key's first requests,
+    then ``<path>`` forwarded to the real server; ``GET /count/<key>``: requests seen.
+
+    Scenarios: ``proxy-0`` (forward all), ``503-N-S`` (overloaded, Retry-After S, or none
+    if S is ``x``), ``504-N`` (timeout), ``502-N`` (an HTML page), ``422-N`` (a refusal
+    with non-ASCII text), ``drop-N-WHERE`` (hang up: ``none`` before the status line,
+    ``head`` inside the headers, ``body`` inside the body).
+    """
+
+    server: Flaky
+
+    def do_GET(self) -> None:
+        self._handle()
+
+    def do_POST(self) -> None:
+        self._handle()
+
+    def log_message(self, *args) -> None:
+        pass
+
+    def _handle(self) -> None:
+        body = self.rfile.read(int(self.headers.get("Content-Length") or 0))
+        _, scenario, key, *rest = self.path.split("/")
+        if scenario == "count":
+            return self._send(200, {"count": self.server.counts.get(key, 0)})
+        with self.server.lock:
+            seen = self.server.counts[key] = self.server.counts.get(key, 0) + 1
+        kind, fails, *args = scenario.split("-")
+        if seen > int(fails):
+            return self._forward("/" + "/".join(rest), body)
+        if kind == "503":
+            headers = {} if args[0] == "x" else {"Retry-After": args[0]}
+            return self._send(503, {"detail": "1 requests are already waiting; retry shortly",
+                                    "code": "overloaded"}, headers)
+        if kind == "504":
+            return self._send(504, {"detail": "the request took longer than 30 s and was "
+                                              "abandoned", "code": "timeout"})
+        if kind == "422":
+            return self._send(422, {"detail": "max_speed_mps för 'göteborg' är för hög",
+                                    "code": "validation_error"})
+        if kind == "502":
+            self._raw(_http("502 Bad Gateway", b"<html>502 Bad Gateway</html>", "text/html"))
+        elif kind == "drop":
+            cut = {"none": b"", "head": b"HTTP/1.1 200 OK\r\nContent-Type: application/js",
+                   "body": _http("200 OK", b'{"status": "o', length=300)}
+            self._raw(cut[args[0]])
+
+    def _send(self, status: int, answer: dict, headers: dict | None = None) -> None:
+        data = json.dumps(answer).encode()
+        self.send_response(status)
+        for name, value in {"Content-Type": "application/json",
+                            "Content-Length": str(len(data)), **(headers or {})}.items():
+            self.send_header(name, value)
+        self.end_headers()
+        self.wfile.write(data)
+
+    def _raw(self, data: bytes) -> None:
+        self.wfile.write(data)
+        self.wfile.flush()
+        self.close_connection = True
+
+    def _forward(self, path: str, body: bytes) -> None:
+        conn = http.client.HTTPConnection("127.0.0.1", self.server.target_port, timeout=60)
+        try:
+            conn.request(self.command, path, body or None,
+                         {"Content-Type": self.headers.get("Content-Type", "text/plain")})
+            answer = conn.getresponse()
+            data = answer.read()
+        finally:
+            conn.close()
+        self.send_response(answer.status)
+        self.send_header("Content-Type", answer.getheader("Content-Type", ""))
+        self.send_header("Content-Length", str(len(data)))
+        self.end_headers()
+        self.wfile.write(data)
+
+
+class Flaky(http.server.ThreadingHTTPServer):
+    """A server that fails on purpose, then proxies to the real one, counting requests."""
+
+    daemon_threads = True
+
+    def __init__(self, target_port: int) -> None:
+        super().__init__(("127.0.0.1", 0), _Flaky)
+        self.target_port = target_port
+        self.counts: dict[str, int] = {}
+        self.lock = threading.Lock()
+        self.url = f"http://127.0.0.1:{self.server_address[1]}"
+        self.thread = threading.Thread(target=self.serve_forever, args=(0.05,), daemon=True)
+
+    def __enter__(self) -> Flaky:
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.shutdown()
+        self.server_close()
+        self.thread.join(timeout=5)
+
+
 @pytest.fixture(scope="module")
 def urls(server: Server) -> Iterator[dict]:
-    with Silent() as silent, Canned() as canned:
+    with Silent() as silent, Canned() as canned, Flaky(server.port) as flaky:
         yield {"server": server.url, "silent": silent.url, "canned": canned.url,
-               "refused": f"http://127.0.0.1:{_free_port()}"}
+               "refused": f"http://127.0.0.1:{_free_port()}", "flaky": flaky.url}
 
 
 # -- the other interpreters ------------------------------------------------------------
