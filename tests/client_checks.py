@@ -561,7 +561,7 @@ def check_bad_gateway_502_without_json(urls):
 
 
 def check_server_dies_mid_response(urls):
-    for where in ("none", "head", "body"):
+    for where in ("none", "head", "body", "reset"):
         url, key = flaky(urls, "drop-9-" + where)
         error = raises(ck.ConnectionDropped, ck.Client(url).healthz)
         assert isinstance(error, ck.ServiceUnavailable), (where, error)
@@ -592,7 +592,7 @@ def check_retries_then_succeeds(urls):
     url, key = flaky(urls, "503-2-0")
     error = raises(ck.ServiceBusy, ck.Client(url, retries=1, backoff_s=0.01).healthz)
     assert error.attempts == 2 and served(urls, key) == 2, error
-    for where in ("none", "head", "body"):  # the thesis' interface, through a hang-up
+    for where in ("none", "head", "body", "reset"):  # the thesis' interface, through a hang-up
         url, key = flaky(urls, "drop-1-" + where)
         terrain = ck.costRaster("corridor", 90, 12.5, url, retries=1, backoff_s=0.01)
         close(terrain.timesliceResistance(centre(6, 2), centre(10, 2), 60, 4, shpath=False),

@@ -13,6 +13,7 @@ import os
 import shutil
 import socket
 import socketserver
+import struct
 import subprocess
 import sys
 import threading
@@ -137,7 +138,7 @@ class _Flaky(http.server.BaseHTTPRequestHandler):
     Scenarios: ``proxy-0`` (forward all), ``503-N-S`` (overloaded, Retry-After S, or none
     if S is ``x``), ``504-N`` (timeout), ``502-N`` (an HTML page), ``422-N`` (a refusal
     with non-ASCII text), ``drop-N-WHERE`` (hang up: ``none`` before the status line,
-    ``head`` inside the headers, ``body`` inside the body).
+    ``head`` inside the headers, ``body`` inside the body, ``reset`` with a TCP reset).
     """
 
     server: Flaky
@@ -176,7 +177,12 @@ class _Flaky(http.server.BaseHTTPRequestHandler):
         elif kind == "drop":
             cut = {"none": b"", "head": b"HTTP/1.1 200 OK\r\nContent-Type: application/js",
                    "body": _http("200 OK", b'{"status": "o', length=300)}
-            self._raw(cut[args[0]])
+            if args[0] == "reset":  # an RST instead of a FIN: ECONNRESET on the client
+                self.connection.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER,
+                                           struct.pack("ii", 1, 0))
+                self.connection.close()
+            else:
+                self._raw(cut[args[0]])
 
     def _send(self, status: int, answer: dict, headers: dict | None = None) -> None:
         data = json.dumps(answer).encode()
