@@ -3,12 +3,12 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: serve test lint bench clean browser
+.PHONY: serve test lint bench clean browser nginx
 
 serve: $(VENV)/.installed
 	$(BIN)/costrasterkit serve
 
-test: $(VENV)/.installed-test browser
+test: $(VENV)/.installed-test browser nginx
 	$(BIN)/python -m pytest
 
 # tests/test_page.py drives Debian's chromium through chromedriver. Installed here when
@@ -22,6 +22,19 @@ browser:
 	    apt-get install -y -qq chromium chromium-driver >/dev/null; \
 	else \
 	  echo "no chromium/chromedriver and not root: the browser test will skip"; \
+	fi
+
+# tests/test_deploy_nginx.py runs Debian's nginx in front of two service processes, with
+# deploy/nginx/costrasterkit.conf. Installed like chromium above; the system instance the
+# package may start is not used (the test runs its own on a free loopback port).
+nginx:
+	@if command -v nginx >/dev/null || [ -x /usr/sbin/nginx ]; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing nginx for the deployment test"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+	    apt-get install -y -qq nginx >/dev/null; \
+	else \
+	  echo "no nginx and not root: the deployment test will skip"; \
 	fi
 
 lint: $(VENV)/.installed-test

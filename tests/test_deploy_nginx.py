@@ -1,0 +1,385 @@
+"""deploy/nginx/costrasterkit.conf in a real nginx in front of two real service processes:
+a replica killed mid-run costs no request, and hashing by the routing key keeps the
+successive time steps of a unit on the replica that holds its search tree.
+
+The shipped file is used as it is, but for its two `server` lines and its `listen` port
+(the round-robin variant, made here only for comparison, also drops the `hash` line).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from tests.conftest import ORIGIN, REPO, write_raster
+
+SHIPPED = REPO / "deploy" / "nginx" / "costrasterkit.conf"
+TOKEN = "deploy-test-token"
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+RASTER = "terrain"
+CELLS, RES_M = 300, 10.0  # 3 km x 3 km
+UNITS_PER_DESTINATION, DESTINATIONS, STEPS = 2, 12, 6
+STEP = {"time_step_s": 60.0, "max_speed_mps": 2.0}  # at most 120 m a step
+
+
+def _in_ci() -> bool:
+    return os.environ.get("CI", "").lower() in ("1", "true", "yes")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def nginx_binary() -> str:
+    # /usr/sbin is not on every user's PATH.
+    found = shutil.which("nginx") or shutil.which("nginx", path="/usr/sbin")
+    if found is None:
+        message = ("no nginx (Debian package `nginx`, /usr/sbin/nginx): `make test` installs "
+                   "it with apt-get when run as root")
+        if _in_ci():
+            pytest.fail(message)
+        pytest.skip(message)
+    return found
+
+
+# -- the shipped configuration, with this test's upstreams and port ---------------------
+
+
+def shipped_config(servers: list[str], listen_port: int, balancing: str = "hash") -> str:
+    """The shipped file with ``servers`` as its upstream lines and ``listen_port``;
+    ``balancing="round_robin"`` also drops the ``hash`` line."""
+    text = SHIPPED.read_text()
+    server_line = re.compile(r"^(\s*)server\s+\S+:\d+(\s[^;]*)?;\n", re.M)
+    found = list(server_line.finditer(text))
+    assert len(found) == 2, "the shipped upstream should list two replicas"
+    indent, params = found[0].group(1), found[0].group(2) or ""
+    ours = "".join(f"{indent}server {s}{params};\n" for s in servers)
+    text = (text[:found[0].start()] + ours + text[found[0].end():found[1].start()]
+            + text[found[1].end():])
+    text, n = re.subn(r"^(\s*)listen\s+8080;", rf"\1listen 127.0.0.1:{listen_port};", text,
+                      flags=re.M)
+    assert n == 1, "the shipped server should listen on 8080"
+    if balancing == "round_robin":
+        text, n = re.subn(r"^\s*hash\s+\$routing_key\s+consistent;\n", "", text, flags=re.M)
+        assert n == 1, "the shipped upstream should hash by $routing_key"
+    return text
+
+
+class Nginx:
+    """A foreground nginx on a loopback port, everything under its own folder."""
+
+    LOG = ('$request_method $uri $status key="$routing_key" upstream="$upstream_addr" '
+           'upstream_status="$upstream_status"')
+
+    def __init__(self, binary: str, folder: Path, site: str, port: int) -> None:
+        self.binary, self.folder, self.port = binary, folder, port
+        self.url = f"http://127.0.0.1:{port}"
+        folder.mkdir(parents=True)
+        (folder / "costrasterkit.conf").write_text(site)
+        temp = "\n".join(f"    {kind}_temp_path {folder / kind};"
+                         for kind in ("client_body", "proxy", "fastcgi", "uwsgi", "scgi"))
+        # A root master would run its worker as `nobody`, which cannot enter pytest's
+        # 0700 temporary folders.
+        user = "user root;\n" if os.geteuid() == 0 else ""
+        (folder / "nginx.conf").write_text(
+            f"{user}worker_processes 1;\npid {folder / 'nginx.pid'};\n"
+            f"error_log {folder / 'error.log'} warn;\nevents {{ worker_connections 512; }}\n"
+            f"http {{\n{temp}\n    log_format upstreams '{self.LOG}';\n"
+            f"    access_log {folder / 'access.log'} upstreams;\n"
+            f"    include {folder / 'costrasterkit.conf'};\n}}\n")
+        self.args = [binary, "-p", str(folder), "-c", str(folder / "nginx.conf"),
+                     "-e", str(folder / "error.log")]
+
+    def check(self) -> None:
+        done = subprocess.run([*self.args, "-t"], capture_output=True, text=True, timeout=30)
+        assert done.returncode == 0, done.stderr
+
+    def __enter__(self) -> Nginx:
+        self.check()
+        self.process = subprocess.Popen([*self.args, "-g", "daemon off;"],
+                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        _wait_for_port(self.port, self.process, self.folder / "error.log", 20)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.process.terminate()
+        try:
+            self.process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+
+    def access_log(self) -> list[dict]:
+        pattern = re.compile(r'(\S+) (\S+) (\d+) key="([^"]*)" upstream="([^"]*)" '
+                             r'upstream_status="([^"]*)"')
+        rows = []
+        for line in (self.folder / "access.log").read_text().splitlines():
+            method, uri, status, key, upstream, upstream_status = pattern.match(line).groups()
+            rows.append({"method": method, "uri": uri, "status": int(status), "key": key,
+                         "upstreams": upstream.split(", "),
+                         "upstream_statuses": upstream_status.split(", ")})
+        return rows
+
+
+class Replica:
+    """``python -m service.cli serve`` in a subprocess, on a free loopback port."""
+
+    def __init__(self, rasters: Path, log: Path) -> None:
+        self.port = _free_port()
+        self.address = f"127.0.0.1:{self.port}"
+        self.url = f"http://{self.address}"
+        self.log = log
+        env = {**os.environ, "COSTRASTERKIT_TOKEN": TOKEN, "COSTRASTERKIT_ACCESS_LOG": "false"}
+        with open(log, "wb") as out:
+            self.process = subprocess.Popen(
+                [sys.executable, "-m", "service.cli", "serve", "--rasters", str(rasters),
+                 "--port", str(self.port)], cwd=REPO, env=env,
+                stdout=out, stderr=subprocess.STDOUT)
+
+    def wait_ready(self, timeout_s: float = 240) -> None:
+        """Until ``/readyz`` says ready (a cold numba cache compiles every kernel first)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None:
+                raise RuntimeError(f"replica exited: {self.log.read_text()[-2000:]}")
+            try:
+                if httpx.get(self.url + "/readyz", headers=AUTH, timeout=2).status_code == 200:
+                    return
+            except httpx.TransportError:
+                pass
+            time.sleep(0.1)
+        raise RuntimeError(f"replica not ready in {timeout_s} s: {self.log.read_text()[-2000:]}")
+
+    def route_cache(self) -> tuple[int, int]:
+        """(hits, misses) of the reuse cache, from ``/metrics``."""
+        text = httpx.get(self.url + "/metrics", headers=AUTH, timeout=10).text
+
+        def value(name: str) -> int:
+            found = re.search(rf'^costrasterkit_route_cache_{name}{{raster="{RASTER}"}} (\S+)$',
+                              text, re.M)
+            assert found, f"no costrasterkit_route_cache_{name} for {RASTER} in /metrics"
+            return int(float(found.group(1)))
+
+        return value("hits"), value("misses")
+
+    def stop(self, sig: int = signal.SIGTERM) -> None:
+        if self.process.poll() is None:
+            self.process.send_signal(sig)
+            try:
+                self.process.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+
+
+def _wait_for_port(port: int, process: subprocess.Popen, log: Path, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if process.poll() is not None:
+            raise RuntimeError(f"nginx exited: {log.read_text() if log.exists() else ''}")
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1).close()
+            return
+        except OSError:
+            time.sleep(0.05)
+    raise RuntimeError(f"nginx did not listen on {port} in {timeout_s} s")
+
+
+# -- the service behind two nginx, and simulated units ----------------------------------
+
+
+def terrain() -> np.ndarray:
+    """300 x 300 cells of smoothly varied cost 5..75 with grain: every route is a search."""
+    rng = np.random.default_rng(13)
+    hills = ndimage.gaussian_filter(rng.random((CELLS, CELLS)), sigma=8)
+    hills = (hills - hills.min()) / (hills.max() - hills.min())
+    return (5 + 60 * hills + rng.integers(0, 11, (CELLS, CELLS))).astype(np.uint8)
+
+
+@pytest.fixture(scope="module")
+def deployment(nginx_binary, tmp_path_factory):
+    """Two replicas; nginx with the shipped config (``hash``) and a round-robin twin."""
+    root = tmp_path_factory.mktemp("deploy")
+    rasters = root / "rasters"
+    rasters.mkdir()
+    write_raster(rasters / f"{RASTER}.tif", terrain(), res=(RES_M, RES_M))
+    replicas = []
+    try:
+        for i in (1, 2):  # one after the other: the first fills the numba cache
+            replicas.append(Replica(rasters, root / f"replica-{i}.log"))
+            replicas[-1].wait_ready()
+        servers = [r.address for r in replicas]
+        hashed_port, round_robin_port = _free_port(), _free_port()
+        with Nginx(nginx_binary, root / "nginx-hash", shipped_config(servers, hashed_port),
+                   hashed_port) as hashed, \
+             Nginx(nginx_binary, root / "nginx-rr",
+                   shipped_config(servers, round_robin_port, "round_robin"),
+                   round_robin_port) as round_robin:
+            yield {"replicas": replicas, "hashed": hashed, "round_robin": round_robin}
+    finally:
+        for replica in replicas:
+            replica.stop()
+
+
+@dataclass
+class Run:
+    """What one drive of the units saw."""
+
+    requests: int = 0
+    failures: list = field(default_factory=list)
+    arrived: int = 0
+    lock: threading.Lock = field(default_factory=threading.Lock)
+
+
+def units(seed: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+    """(start, destination) pairs: DESTINATIONS way points, UNITS_PER_DESTINATION units
+    each, every start at least 1.5 km from its way point (more than STEPS steps)."""
+    rng = np.random.default_rng(seed)
+    x0, y0, side = ORIGIN[0], ORIGIN[1], CELLS * RES_M
+
+    def point() -> tuple[float, float]:
+        return (round(x0 + rng.uniform(100, side - 100), 1),
+                round(y0 - rng.uniform(100, side - 100), 1))
+
+    pairs = []
+    for _ in range(DESTINATIONS):
+        destination = point()
+        for _ in range(UNITS_PER_DESTINATION):
+            start = point()
+            while math.dist(start, destination) < 1500:
+                start = point()
+            pairs.append((start, destination))
+    return pairs
+
+
+def drive(base_url: str, pairs, on_request=None, threads: int = 6) -> Run:
+    """Each unit asks for STEPS time steps toward its way point, moving to each answer's
+    position, with the routing key the shipped config hashes."""
+    run = Run()
+
+    def walk(pair) -> None:
+        position, destination = pair
+        key = f"{RASTER}/{destination[0]},{destination[1]}"
+        headers = {**AUTH, "X-Costrasterkit-Route-Key": key}
+        with httpx.Client(base_url=base_url, timeout=30) as client:
+            for _ in range(STEPS):
+                body = {"start": list(position), "destination": list(destination), **STEP}
+                try:
+                    r = client.post(f"/rasters/{RASTER}/resistance", json=body,
+                                    headers=headers)
+                    failure = None if r.status_code == 200 else f"{r.status_code} {r.text}"
+                except httpx.HTTPError as exc:
+                    failure = repr(exc)
+                with run.lock:
+                    run.requests += 1
+                    count = run.requests
+                    if failure:
+                        run.failures.append(failure)
+                if on_request is not None:
+                    on_request(count)
+                if failure:
+                    return
+                answer = r.json()
+                position = tuple(answer["position"])
+                if answer["reached_destination"]:
+                    with run.lock:
+                        run.arrived += 1
+                    return
+
+    with ThreadPoolExecutor(threads) as pool:
+        list(pool.map(walk, pairs))
+    return run
+
+
+def hit_ratio(replicas, before) -> tuple[float, int, int]:
+    """Hits / (hits + misses) of both replicas since ``before``."""
+    after = [r.route_cache() for r in replicas]
+    hits = sum(a[0] - b[0] for a, b in zip(after, before))
+    misses = sum(a[1] - b[1] for a, b in zip(after, before))
+    return hits / (hits + misses), hits, misses
+
+
+# -- tests ------------------------------------------------------------------------------
+
+
+def test_shipped_config_passes_nginx_t(nginx_binary, tmp_path):
+    site = shipped_config(["127.0.0.1:1", "127.0.0.1:2"], _free_port())
+    Nginx(nginx_binary, tmp_path / "nginx", site, 0).check()
+
+
+def test_hashing_by_route_key_beats_round_robin_on_the_reuse_cache(deployment, capsys):
+    replicas = deployment["replicas"]
+    ratios = {}
+    # Each drive has way points of its own, so no tree of one serves the other.
+    for seed, name in ((1, "hashed"), (2, "round_robin")):
+        before = [r.route_cache() for r in replicas]
+        run = drive(deployment[name].url, units(seed))
+        assert run.failures == [], run.failures[:3]
+        assert run.requests > DESTINATIONS * UNITS_PER_DESTINATION * 2
+        ratios[name] = hit_ratio(replicas, before)
+    with capsys.disabled():
+        print("\nroute-cache hit ratio through nginx: "
+              + ", ".join(f"{name} {ratio:.3f} ({hits} hits, {misses} misses)"
+                          for name, (ratio, hits, misses) in ratios.items()))
+    assert ratios["hashed"][0] > ratios["round_robin"][0]
+    # Hashed, each unit searches about once (its first step); round robin, about once on
+    # each replica.
+    assert ratios["hashed"][2] < ratios["round_robin"][2]
+    # Both replicas had a share of the keys.
+    keys = {}
+    for row in deployment["hashed"].access_log():
+        keys.setdefault(row["upstreams"][-1], set()).add(row["key"])
+    assert set(keys) == {r.address for r in replicas}, keys.keys()
+    assert all(len(keys[a].intersection(keys[b])) == 0 for a in keys for b in keys if a != b)
+
+
+def test_a_replica_killed_mid_run_costs_no_request(deployment, capsys):
+    """Runs after the hashing test (it kills replica 2 for good)."""
+    victim, survivor = deployment["replicas"][1], deployment["replicas"][0]
+    nginx = deployment["hashed"]
+    logged_before = len(nginx.access_log())
+    pairs = units(3)
+    kill_at = len(pairs) * STEPS // 3
+    killed = threading.Event()
+
+    def maybe_kill(count: int) -> None:
+        if count == kill_at and not killed.is_set():
+            killed.set()
+            victim.stop(signal.SIGKILL)  # harsh: in-flight requests are cut off
+
+    run = drive(nginx.url, pairs, on_request=maybe_kill)
+    assert killed.is_set()
+    assert run.failures == [], run.failures[:3]
+    assert run.requests > kill_at * 2
+    rows = nginx.access_log()[logged_before:]
+    assert all(row["status"] == 200 for row in rows)
+    served_by = [row["upstreams"][-1] for row in rows]
+    retried = [i for i, row in enumerate(rows) if len(row["upstreams"]) > 1]
+    assert retried, "no request was retried: the kill met no request for that replica"
+    assert all(rows[i]["upstreams"][0] == victim.address
+               and rows[i]["upstreams"][-1] == survivor.address for i in retried)
+    assert victim.address in served_by[:retried[0]]  # it had its share before it died
+    assert set(served_by[retried[0]:]) == {survivor.address}
+    assert survivor.process.poll() is None
+    with capsys.disabled():
+        print(f"\nreplica killed (SIGKILL) after {kill_at} of {run.requests} requests: "
+              f"{len(run.failures)} failed, {len(retried)} retried on the other replica")
