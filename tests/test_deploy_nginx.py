@@ -112,6 +112,7 @@ class Nginx:
     def check(self) -> None:
         done = subprocess.run([*self.args, "-t"], capture_output=True, text=True, timeout=30)
         assert done.returncode == 0, done.stderr
+        assert "[warn]" not in done.stderr, done.stderr
 
     def __enter__(self) -> Nginx:
         self.check()
@@ -324,6 +325,21 @@ def hit_ratio(replicas, before) -> tuple[float, int, int]:
 def test_shipped_config_passes_nginx_t(nginx_binary, tmp_path):
     site = shipped_config(["127.0.0.1:1", "127.0.0.1:2"], _free_port())
     Nginx(nginx_binary, tmp_path / "nginx", site, 0).check()
+
+
+def test_errors_nginx_makes_are_in_the_service_error_body(nginx_binary, tmp_path):
+    """Too large a body, and no replica answering, come back as ``{"detail", "code"}``."""
+    port = _free_port()
+    nobody = [f"127.0.0.1:{_free_port()}", f"127.0.0.1:{_free_port()}"]  # nothing listens
+    with Nginx(nginx_binary, tmp_path / "nginx", shipped_config(nobody, port), port) as nginx:
+        path = f"/rasters/{RASTER}/resistance"
+        r = httpx.post(nginx.url + path, content=b"x" * 2_000_001, headers=AUTH, timeout=10)
+        assert r.status_code == 413 and r.json()["code"] == "request_too_large"
+        r = httpx.post(nginx.url + path, json={}, headers=AUTH, timeout=10)
+        assert r.status_code == 503 and r.json()["code"] == "unavailable"
+        assert r.headers["retry-after"] == "5"
+        rows = nginx.access_log()
+        assert len(rows[-1]["upstreams"]) == 2, "both replicas should have been tried"
 
 
 def test_hashing_by_route_key_beats_round_robin_on_the_reuse_cache(deployment, capsys):
