@@ -34,6 +34,7 @@ spec:
         runAsUser: 10001  # the image's `costrasterkit` user
         runAsGroup: 10001
         fsGroup: 10001
+        fsGroupChangePolicy: OnRootMismatch  # no recursive chown of the rasters at each start
         seccompProfile:
           type: RuntimeDefault
       topologySpreadConstraints:  # replicas on different nodes where there are several
