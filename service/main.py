@@ -15,6 +15,7 @@ from service import __version__, queries
 from service.api import (
     admin,
     batch,
+    docs,
     errors,
     health,
     openapi,
@@ -88,6 +89,7 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
                    pathcheck, reach_routes, sight):
         app.include_router(module.router)
     page.install(app)
+    docs.install(app)  # /docs and /redoc with no CDN
     openapi.install(app, token_required=settings.token is not None)
     return app
 

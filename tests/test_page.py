@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import os
 import re
 import shutil
 import time
@@ -16,15 +15,13 @@ import shapely
 from service.api.page import STATIC
 from service.rasters import load_raster
 from service.render import draw, ramp
+from tests.browser import browser_fixture
 from tests.conftest import DEFAULT_RASTERS, REPO
 
 ARTIFACTS = REPO / "test-artifacts"
 START, DESTINATION = (314575.0, 6405775.0), (319575.0, 6395775.0)
 #: The page's view in the tests: between the two points, 16 m per CSS pixel.
 VIEW = "raster=goteborg&x=317075&y=6400775&mpp=16"
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                  "--no-first-run", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync"]
 
 
 def test_page_is_served_at_root_and_map(server):
@@ -70,37 +67,9 @@ def test_page_legend_colours_are_the_service_ramp():
 # -- in a browser ------------------------------------------------------------------------
 
 
-def _in_ci() -> bool:
-    return os.environ.get("CI", "").lower() in ("1", "true", "yes")
-
-
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory):
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    chromedriver = shutil.which("chromedriver")
-    try:
-        from selenium import webdriver
-        from selenium.webdriver.chrome.options import Options
-        from selenium.webdriver.chrome.service import Service
-    except ImportError:
-        webdriver = None
-    missing = [name for name, found in (("chromium", chromium), ("chromedriver", chromedriver),
-                                        ("selenium", webdriver)) if not found]
-    if missing:
-        message = (f"no headless browser ({', '.join(missing)} missing): `make test` installs "
-                   "chromium and chromium-driver with apt-get when run as root")
-        if _in_ci():
-            pytest.fail(message)
-        pytest.skip(message)
-    options = Options()
-    options.binary_location = chromium
-    for flag in CHROMIUM_FLAGS:
-        options.add_argument(flag)
-    options.add_argument(f"--user-data-dir={tmp_path_factory.mktemp('chromium-profile')}")
-    driver = webdriver.Chrome(service=Service(executable_path=chromedriver), options=options)
-    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
-                           {"width": 1280, "height": 860, "deviceScaleFactor": 1,
-                            "mobile": False})
+    driver = browser_fixture(tmp_path_factory)
     try:
         yield driver
     finally:
