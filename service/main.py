@@ -23,6 +23,7 @@ from service.api import (
     pathcheck,
     pictures,
     rasters,
+    relief,
     sight,
 )
 from service.api import metrics as metrics_routes
@@ -90,6 +91,7 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
         app.include_router(module.router)
     page.install(app)
     docs.install(app)  # /docs and /redoc with no CDN
+    app.include_router(relief.router)  # GET /rasters/{name}/relief.png
     openapi.install(app, token_required=settings.token is not None)
     return app
 
