@@ -39,7 +39,8 @@ def test_page_needs_nothing_from_outside():
     files = [p for p in STATIC.rglob("*") if p.is_file()]
     assert {p.suffix for p in files} == {".html", ".css", ".js"}
     for path in files:
-        text = path.read_text()
+        # the GPX namespace is a name in the exported file, never fetched
+        text = path.read_text().replace("'http://www.topografix.com/GPX/1/1'", "")
         assert not re.search(r"(https?:)?//[a-z0-9.-]+\.[a-z]{2,}", text, re.I), path.name
         assert "@import" not in text
 
@@ -59,6 +60,15 @@ def test_page_legend_colours_are_the_service_ramp():
     assert colour("route") == draw.ROUTE_RGB and colour("start") == draw.START_RGB
     assert colour("destination") == draw.DESTINATION_RGB
     layers = (STATIC / "js" / "layers.js").read_text()
+    alternatives = re.search(r"alternatives: \[([^\]]*)\]", layers).group(1)
+    alt_rgbs = [tuple(int(v) for v in m) for m in re.findall(r"rgb\((\d+), (\d+), (\d+)\)",
+                                                             alternatives)]
+    assert [colour(f"alt-{i}") for i in range(1, 5)] == alt_rgbs  # the legend shows all four
+
+    def luminance(rgb):
+        return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
+
+    assert all(luminance(rgb) > luminance(draw.ROUTE_RGB) + 60 for rgb in alt_rgbs)  # lighter
     for name, rgb in (("route", draw.ROUTE_RGB), ("start", draw.START_RGB),
                       ("destination", draw.DESTINATION_RGB)):
         assert f"{name}: 'rgb({rgb[0]}, {rgb[1]}, {rgb[2]})'" in layers
@@ -216,7 +226,7 @@ def test_browser_shows_alternatives_and_the_reach_of_a_time_step(browser, defaul
     far = _away_from(second[::3], [route["path"], *markers], 10 * 16)
     assert len(far) > 10
     colours = canvas_rgb(browser, far)
-    light = [c for c in colours if np.abs(np.subtract(c, (80, 150, 230))).max() <= 40]
+    light = [c for c in colours if np.abs(np.subtract(c, (120, 180, 240))).max() <= 40]
     assert len(light) >= 0.8 * len(colours), colours[:10]
 
     # (b) the reach polygon is the API's, in map coordinates, and is painted on the canvas
@@ -225,6 +235,8 @@ def test_browser_shows_alternatives_and_the_reach_of_a_time_step(browser, defaul
     polygon = shapely.geometry.shape(reach["features"][0]["geometry"])
     assert polygon.area == pytest.approx(iso["features"][0]["properties"]["area_m2"])
     assert polygon.contains(shapely.Point(points["start"]))
+    area_km2 = iso["features"][0]["properties"]["area_m2"] / 1e6
+    assert text(browser, "reach-summary") == f"{area_km2:.3f} km²"  # its area is stated
     inner = polygon.buffer(-3 * 16)
     x0, y0, x1, y1 = inner.bounds
     grid = [(x, y) for x in np.linspace(x0, x1, 25) for y in np.linspace(y0, y1, 25)
@@ -316,6 +328,12 @@ def test_browser_asks_for_the_token_when_the_service_needs_one(browser, tmp_path
         browser.get("about:blank")
         browser.get(f"{secured.url}/map#{VIEW}")
         wait_for(browser, "document.getElementById('error').textContent.includes('unauthorized')")
+        # no raster yet: no scale bar (the map has no units), nothing painted at all
+        assert browser.execute_script("return costMap.layers.at(-1).visible") is False
+        assert browser.execute_script(
+            "const c = document.getElementById('canvas');"
+            "return c.width === 0 || !c.getContext('2d').getImageData(0, 0, c.width, c.height)"
+            ".data.some((v) => v !== 0)")
         field = browser.find_element(By.ID, "token")
         field.send_keys("page-token")
         browser.execute_script("document.getElementById('token').dispatchEvent("

@@ -34,3 +34,8 @@ export function point(xy) {
 export function cell(echo) {
   return `col ${echo.col}, row ${echo.row}, r = ${echo.resistance.toFixed(3)}`;
 }
+
+export function lonLat([lon, lat]) {
+  return `${Math.abs(lat).toFixed(5)}° ${lat < 0 ? 'S' : 'N'}, `
+    + `${Math.abs(lon).toFixed(5)}° ${lon < 0 ? 'W' : 'E'}`;
+}

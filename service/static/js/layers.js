@@ -6,12 +6,45 @@ export const COLOURS = {
   destination: 'rgb(215, 25, 28)',
   ink: '#141414',
   outline: 'rgba(20, 20, 20, 0.6)',
-  // lighter than the route, one per alternative after the optimum (at most 4)
-  alternatives: ['rgb(80, 150, 230)', 'rgb(245, 160, 40)', 'rgb(110, 200, 110)',
-    'rgb(170, 130, 220)'],
-  reachFill: 'rgba(40, 110, 220, 0.25)',
-  reachLine: 'rgb(40, 110, 220)',
+  // lighter than the route (pastel, thinner), one per alternative after the optimum
+  alternatives: ['rgb(120, 180, 240)', 'rgb(250, 190, 100)', 'rgb(140, 215, 140)',
+    'rgb(205, 170, 240)'],
+  waypointFill: 'rgba(255, 255, 255, 0.85)',
+  waypointLine: 'rgba(20, 20, 20, 0.55)',
+  reachFill: 'rgba(40, 110, 220, 0.22)',
+  reachLine: 'rgb(20, 70, 170)',
 };
+
+// Markers grow as one zooms in and shrink as one zooms out (0.6 .. 1.3 of their size at
+// about 3 screen pixels a cell).
+export function markerScale(view) {
+  const cellPx = view.resolution / view.mpp;
+  return Math.min(1.3, Math.max(0.6, 1 + 0.2 * Math.log2(cellPx / 3)));
+}
+
+// Shaded relief (relief.png) multiplied over the costs at half strength: each pixel keeps
+// its cost colour, times 0.5 + 0.5 x illumination.
+export const RELIEF_STRENGTH = 0.5;
+export class ReliefLayer {
+  constructor() { this.clear(); }
+
+  clear() {
+    this.image = null;
+    this.bbox = null;
+  }
+
+  draw(ctx, view) {
+    if (!this.image) return;
+    const [x0, y0] = view.mapToScreen(this.bbox[0], this.bbox[3]);
+    const [x1, y1] = view.mapToScreen(this.bbox[2], this.bbox[1]);
+    ctx.save();
+    ctx.globalCompositeOperation = 'multiply';
+    ctx.globalAlpha = RELIEF_STRENGTH;
+    ctx.imageSmoothingEnabled = false;
+    ctx.drawImage(this.image, x0, y0, x1 - x0, y1 - y0);
+    ctx.restore();
+  }
+}
 
 // The cost raster: the last preview.png fetched, drawn at the bbox it was asked for.
 export class TerrainLayer {
@@ -73,11 +106,11 @@ export class AlternativesLayer {
     ctx.lineCap = 'round';
     ctx.setLineDash([]);
     this.paths.forEach((path, i) => {
-      ctx.strokeStyle = 'white';
-      ctx.lineWidth = 6;
+      ctx.strokeStyle = 'rgba(255, 255, 255, 0.8)';
+      ctx.lineWidth = 5;
       polyline(ctx, view, path);
       ctx.strokeStyle = COLOURS.alternatives[i % COLOURS.alternatives.length];
-      ctx.lineWidth = 3;
+      ctx.lineWidth = 2.5;
       polyline(ctx, view, path);
     });
   }
@@ -105,8 +138,12 @@ export class ReachLayer {
     ctx.fillStyle = COLOURS.reachFill;
     ctx.fill('evenodd');
     ctx.setLineDash([]);
+    ctx.lineJoin = 'round';
+    ctx.strokeStyle = 'rgba(255, 255, 255, 0.9)'; // a halo: legible on dark and light
+    ctx.lineWidth = 4.5;
+    ctx.stroke();
     ctx.strokeStyle = COLOURS.reachLine;
-    ctx.lineWidth = 1.5;
+    ctx.lineWidth = 2;
     ctx.stroke();
   }
 }
@@ -144,9 +181,10 @@ export class RouteLayer {
       polyline(ctx, view, [this.start, this.destination]);
       ctx.setLineDash([]);
     }
+    const k = markerScale(view);
     for (const [x, y] of (this.waypoints || []).slice(1, -1)) {
       const [sx, sy] = view.mapToScreen(x, y);
-      disc(ctx, sx, sy, 4.5, 'white', COLOURS.ink, 2);
+      disc(ctx, sx, sy, 3 * k, COLOURS.waypointFill, COLOURS.waypointLine, 1.25);
     }
     if (this.blocked) {
       const [sx, sy] = view.mapToScreen(this.blocked.x, this.blocked.y);
@@ -159,26 +197,31 @@ export class RouteLayer {
     }
     if (this.reached) {
       const [sx, sy] = view.mapToScreen(...this.reached);
-      disc(ctx, sx, sy, 5, '#111', 'white', 2);
+      disc(ctx, sx, sy, 5 * k, '#111', 'white', 2);
     }
     if (this.destination) {
       const [sx, sy] = view.mapToScreen(...this.destination);
+      const half = 7 * k;
       ctx.fillStyle = COLOURS.destination;
       ctx.strokeStyle = 'white';
       ctx.lineWidth = 2;
-      ctx.fillRect(sx - 7, sy - 7, 14, 14);
-      ctx.strokeRect(sx - 7, sy - 7, 14, 14);
+      ctx.fillRect(sx - half, sy - half, 2 * half, 2 * half);
+      ctx.strokeRect(sx - half, sy - half, 2 * half, 2 * half);
     }
     if (this.start) {
       const [sx, sy] = view.mapToScreen(...this.start);
-      disc(ctx, sx, sy, 8, COLOURS.start, 'white', 2);
+      disc(ctx, sx, sy, 8 * k, COLOURS.start, 'white', 2);
     }
   }
 }
 
-// A round length (1, 2 or 5 x 10^k map units) of about 120 pixels, bottom right.
+// A round length (1, 2 or 5 x 10^k map units) of about 120 pixels, bottom right; only
+// once a raster is shown (before that the map has no units).
 export class ScaleLayer {
+  constructor() { this.visible = false; }
+
   draw(ctx, view) {
+    if (!this.visible) return;
     const want = view.mpp * 120;
     const power = 10 ** Math.floor(Math.log10(want));
     const length = [5, 2, 1].map((k) => k * power).find((v) => v <= want);

@@ -4,9 +4,12 @@
 
 import * as api from './api.js';
 import * as fmt from './format.js';
+import * as files from './export.js';
 import {
-  AlternativesLayer, COLOURS, ReachLayer, RouteLayer, ScaleLayer, TerrainLayer,
+  AlternativesLayer, COLOURS, markerScale, ReachLayer, ReliefLayer, RouteLayer, ScaleLayer,
+  TerrainLayer,
 } from './layers.js';
+import { lonLatOf } from './lonlat.js';
 import { View } from './view.js';
 
 const $ = (id) => document.getElementById(id);
@@ -16,7 +19,10 @@ const terrain = new TerrainLayer();
 const route = new RouteLayer();
 const alternatives = new AlternativesLayer();
 const reach = new ReachLayer();
-const layers = [terrain, reach, alternatives, route, new ScaleLayer()]; // bottom to top
+const relief = new ReliefLayer();
+const scale = new ScaleLayer();
+const layers = [terrain, relief, reach, alternatives, route, scale]; // bottom to top
+const NO_GO_RGB = [52, 73, 94]; // the service's NO-GO colour (map.css --no-go)
 
 const MAX_PREVIEW_PX = 4096; // the service's limit on a picture side
 const state = {
@@ -29,14 +35,20 @@ const state = {
   computing: false,
   computed: 0, // how many computations have finished (tests wait on it)
   previews: 0, // how many previews have been drawn
+  reliefs: 0, // how many relief pictures have been drawn
+  land: null, // bbox of the raster's passable ground (the first view)
+  lonLat: null, // (x, y) -> [lon, lat] for the raster's CRS, when known
+  exported: null, // the last file handed out: {filename, text}
   frames: 0, // how many times the canvas has been painted
   computedAtFrame: 0,
   ready: false,
 };
 window.costMap = {
-  view, state, layers,
+  view, state, layers, relief,
   mapToScreen: (x, y) => view.mapToScreen(x, y),
   screenToMap: (sx, sy) => view.screenToMap(sx, sy),
+  markerScale: () => markerScale(view),
+  lonLat: (x, y) => state.lonLat?.(x, y) ?? null,
 };
 
 // -- drawing ---------------------------------------------------------------------------
@@ -75,9 +87,38 @@ function viewChanged() {
   redraw();
   clearTimeout(previewTimer);
   previewTimer = setTimeout(loadPreview, 150);
-  const h = new URLSearchParams({ raster: state.raster ?? '', x: view.cx.toFixed(1),
+  writeHash();
+}
+
+// -- the address: view, points and settings, so a reload or a shared link shows the same
+
+const FIELDS = { speed: 'speed', step: 'time-step', eps: 'epsilon', alt: 'alternatives' };
+const xy = (p) => `${p[0].toFixed(2)},${p[1].toFixed(2)}`;
+
+function writeHash() {
+  if (!state.raster) return;
+  const h = new URLSearchParams({ raster: state.raster, x: view.cx.toFixed(1),
     y: view.cy.toFixed(1), mpp: view.mpp.toPrecision(4) });
+  if (state.start) h.set('start', xy(state.start));
+  if (state.destination) h.set('dest', xy(state.destination));
+  for (const [key, id] of Object.entries(FIELDS)) h.set(key, $(id).value);
+  h.set('path', document.querySelector('input[name=path]:checked').value);
+  if ($('reach').checked) h.set('reach', '1');
+  if (!$('relief').checked) h.set('relief', '0');
   history.replaceState(null, '', `#${h}`);
+}
+
+function readPoint(text) {
+  const parts = (text ?? '').split(',').map((v) => Number.parseFloat(v));
+  return parts.length === 2 && parts.every(Number.isFinite) ? parts : null;
+}
+
+function readSettings(hash) {
+  for (const [key, id] of Object.entries(FIELDS)) if (hash.has(key)) $(id).value = hash.get(key);
+  const path = document.querySelector(`input[name=path][value="${hash.get('path')}"]`);
+  if (path) path.checked = true;
+  if (hash.has('reach')) $('reach').checked = hash.get('reach') === '1';
+  if (hash.has('relief')) $('relief').checked = hash.get('relief') !== '0';
 }
 
 function overlapsRaster(bbox) {
@@ -94,10 +135,16 @@ async function loadPreview() {
   const width = Math.max(1, Math.floor(view.width * scale));
   previewAbort?.abort();
   previewAbort = new AbortController();
+  const wantRelief = state.meta.has_elevation && $('relief').checked;
   try {
-    const image = await api.preview(state.raster, bbox, width, previewAbort.signal);
+    const [image, shade] = await Promise.all([
+      api.preview(state.raster, bbox, width, previewAbort.signal),
+      wantRelief ? api.relief(state.raster, bbox, width, previewAbort.signal) : null]);
     terrain.set(image, bbox);
+    relief.image = shade;
+    relief.bbox = bbox;
     state.previews += 1;
+    if (shade) state.reliefs += 1;
     redraw();
   } catch (err) {
     if (err.name !== 'AbortError') showErrors([err]);
@@ -119,10 +166,12 @@ function setText(id, text) { $(id).textContent = text; }
 const RESULT_IDS = ['travel-time', 'length', 'cost', 'mean-resistance', 'waypoint-count',
   'resistance', 'speed-factor', 'step-distance', 'step-outcome'];
 
-function showPoint(id, xy, echo) {
+function showPoint(id, p, echo) {
   const dd = $(id);
-  dd.textContent = xy ? fmt.point(xy) : '—';
-  if (xy && echo) {
+  dd.textContent = p ? fmt.point(p) : '—';
+  const lonLat = p && state.lonLat?.(...p);
+  if (lonLat) dd.append(` (${fmt.lonLat(lonLat)})`);
+  if (p && echo) {
     const line = document.createElement('div');
     line.className = 'cell';
     line.textContent = fmt.cell(echo);
@@ -134,6 +183,9 @@ function showPoints() {
   const echo = state.results.route ?? state.results.step;
   showPoint('start-text', state.start, echo?.start_cell);
   showPoint('destination-text', state.destination, echo?.destination_cell);
+  for (const [id, p] of [['start-input', state.start], ['destination-input', state.destination]]) {
+    if (document.activeElement !== $(id)) $(id).value = p ? xy(p).replace(',', ', ') : '';
+  }
 }
 
 function travelTime(seconds) {
@@ -147,7 +199,7 @@ function showAlternatives(r) {
   (r?.alternatives ?? []).forEach((a, i) => {
     const item = document.createElement('li');
     const swatch = document.createElement('span');
-    swatch.className = 'swatch alternative';
+    swatch.className = 'swatch line';
     swatch.style.background = i === 0 ? COLOURS.route
       : COLOURS.alternatives[(i - 1) % COLOURS.alternatives.length];
     const time = document.createElement('span');
@@ -163,7 +215,9 @@ function showAlternatives(r) {
 
 function showReach(answer) {
   const p = answer?.features[0]?.properties;
-  setText('reach-area', p ? `${fmt.area(p.area_m2)} in ${p.time_s} s (${p.cells} cells)` : '—');
+  const text = p ? `${fmt.area(p.area_m2)} in ${p.time_s} s (${p.cells} cells)` : '—';
+  setText('reach-area', text);
+  setText('reach-summary', p ? fmt.area(p.area_m2) : '—');
 }
 
 function showResults() {
@@ -171,6 +225,8 @@ function showResults() {
   for (const id of RESULT_IDS) setText(id, '—');
   showAlternatives(r);
   showReach(state.results.reach);
+  $('export-geojson').disabled = !r || !w;
+  $('export-gpx').disabled = !r || !w;
   if (r) {
     setText('travel-time', travelTime(r.travel_time_s));
     setText('length', fmt.metres(r.length_m));
@@ -191,14 +247,32 @@ function showResults() {
   showPoints();
 }
 
+// 1..5 routes: anything else is put back in range in the form (the service would refuse
+// the whole route request, and the main route with it).
+const MAX_ALTERNATIVES = 5;
+function alternativesWanted() {
+  const field = $('alternatives');
+  const asked = Number.parseFloat(field.value);
+  if (!Number.isFinite(asked)) { // empty while being typed: one route meanwhile
+    setText('alternatives-clamped', '');
+    return 1;
+  }
+  const k = Math.min(MAX_ALTERNATIVES, Math.max(1, Math.round(asked)));
+  setText('alternatives-clamped', k === asked ? ''
+    : `${field.value} is out of range: ${k} asked (1–${MAX_ALTERNATIVES})`);
+  field.value = String(k);
+  return k;
+}
+
 function settings() {
   const number = (id) => Number.parseFloat($(id).value); // NaN goes as null: the API says why
+  const alternativesCount = alternativesWanted();
   return {
     speed: number('speed'),
     timeStep: number('time-step'),
     epsilon: number('epsilon'),
     path: document.querySelector('input[name=path]:checked').value,
-    alternatives: number('alternatives'),
+    alternatives: alternativesCount,
     reach: $('reach').checked,
   };
 }
@@ -212,7 +286,7 @@ function requests(s) {
   if (state.destination) {
     const points = { start: state.start, destination: state.destination };
     const routeBody = { ...points, max_speed_mps: s.speed };
-    if (s.alternatives !== 1) routeBody.alternatives = s.alternatives; // NaN: the API says why
+    if (s.alternatives !== 1) routeBody.alternatives = s.alternatives;
     asked.route = api.postJSON(`${base}/route`, routeBody);
     asked.waypoints = api.postJSON(`${base}/waypoints`,
       { ...points, max_speed_mps: s.speed, epsilon_m: s.epsilon });
@@ -228,6 +302,7 @@ function requests(s) {
 
 async function compute() {
   const s = settings();
+  writeHash();
   if (!state.start || (!state.destination && !s.reach)) return;
   const seq = ++querySeq;
   state.computing = true;
@@ -266,17 +341,34 @@ function clearRoute() {
   showResults();
 }
 
+function setPoints(start, destination) {
+  state.start = start;
+  state.destination = start ? destination : null;
+  route.start = state.start;
+  route.destination = state.destination;
+}
+
 function place(sx, sy) {
   if (!state.meta) return;
   const p = view.screenToMap(sx, sy).map((v) => Math.round(v * 100) / 100);
-  if (!state.start || state.destination) {
-    state.start = p;
-    state.destination = null;
-  } else {
-    state.destination = p;
+  if (!state.start || state.destination) setPoints(p, null);
+  else setPoints(state.start, p);
+  clearRoute();
+  redraw();
+  compute();
+}
+
+// A point typed as "x, y" in the raster's CRS; empty clears it (and the destination with
+// the start).
+function typedPoint(which, text) {
+  const p = text.trim() === '' ? null : readPoint(text.replace(/\s+/g, ''));
+  if (text.trim() !== '' && !p) {
+    showErrors([new api.ApiError(0, 'validation_error',
+      `${which}: expected "x, y" in ${state.meta?.crs ?? "the raster's CRS"} (got "${text}")`)]);
+    return;
   }
-  route.start = state.start;
-  route.destination = state.destination;
+  if (which === 'start') setPoints(p, state.destination);
+  else setPoints(state.start, p);
   clearRoute();
   redraw();
   compute();
@@ -284,25 +376,49 @@ function place(sx, sy) {
 
 // -- rasters -----------------------------------------------------------------------------
 
-function selectRaster(name, hash) {
+function fitLand() {
+  view.fit(state.land ?? state.meta.bounds, state.meta.resolution, state.meta.bounds);
+}
+
+async function selectRaster(name, hash) {
   state.raster = name;
   state.meta = state.rasters.find((m) => m.name === name);
-  state.start = null;
-  state.destination = null;
+  state.lonLat = lonLatOf(state.meta.crs);
+  setPoints(null, null);
   route.clear();
   clearRoute();
   terrain.clear();
+  relief.clear();
+  setText('pointer', ''); // the last raster's coordinates mean nothing here
+  $('relief').disabled = !state.meta.has_elevation;
+  $('relief-label').title = state.meta.has_elevation ? ''
+    : `raster ${name} has no elevation layer`;
   terrain.bounds = state.meta.bounds;
-  view.fit(state.meta.bounds, state.meta.resolution);
-  if (hash && hash.get('raster') === name && hash.has('x')) {
+  scale.visible = true;
+  const restore = hash && hash.get('raster') === name;
+  state.land = null;
+  if (!(restore && hash.has('x'))) {
+    try {
+      state.land = await api.passableBounds(name, NO_GO_RGB);
+    } catch (err) {
+      showErrors([err]);
+    }
+  }
+  if (state.raster !== name) return; // another raster was chosen meanwhile
+  fitLand();
+  if (restore && hash.has('x')) {
     view.set(Number(hash.get('x')), Number(hash.get('y')), Number(hash.get('mpp')));
   }
+  if (restore) setPoints(readPoint(hash.get('start')), readPoint(hash.get('dest')));
   viewChanged();
   loadPreview();
+  showResults();
+  compute();
 }
 
 async function init() {
   const hash = new URLSearchParams(location.hash.slice(1));
+  readSettings(hash);
   try {
     state.rasters = await api.getJSON('rasters');
   } catch (err) {
@@ -317,24 +433,86 @@ async function init() {
     : state.rasters[0]?.name;
   if (wanted) {
     select.value = wanted;
-    selectRaster(wanted, hash);
+    await selectRaster(wanted, hash);
   }
   state.ready = true;
 }
 
+// -- export --------------------------------------------------------------------------------
+
+// The route and its way points in lon/lat, asked again with format "geojson".
+async function exportRoute(kind) {
+  const s = settings();
+  const base = `rasters/${encodeURIComponent(state.raster)}`;
+  const body = { start: state.start, destination: state.destination, max_speed_mps: s.speed,
+    format: 'geojson' };
+  try {
+    const [r, w] = await Promise.all([api.postJSON(`${base}/route`, body),
+      api.postJSON(`${base}/waypoints`, { ...body, epsilon_m: s.epsilon })]);
+    const name = `${state.raster} route`;
+    const file = kind === 'gpx'
+      ? { filename: `${state.raster}-route.gpx`, text: files.gpx(r, w, name),
+        type: 'application/gpx+xml' }
+      : { filename: `${state.raster}-route.geojson`,
+        text: JSON.stringify(files.geojson(r, w), null, 1), type: 'application/geo+json' };
+    state.exported = file;
+    files.download(file.filename, file.text, file.type);
+  } catch (err) {
+    showErrors([err]);
+  }
+}
+
 // -- events ------------------------------------------------------------------------------
 
+// The marker (start or destination) under a screen point, if any.
+function markerAt(sx, sy) {
+  const reach = 10 * markerScale(view) + 4;
+  for (const which of ['destination', 'start']) {
+    const p = state[which];
+    if (!p) continue;
+    const [mx, my] = view.mapToScreen(...p);
+    if (Math.hypot(mx - sx, my - sy) <= reach) return which;
+  }
+  return null;
+}
+
 let drag = null;
+let dragTimer = null;
 canvas.addEventListener('pointerdown', (e) => {
-  drag = { x: e.offsetX, y: e.offsetY, moved: false };
+  drag = { x: e.offsetX, y: e.offsetY, moved: false, marker: markerAt(e.offsetX, e.offsetY) };
   canvas.setPointerCapture(e.pointerId);
 });
-canvas.addEventListener('pointermove', (e) => {
-  if (state.meta) {
-    const [x, y] = view.screenToMap(e.offsetX, e.offsetY);
-    setText('pointer', `${x.toFixed(0)}, ${y.toFixed(0)} (${state.meta.crs})`);
+
+function showPointer(sx, sy) {
+  const [x, y] = view.screenToMap(sx, sy);
+  const lonLat = state.lonLat?.(x, y);
+  setText('pointer', `${x.toFixed(0)}, ${y.toFixed(0)} (${state.meta.crs})`
+    + (lonLat ? ` · ${fmt.lonLat(lonLat)}` : ''));
+}
+
+// Dragging a marker moves it and plans again as it moves (at most every 250 ms; the
+// service's answers to positions passed over are dropped).
+function dragMarker(e) {
+  const p = view.screenToMap(e.offsetX, e.offsetY).map((v) => Math.round(v * 100) / 100);
+  if (drag.marker === 'start') setPoints(p, state.destination);
+  else setPoints(state.start, p);
+  showPoints();
+  redraw();
+  if (!dragTimer) {
+    dragTimer = setTimeout(() => { dragTimer = null; compute(); }, 250);
   }
+}
+
+canvas.addEventListener('pointermove', (e) => {
+  if (state.meta) showPointer(e.offsetX, e.offsetY);
   if (!drag) return;
+  if (drag.marker) {
+    if (!drag.moved && Math.hypot(e.offsetX - drag.x, e.offsetY - drag.y) < 3) return;
+    drag.moved = true;
+    canvas.classList.add('dragging');
+    dragMarker(e);
+    return;
+  }
   const dx = e.offsetX - drag.x;
   const dy = e.offsetY - drag.y;
   if (!drag.moved && Math.hypot(dx, dy) < 4) return;
@@ -347,6 +525,11 @@ canvas.addEventListener('pointermove', (e) => {
 });
 canvas.addEventListener('pointerup', (e) => {
   if (drag && !drag.moved) place(e.offsetX, e.offsetY);
+  else if (drag?.marker) {
+    clearTimeout(dragTimer);
+    dragTimer = null;
+    compute();
+  }
   drag = null;
   canvas.classList.remove('dragging');
 });
@@ -359,17 +542,28 @@ canvas.addEventListener('wheel', (e) => {
 $('zoom-in').addEventListener('click', () => { view.zoomAt(view.width / 2, view.height / 2, 1.5); viewChanged(); });
 $('zoom-out').addEventListener('click', () => { view.zoomAt(view.width / 2, view.height / 2, 1 / 1.5); viewChanged(); });
 $('zoom-fit').addEventListener('click', () => {
-  if (state.meta) view.fit(state.meta.bounds, state.meta.resolution);
+  if (state.meta) fitLand();
   viewChanged();
 });
 $('raster').addEventListener('change', (e) => selectRaster(e.target.value, null));
+$('start-input').addEventListener('change', (e) => typedPoint('start', e.target.value));
+$('destination-input').addEventListener('change', (e) => typedPoint('destination', e.target.value));
+$('relief').addEventListener('change', () => {
+  relief.clear();
+  writeHash();
+  loadPreview();
+  redraw();
+});
+$('export-geojson').addEventListener('click', () => exportRoute('geojson'));
+$('export-gpx').addEventListener('click', () => exportRoute('gpx'));
 $('token').value = api.getToken();
 $('token').addEventListener('change', (e) => {
   api.setToken(e.target.value);
   if (state.ready) compute(); else init();
 });
+const NOT_SETTINGS = new Set(['raster', 'token', 'relief', 'start-input', 'destination-input']);
 $('settings').addEventListener('change', (e) => {
-  if (e.target.id !== 'raster' && e.target.id !== 'token') compute();
+  if (!NOT_SETTINGS.has(e.target.id)) compute();
 });
 $('settings').addEventListener('submit', (e) => { e.preventDefault(); compute(); });
 new ResizeObserver(() => viewChanged()).observe(canvas);

@@ -9,6 +9,7 @@ export class View {
     this.mpp = 1;
     this.minMpp = 0.01;
     this.maxMpp = 1e6;
+    this.resolution = 1; // the raster's cell size in map units
   }
 
   get width() { return this.canvas.clientWidth; }
@@ -30,16 +31,19 @@ export class View {
     return [minx, miny, maxx, maxy];
   }
 
-  // Show the whole of `bounds`; zoom limits follow from the raster's cell size.
-  fit(bounds, resolution) {
+  // Show the whole of `bounds`; zoom limits follow from the raster's cell size and
+  // `whole` (the raster's bounds: one may zoom out to 4 times the whole raster).
+  fit(bounds, resolution, whole = bounds) {
     const [minx, miny, maxx, maxy] = bounds;
     this.cx = (minx + maxx) / 2;
     this.cy = (miny + maxy) / 2;
     const w = Math.max(this.width, 1);
     const h = Math.max(this.height, 1);
     this.mpp = Math.max((maxx - minx) / w, (maxy - miny) / h) * 1.04;
-    this.minMpp = Math.min(...resolution) / 40;
-    this.maxMpp = this.mpp * 4;
+    this.resolution = Math.min(...resolution);
+    this.minMpp = this.resolution / 40;
+    this.maxMpp = Math.max((whole[2] - whole[0]) / w, (whole[3] - whole[1]) / h) * 4.16;
+    this.mpp = Math.max(this.mpp, this.minMpp);
   }
 
   set(cx, cy, mpp) {
