@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: serve test lint bench clean browser
+.PHONY: serve test lint bench clean browser screenshots
 
 serve: $(VENV)/.installed
 	$(BIN)/costrasterkit serve
@@ -23,6 +23,10 @@ browser:
 	else \
 	  echo "no chromium/chromedriver and not root: the browser test will skip"; \
 	fi
+
+# docs/map.png, the README's picture of the map page, taken from the page as it is.
+screenshots: $(VENV)/.installed-test browser
+	$(BIN)/python -m tests.screenshots
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check service tests bench client
