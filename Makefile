@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: serve test lint bench clean browser nginx
+.PHONY: serve test lint bench clean browser nginx screenshots
 
 serve: $(VENV)/.installed
 	$(BIN)/costrasterkit serve
@@ -36,6 +36,10 @@ nginx:
 	else \
 	  echo "no nginx and not root: the deployment test will skip"; \
 	fi
+
+# docs/map.png, the README's picture of the map page, taken from the page as it is.
+screenshots: $(VENV)/.installed-test browser
+	$(BIN)/python -m tests.screenshots
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check service tests bench client

@@ -1,4 +1,4 @@
-"""Hostile inputs to the engine through service.queries: every answer defined, none a crash.
+"""Hostile inputs to the engine through the operations (service.ops): every answer defined, none a crash.
 
 Points on edges and corners, 1 x 1 and 1 x N rasters, all NO-GO, huge and tiny cells,
 non-square pixels, south-up grids; rotated grids are refused at load.

@@ -12,7 +12,7 @@ from fastapi import FastAPI
 from starlette.middleware.cors import CORSMiddleware
 
 from service import __version__
-from service.api import errors, openapi
+from service.api import docs, errors, openapi
 from service.api.middleware import BearerAuth, BodyLimit, RequestContext
 from service.api.pool import WorkerPool
 from service.api.routes import (
@@ -26,6 +26,7 @@ from service.api.routes import (
     pictures,
     rasters,
     reach,
+    relief,
     resistance,
     route,
     sight,
@@ -84,10 +85,11 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
                   lifespan=lifespan)
     app.state.settings = settings
     _install_middleware(app, settings)
-    for module in (health, admin, rasters, resistance, batch, route, line, pictures, metrics,
-                   pathcheck, reach, sight):
+    for module in (health, admin, rasters, resistance, batch, route, line, pictures, relief,
+                   metrics, pathcheck, reach, sight):
         app.include_router(module.router)
     page.install(app)
+    docs.install(app)  # /docs and /redoc with no CDN
     openapi.install(app, token_required=settings.token is not None)
     return app
 
