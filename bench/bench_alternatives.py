@@ -13,10 +13,10 @@ import argparse
 from pathlib import Path
 
 from bench.bench_pictures import median_ms
-from service.raster.coords import point_to_cell
-from service.engine.paths import Graph
 from service.engine.alternatives import alternative_paths
+from service.engine.paths import Graph
 from service.engine.route import find_path
+from service.raster.coords import point_to_cell
 from service.raster.files import load_raster
 
 RASTER = Path(__file__).resolve().parents[1] / "rasters" / "goteborg.tif"
@@ -36,13 +36,25 @@ def main() -> None:
     print(f"raster {raster.name} {raster.shape}, route {len(best.cells)} cells")
     print(f"one A* search for the optimum: {one:8.1f} ms")
     for k in (2, 3, 5):
-        found = alternative_paths(grid, start, dest, sampling, Graph(), k,
-                                  optimum=(best.cells, best.cost))
-        ms = median_ms(runs, alternative_paths, grid, start, dest, sampling, Graph(), k,
-                       optimum=(best.cells, best.cost))
+        found = alternative_paths(
+            grid, start, dest, sampling, Graph(), k, optimum=(best.cells, best.cost)
+        )
+        ms = median_ms(
+            runs,
+            alternative_paths,
+            grid,
+            start,
+            dest,
+            sampling,
+            Graph(),
+            k,
+            optimum=(best.cells, best.cost),
+        )
         worst = max(r.cost for r in found.routes) / best.cost
-        print(f"k={k}: {ms:8.1f} ms = {ms / one:5.1f}x one search; {len(found.routes)} routes "
-              f"in {found.searches} searches, dearest {worst:.3f}x the optimum")
+        print(
+            f"k={k}: {ms:8.1f} ms = {ms / one:5.1f}x one search; {len(found.routes)} routes "
+            f"in {found.searches} searches, dearest {worst:.3f}x the optimum"
+        )
 
 
 if __name__ == "__main__":

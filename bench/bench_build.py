@@ -68,8 +68,10 @@ def main() -> None:
         out = Path(tmp)
         layers = build_layers(**grid_args)
         rows, cols = layers.grid.shape
-        print(f"Göteborg tile N57E011 at {res:g} m: {rows} x {cols} = {rows * cols:,} cells, "
-              f"median of {runs} runs")
+        print(
+            f"Göteborg tile N57E011 at {res:g} m: {rows} x {cols} = {rows * cols:,} cells, "
+            f"median of {runs} runs"
+        )
         z = layers.elevation
         ours = median_s(lambda: horn_slope_deg(z, res, res), runs)
         ref = median_s(lambda: reference_horn(z, res), runs)
@@ -81,15 +83,18 @@ def main() -> None:
             "Horn slope, scipy.ndimage ref": ref,
         }
         for profile in [THESIS, *profiles]:
+
             def fresh_compose(p=profile):
                 layers._slope = None  # include the slope, as a fresh build does
                 compose(layers, p)
 
             stages[f"compose {profile.name}"] = median_s(fresh_compose, runs)
         stages["write GeoTIFF (thesis)"] = median_s(
-            lambda: write_cost_raster(out / "w.tif", layers, THESIS), runs)
+            lambda: write_cost_raster(out / "w.tif", layers, THESIS), runs
+        )
         stages["whole build (thesis)"] = median_s(
-            lambda: build_cost_raster(out / "g.tif", **grid_args), runs)
+            lambda: build_cost_raster(out / "g.tif", **grid_args), runs
+        )
         write_stack(out / "g.layers", layers)
 
         def start_up():

@@ -45,25 +45,30 @@ def main() -> None:
     source = (int(row), int(col))
     assert not raster.no_go[source]
     ours, _ = cost_distance(raster.grid, [source], raster.sampling, True)
-    theirs, _ = MCP_Geometric(slowness, fully_connected=True,
-                              sampling=raster.sampling).find_costs([source])
+    theirs, _ = MCP_Geometric(slowness, fully_connected=True, sampling=raster.sampling).find_costs(
+        [source]
+    )
     finite = np.isfinite(ours)
     assert np.allclose(ours[finite], theirs[finite], rtol=1e-9)
-    t_ours = median_s(lambda: cost_distance(raster.grid, [source], raster.sampling, True),
-                      args.runs)
-    t_skimage = median_s(lambda: MCP_Geometric(slowness, fully_connected=True,
-                                               sampling=raster.sampling).find_costs([source]),
-                         args.runs)
-    t_default = median_s(lambda: cost_distance(raster.grid, [source], raster.sampling),
-                         args.runs)
-    t_budget = median_s(lambda: reach.cost_distance_tiff(raster, [SOURCE_XY],
-                                                         max_cost_m=5000.0), args.runs)
+    t_ours = median_s(
+        lambda: cost_distance(raster.grid, [source], raster.sampling, True), args.runs
+    )
+    t_skimage = median_s(
+        lambda: MCP_Geometric(slowness, fully_connected=True, sampling=raster.sampling).find_costs(
+            [source]
+        ),
+        args.runs,
+    )
+    t_default = median_s(lambda: cost_distance(raster.grid, [source], raster.sampling), args.runs)
+    t_budget = median_s(
+        lambda: reach.cost_distance_tiff(raster, [SOURCE_XY], max_cost_m=5000.0), args.runs
+    )
     rows, cols = raster.shape
-    print(f"goteborg {rows} x {cols}, {int(finite.sum())} cells reached, median of "
-          f"{args.runs} runs")
+    print(
+        f"goteborg {rows} x {cols}, {int(finite.sum())} cells reached, median of {args.runs} runs"
+    )
     print(f"  corner cutting, ours     {1000 * t_ours:8.1f} ms")
-    print(f"  corner cutting, skimage  {1000 * t_skimage:8.1f} ms "
-          f"({t_skimage / t_ours:.1f}x ours)")
+    print(f"  corner cutting, skimage  {1000 * t_skimage:8.1f} ms ({t_skimage / t_ours:.1f}x ours)")
     print(f"  default mode, ours       {1000 * t_default:8.1f} ms")
     print(f"  max_cost_m 5000, GeoTIFF {1000 * t_budget:8.1f} ms (cropped window, written)")
 

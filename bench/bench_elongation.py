@@ -36,21 +36,27 @@ def main() -> None:
     ratios = {8: [], 16: []}
     seconds = {8: [], 16: []}
     for angle in rng.uniform(0.0, 2 * math.pi, args.directions):
-        dest = (centre[0] + round(args.radius * math.sin(angle)),
-                centre[1] + round(args.radius * math.cos(angle)))
+        dest = (
+            centre[0] + round(args.radius * math.sin(angle)),
+            centre[1] + round(args.radius * math.cos(angle)),
+        )
         straight = math.hypot(dest[0] - centre[0], dest[1] - centre[1])
         for neighbours, search in ((8, find_path), (16, find_path16)):
             began = time.perf_counter()
             found = search(grid, centre, dest, (1.0, 1.0), False)
             seconds[neighbours].append(time.perf_counter() - began)
             ratios[neighbours].append(found.cost / straight)
-    print(f"uniform {side} x {side} raster, {args.directions} random directions, "
-          f"radius {args.radius:g} cells")
+    print(
+        f"uniform {side} x {side} raster, {args.directions} random directions, "
+        f"radius {args.radius:g} cells"
+    )
     for n in (8, 16):
         r = np.array(ratios[n])
-        print(f"  {n:2d} neighbours: elongation max {r.max():.4f} (+{100 * (r.max() - 1):.2f} %)"
-              f", mean {r.mean():.4f} (+{100 * (r.mean() - 1):.2f} %); search median "
-              f"{1000 * statistics.median(seconds[n]):.2f} ms")
+        print(
+            f"  {n:2d} neighbours: elongation max {r.max():.4f} (+{100 * (r.max() - 1):.2f} %)"
+            f", mean {r.mean():.4f} (+{100 * (r.mean() - 1):.2f} %); search median "
+            f"{1000 * statistics.median(seconds[n]):.2f} ms"
+        )
     ratio = statistics.median(seconds[16]) / statistics.median(seconds[8])
     print(f"  16 / 8 search time: {ratio:.2f}x")
 

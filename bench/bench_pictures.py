@@ -43,18 +43,22 @@ def main() -> None:
         frame = preview.plan(raster, width)
         render = median_ms(runs, preview.render, raster, frame, legend)
         sample = median_ms(runs, sample_shades, raster, frame)
-        print(f"preview {frame.width}x{frame.height} legend={legend}: {render:.0f} ms "
-              f"(sampling {sample:.0f} ms)")
+        print(
+            f"preview {frame.width}x{frame.height} legend={legend}: {render:.0f} ms "
+            f"(sampling {sample:.0f} ms)"
+        )
     frame = preview.plan(raster, 200)
     ours = median_ms(runs, sample_shades, raster, frame)
     reference = median_ms(max(1, runs // 2), reference_shades, raster, frame)
     assert (sample_shades(raster, frame) == reference_shades(raster, frame)).all()
-    print(f"sampling {frame.width}x{frame.height}: {ours:.1f} ms, per-pixel reference "
-          f"{reference:.0f} ms, ratio {reference / ours:.0f}x")
-    route_png(raster, START, DESTINATION, RouteOptions(), Limits(), max_speed_mps=4,
-              epsilon_m=50)  # compile kernels
-    route = median_ms(runs, route_png, raster, START, DESTINATION, max_speed_mps=4,
-                      epsilon_m=50)
+    print(
+        f"sampling {frame.width}x{frame.height}: {ours:.1f} ms, per-pixel reference "
+        f"{reference:.0f} ms, ratio {reference / ours:.0f}x"
+    )
+    route_png(
+        raster, START, DESTINATION, RouteOptions(), Limits(), max_speed_mps=4, epsilon_m=50
+    )  # compile kernels
+    route = median_ms(runs, route_png, raster, START, DESTINATION, max_speed_mps=4, epsilon_m=50)
     print(f"route picture with way points (11 km route): {route:.0f} ms")
 
 

@@ -48,8 +48,10 @@ def viewshed_vs_reference(side: int = 41) -> None:
 
     ours()
     a, b = median_s(ours), median_s(reference, 3)
-    print(f"viewshed {side}x{side}: kernel {a * 1e3:.2f} ms, reference {b * 1e3:.0f} ms, "
-          f"ratio {b / a:.0f}x")
+    print(
+        f"viewshed {side}x{side}: kernel {a * 1e3:.2f} ms, reference {b * 1e3:.0f} ms, "
+        f"ratio {b / a:.0f}x"
+    )
 
 
 def slope_vs_reference(side: int = 60) -> None:
@@ -67,8 +69,10 @@ def slope_vs_reference(side: int = 60) -> None:
 
     ours()
     a, b = median_s(ours), median_s(reference, 3)
-    print(f"3-D search {side}x{side}: kernel {a * 1e3:.2f} ms, reference {b * 1e3:.0f} ms, "
-          f"ratio {b / a:.0f}x")
+    print(
+        f"3-D search {side}x{side}: kernel {a * 1e3:.2f} ms, reference {b * 1e3:.0f} ms, "
+        f"ratio {b / a:.0f}x"
+    )
 
 
 def goteborg() -> None:
@@ -76,14 +80,19 @@ def goteborg() -> None:
 
     path = REPO / "rasters" / "goteborg.tif"
     g = with_elevation(load_raster(path), path)
-    view = median_s(lambda: add_viewshed(np.zeros(g.shape, bool), g.elevation, (700, 1190),
-                                         g.sampling, 2.0, 2.0, 3000.0))
+    view = median_s(
+        lambda: add_viewshed(
+            np.zeros(g.shape, bool), g.elevation, (700, 1190), g.sampling, 2.0, 2.0, 3000.0
+        )
+    )
     start, dest = (600, 1150), (800, 1250)
     find_path_3d(g.grid, g.elevation, start, dest, g.sampling, False)
     flat = median_s(lambda: find_path(g.grid, start, dest, g.sampling, False))
     steep = median_s(lambda: find_path_3d(g.grid, g.elevation, start, dest, g.sampling, False))
-    print(f"goteborg: 3 km viewshed {view * 1e3:.1f} ms; README route: octile A* "
-          f"{flat * 1e3:.1f} ms, 3-D A* {steep * 1e3:.1f} ms (ratio {steep / flat:.1f}x)")
+    print(
+        f"goteborg: 3 km viewshed {view * 1e3:.1f} ms; README route: octile A* "
+        f"{flat * 1e3:.1f} ms, 3-D A* {steep * 1e3:.1f} ms (ratio {steep / flat:.1f}x)"
+    )
 
 
 if __name__ == "__main__":

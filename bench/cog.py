@@ -28,8 +28,7 @@ from service.raster.lazy import LazyCostRaster
 TILE = 512
 
 
-def generate(path: Path, size: int = 40_000, seed: int = 7, res: float = 10.0,
-             log=print) -> dict:
+def generate(path: Path, size: int = 40_000, seed: int = 7, res: float = 10.0, log=print) -> dict:
     """Write the ``size`` x ``size`` terrain (kept if already there, complete)."""
     path = Path(path)
     if path.exists():
@@ -39,20 +38,31 @@ def generate(path: Path, size: int = 40_000, seed: int = 7, res: float = 10.0,
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_suffix(".partial.tif")
     profile = {
-        "driver": "GTiff", "width": size, "height": size, "count": 1, "dtype": "uint8",
-        "crs": "EPSG:3006", "transform": Affine(res, 0, 300_000.0, 0, -res, 6_800_000.0),
-        "tiled": True, "blockxsize": TILE, "blockysize": TILE, "compress": "deflate",
-        "predictor": 2, "zlevel": 6, "bigtiff": "if_safer",
+        "driver": "GTiff",
+        "width": size,
+        "height": size,
+        "count": 1,
+        "dtype": "uint8",
+        "crs": "EPSG:3006",
+        "transform": Affine(res, 0, 300_000.0, 0, -res, 6_800_000.0),
+        "tiled": True,
+        "blockxsize": TILE,
+        "blockysize": TILE,
+        "compress": "deflate",
+        "predictor": 2,
+        "zlevel": 6,
+        "bigtiff": "if_safer",
     }
     segs = road_segments(size, seed)
     began = time.perf_counter()
-    with rasterio.Env(GDAL_NUM_THREADS="ALL_CPUS"), rasterio.open(partial, "w",
-                                                                  **profile) as dst:
+    with rasterio.Env(GDAL_NUM_THREADS="ALL_CPUS"), rasterio.open(partial, "w", **profile) as dst:
         dst.update_tags(BENCH_SEED=str(seed), COSTRASTERKIT_MAX_COST="90")
         for row in range(0, size, TILE):
             h = min(TILE, size - row)
-            dst.write(terrain_window(row, 0, h, size, size, seed, segs)[None],
-                      window=Window(0, row, size, h))
+            dst.write(
+                terrain_window(row, 0, h, size, size, seed, segs)[None],
+                window=Window(0, row, size, h),
+            )
             if row // TILE % 10 == 0:
                 done = (row + h) / size
                 spent = time.perf_counter() - began
@@ -62,13 +72,24 @@ def generate(path: Path, size: int = 40_000, seed: int = 7, res: float = 10.0,
         dst.build_overviews(factors, Resampling.nearest)
     partial.rename(path)
     total = time.perf_counter() - began
-    return {"path": str(path), "reused": False, "bytes": path.stat().st_size,
-            "write_s": written, "overviews_s": total - written, "total_s": total,
-            "overviews": factors}
+    return {
+        "path": str(path),
+        "reused": False,
+        "bytes": path.stat().st_size,
+        "write_s": written,
+        "overviews_s": total - written,
+        "total_s": total,
+        "overviews": factors,
+    }
 
 
-def route_queries(path: Path, lengths=(100, 300, 1000, 3000, 6000), seed: int = 3,
-                  window_max_cells: int = 36_000_000, log=print) -> list[dict]:
+def route_queries(
+    path: Path,
+    lengths=(100, 300, 1000, 3000, 6000),
+    seed: int = 3,
+    window_max_cells: int = 36_000_000,
+    log=print,
+) -> list[dict]:
     """Routes of about ``lengths`` cells (diagonal offsets) from seeded passable starts."""
     raster = LazyCostRaster(Path(path), "big", 90, window_max_cells)
     rows, cols = raster.shape
@@ -86,18 +107,33 @@ def route_queries(path: Path, lengths=(100, 300, 1000, 3000, 6000), seed: int = 
         try:
             (piece, found), rss, _ = peak_memory(lambda a=a, b=b: raster.least_cost(a, b, False))
         except CostRasterKitError as exc:
-            row = {"length": length, "code": exc.code, "detail": exc.detail,
-                   "seconds": time.perf_counter() - began}
+            row = {
+                "length": length,
+                "code": exc.code,
+                "detail": exc.detail,
+                "seconds": time.perf_counter() - began,
+            }
         else:
-            row = {"length": length, "seconds": time.perf_counter() - began,
-                   "cost": found.cost, "path_cells": len(found.cells),
-                   "attempts": found.attempts, "expanded": found.expanded,
-                   "window": list(found.window), "peak_rss": rss}
+            row = {
+                "length": length,
+                "seconds": time.perf_counter() - began,
+                "cost": found.cost,
+                "path_cells": len(found.cells),
+                "attempts": found.attempts,
+                "expanded": found.expanded,
+                "window": list(found.window),
+                "peak_rss": rss,
+            }
         row["windows_read"] = raster.windows_read - before[0]
         row["cells_read"] = raster.cells_read - before[1]
         row["share_of_raster"] = row["cells_read"] / (rows * cols)
-        log(f"  cog route ~{length} cells: " + ", ".join(
-            f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()
-            if k in ("seconds", "attempts", "cells_read", "code", "peak_rss")))
+        log(
+            f"  cog route ~{length} cells: "
+            + ", ".join(
+                f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}"
+                for k, v in row.items()
+                if k in ("seconds", "attempts", "cells_read", "code", "peak_rss")
+            )
+        )
         out.append(row)
     return out

@@ -77,11 +77,16 @@ def preprocess(case: Case, count: int = 8) -> None:
     """Build the landmark tables, measuring time and peak memory."""
     began = time.perf_counter()
     marks, rss, traced = peak_memory(
-        lambda: build_landmarks(case.grid, case.sampling, case.labels8, count))
+        lambda: build_landmarks(case.grid, case.sampling, case.labels8, count)
+    )
     case.landmarks = marks
-    case.prep.update(seconds=time.perf_counter() - began, peak_rss=rss, peak_traced=traced,
-                     table_bytes=marks.nbytes if marks else 0,
-                     landmarks=marks.count if marks else 0)
+    case.prep.update(
+        seconds=time.perf_counter() - began,
+        peak_rss=rss,
+        peak_traced=traced,
+        table_bytes=marks.nbytes if marks else 0,
+        landmarks=marks.count if marks else 0,
+    )
 
 
 # -- query sets ---------------------------------------------------------------------
@@ -133,28 +138,58 @@ def rta(case: Case, start, dest):
     costs = finite[case.grid.codes]
     began = time.perf_counter()
     (_, cost), rss, traced = peak_memory(
-        lambda: route_through_array(costs, start, dest, fully_connected=True, geometric=True))
-    return {"seconds": time.perf_counter() - began, "cost": float(cost) * case.sampling[0],
-            "peak_rss": rss, "peak_traced": traced}
+        lambda: route_through_array(costs, start, dest, fully_connected=True, geometric=True)
+    )
+    return {
+        "seconds": time.perf_counter() - began,
+        "cost": float(cost) * case.sampling[0],
+        "peak_rss": rss,
+        "peak_traced": traced,
+    }
 
 
 def ours(case: Case, ws, start, dest, corner_cutting, runs, tables=True, heuristic=True):
     marks = case.landmarks if tables else None
-    got = timed(lambda: find_path(case.grid, start, dest, case.sampling, corner_cutting,
-                                  landmarks=marks, heuristic=heuristic, workspace=ws), runs)
-    return {"seconds": got.median, "cost": got.value.cost, "expanded": got.value.expanded,
-            "cells": len(got.value.cells)}
+    got = timed(
+        lambda: find_path(
+            case.grid,
+            start,
+            dest,
+            case.sampling,
+            corner_cutting,
+            landmarks=marks,
+            heuristic=heuristic,
+            workspace=ws,
+        ),
+        runs,
+    )
+    return {
+        "seconds": got.median,
+        "cost": got.value.cost,
+        "expanded": got.value.expanded,
+        "cells": len(got.value.cells),
+    }
 
 
-def run_queries(case: Case, kind: str, pairs, runs: int = 3, rta_pairs: int | None = None,
-                astar_pairs: int | None = None, log=print) -> dict:
+def run_queries(
+    case: Case,
+    kind: str,
+    pairs,
+    runs: int = 3,
+    rta_pairs: int | None = None,
+    astar_pairs: int | None = None,
+    log=print,
+) -> dict:
     """ALT (both modes), plain A* and route_through_array on each pair of one kind."""
     ws = astar.Workspace(case.cells)
     rows = []
     for i, (start, dest) in enumerate(pairs):
-        row = {"start": start, "dest": dest,
-               "alt": ours(case, ws, start, dest, False, runs),
-               "alt_cc": ours(case, ws, start, dest, True, runs)}
+        row = {
+            "start": start,
+            "dest": dest,
+            "alt": ours(case, ws, start, dest, False, runs),
+            "alt_cc": ours(case, ws, start, dest, True, runs),
+        }
         if astar_pairs is None or i < astar_pairs:
             row["astar_cc"] = ours(case, ws, start, dest, True, 1, tables=False)
         if rta_pairs is None or i < rta_pairs:
@@ -169,8 +204,10 @@ def _line(row: dict) -> str:
     if "astar_cc" in row:
         parts.append(f"A* {row['astar_cc']['seconds'] * 1e3:.0f} ms")
     if "rta" in row:
-        parts.append(f"rta {row['rta']['seconds']:.2f} s, x{ratio(row):.0f}, "
-                     f"rel.diff {relative_difference(row):.1e}")
+        parts.append(
+            f"rta {row['rta']['seconds']:.2f} s, x{ratio(row):.0f}, "
+            f"rel.diff {relative_difference(row):.1e}"
+        )
     return "; ".join(parts)
 
 
@@ -190,14 +227,17 @@ def summarise(rows: list[dict]) -> dict:
     with_rta = [r for r in rows if "rta" in r]
     out = {
         "pairs": len(rows),
-        "alt_s": med("alt"), "alt_cc_s": med("alt_cc"), "astar_cc_s": med("astar_cc"),
-        "alt_expanded": med("alt_cc", "expanded"), "astar_expanded": med("astar_cc",
-                                                                          "expanded"),
+        "alt_s": med("alt"),
+        "alt_cc_s": med("alt_cc"),
+        "astar_cc_s": med("astar_cc"),
+        "alt_expanded": med("alt_cc", "expanded"),
+        "astar_expanded": med("astar_cc", "expanded"),
         "path_cells": med("alt_cc", "cells"),
     }
     if with_rta:
         out.update(
-            rta_pairs=len(with_rta), rta_s=med("rta", data=with_rta),
+            rta_pairs=len(with_rta),
+            rta_s=med("rta", data=with_rta),
             alt_cc_s_same_pairs=med("alt_cc", data=with_rta),
             ratio_median=statistics.median(ratio(r) for r in with_rta),
             ratio_min=min(ratio(r) for r in with_rta),
@@ -207,8 +247,8 @@ def summarise(rows: list[dict]) -> dict:
     modes = [r for r in rows if "astar_cc" in r]
     if modes:
         out["alt_vs_astar_max_relative_difference"] = max(
-            abs(r["alt_cc"]["cost"] - r["astar_cc"]["cost"]) / r["astar_cc"]["cost"]
-            for r in modes)
+            abs(r["alt_cc"]["cost"] - r["astar_cc"]["cost"]) / r["astar_cc"]["cost"] for r in modes
+        )
     return out
 
 
@@ -218,9 +258,9 @@ def search_memory(case: Case, start, dest) -> dict:
 
     def search():
         ws = astar.Workspace(case.cells)
-        return find_path(case.grid, start, dest, case.sampling, False,
-                         landmarks=case.landmarks,
-                         workspace=ws)
+        return find_path(
+            case.grid, start, dest, case.sampling, False, landmarks=case.landmarks, workspace=ws
+        )
 
     _, rss, traced = peak_memory(search)
     return {"peak_rss": rss, "peak_traced": traced, "workspace_allocated": ws_bytes}

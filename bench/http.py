@@ -43,14 +43,22 @@ class ServerProcess:
     def __init__(self, rasters: Path, env: dict | None = None) -> None:
         self.port = _free_port()
         self.url = f"http://127.0.0.1:{self.port}"
-        self.env = {**os.environ, "PYTHONPATH": str(REPO), "COSTRASTERKIT_RASTERS": str(rasters),
-                    "COSTRASTERKIT_PORT": str(self.port), **(env or {})}
+        self.env = {
+            **os.environ,
+            "PYTHONPATH": str(REPO),
+            "COSTRASTERKIT_RASTERS": str(rasters),
+            "COSTRASTERKIT_PORT": str(self.port),
+            **(env or {}),
+        }
 
     def __enter__(self) -> ServerProcess:
         self.began = time.perf_counter()
-        self.proc = subprocess.Popen([sys.executable, "-m", "service.cli", "serve"],
-                                     env=self.env, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.DEVNULL)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "service.cli", "serve"],
+            env=self.env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         self.ready_s = self._wait(lambda c: c.get("/healthz").status_code == 200)
         return self
 
@@ -69,8 +77,13 @@ class ServerProcess:
         raise RuntimeError("the server did not become ready in time")
 
     def wait_preprocessed(self, name: str) -> float:
-        return self._wait(lambda c: c.get(f"/rasters/{name}").json()["preprocessing"]["state"]
-                          in ("ready", "off", "failed"), timeout=600)
+        return self._wait(
+            lambda c: (
+                c.get(f"/rasters/{name}").json()["preprocessing"]["state"]
+                in ("ready", "off", "failed")
+            ),
+            timeout=600,
+        )
 
     def __exit__(self, *exc) -> None:
         self.proc.terminate()
@@ -95,14 +108,20 @@ def units(raster, count: int, seed: int, max_cells: int = 200) -> list[dict]:
         rows, cols = region.shape
         if not (0 <= b[0] < rows and 0 <= b[1] < cols) or not region[tuple(b)]:
             continue
-        out.append({"start": list(raster.cell_centre(*a)),
-                    "destination": list(raster.cell_centre(*b)),
-                    "time_step_s": 60, "max_speed_mps": 4})
+        out.append(
+            {
+                "start": list(raster.cell_centre(*a)),
+                "destination": list(raster.cell_centre(*b)),
+                "time_step_s": 60,
+                "max_speed_mps": 4,
+            }
+        )
     return out
 
 
-async def _walk(url: str, bodies: list[dict], requests: int, concurrency: int,
-                path: str) -> tuple[float, int]:
+async def _walk(
+    url: str, bodies: list[dict], requests: int, concurrency: int, path: str
+) -> tuple[float, int]:
     """Send ``requests`` resistance requests; each unit's next start is its last position."""
     limits = httpx.Limits(max_connections=concurrency, max_keepalive_connections=concurrency)
     async with httpx.AsyncClient(base_url=url, limits=limits, timeout=60) as client:
@@ -126,8 +145,14 @@ async def _walk(url: str, bodies: list[dict], requests: int, concurrency: int,
         return time.perf_counter() - began, failures
 
 
-def requests_per_second(url: str, name: str, bodies: list[dict], requests: int,
-                        concurrency: int = 8, client: str = "light") -> dict:
+def requests_per_second(
+    url: str,
+    name: str,
+    bodies: list[dict],
+    requests: int,
+    concurrency: int = 8,
+    client: str = "light",
+) -> dict:
     """Units walking: request ``i`` is unit ``i % len(bodies)``'s next time step."""
     bodies = [dict(b) for b in bodies]
     path = f"/rasters/{name}/resistance"
@@ -145,10 +170,17 @@ def requests_per_second(url: str, name: str, bodies: list[dict], requests: int,
             bodies[unit] = {**bodies[unit], "start": json.loads(raw)["position"]}
 
         port = int(url.rsplit(":", 1)[1])
-        seconds = loadgen.run(port, path, lambda i: bodies[i % len(bodies)], answered,
-                              requests, concurrency)
-    return {"requests": requests, "seconds": seconds, "per_second": requests / seconds,
-            "failures": failures, "concurrency": concurrency, "client": client}
+        seconds = loadgen.run(
+            port, path, lambda i: bodies[i % len(bodies)], answered, requests, concurrency
+        )
+    return {
+        "requests": requests,
+        "seconds": seconds,
+        "per_second": requests / seconds,
+        "failures": failures,
+        "concurrency": concurrency,
+        "client": client,
+    }
 
 
 def batch_steps(url: str, name: str, bodies: list[dict], steps: int) -> dict:
@@ -157,14 +189,20 @@ def batch_steps(url: str, name: str, bodies: list[dict], steps: int) -> dict:
     times = []
     with httpx.Client(base_url=url, timeout=120) as client:
         for _ in range(steps):
-            got = timed(lambda: client.post(f"/rasters/{name}/resistance/batch",
-                                            json={"queries": bodies}), 1)
+            got = timed(
+                lambda: client.post(f"/rasters/{name}/resistance/batch", json={"queries": bodies}),
+                1,
+            )
             result = got.value.json()
             assert got.value.status_code == 200 and result["failed"] == 0, result
             for body, item in zip(bodies, result["results"]):
                 body["start"] = item["position"]
             times.append(got.median)
         cache = client.get(f"/rasters/{name}").json()["route_cache"]
-    return {"units": len(bodies), "first_s": times[0], "later_s": times[1:],
-            "later_median_s": statistics.median(times[1:]) if len(times) > 1 else None,
-            "route_cache": cache}
+    return {
+        "units": len(bodies),
+        "first_s": times[0],
+        "later_s": times[1:],
+        "later_median_s": statistics.median(times[1:]) if len(times) > 1 else None,
+        "route_cache": cache,
+    }

@@ -69,9 +69,13 @@ def free_port() -> int:
 def start_service(port: int) -> subprocess.Popen:
     env = {k: v for k, v in os.environ.items() if not k.startswith("COSTRASTERKIT_")}
     env.update(COSTRASTERKIT_ACCESS_LOG="false")
-    proc = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
-                            cwd=REPO, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         try:
@@ -93,8 +97,13 @@ def near(rng: random.Random, anchor: tuple[int, int] | None = None) -> list[int]
 
 def unit_step(rng: random.Random) -> dict:
     start = near(rng)
-    return {"start": start, "destination": near(rng, tuple(start)), "crs": "pixel",
-            "time_step_s": 60, "max_speed_mps": 4}
+    return {
+        "start": start,
+        "destination": near(rng, tuple(start)),
+        "crs": "pixel",
+        "time_step_s": 60,
+        "max_speed_mps": 4,
+    }
 
 
 def request_for(kind: str, rng: random.Random) -> tuple[str, dict]:
@@ -143,20 +152,31 @@ def report(results, seconds, before, after, health=()) -> dict:
         by_kind[kind].append(latency)
         if status != 200:
             errors[f"{status} {code}"] += 1
-    out = {"seconds": seconds, "requests": len(results),
-           "throughput_rps": round(len(results) / seconds, 1), "endpoints": {},
-           "errors": dict(errors), "rss_kib_before": before, "rss_kib_after": after}
+    out = {
+        "seconds": seconds,
+        "requests": len(results),
+        "throughput_rps": round(len(results) / seconds, 1),
+        "endpoints": {},
+        "errors": dict(errors),
+        "rss_kib_before": before,
+        "rss_kib_after": after,
+    }
     if health:
         lat = sorted(s for _, s in health)
-        out["healthz"] = {"count": len(lat), "p50_ms": round(1000 * statistics.median(lat), 2),
-                          "p99_ms": round(1000 * lat[min(len(lat) - 1, int(0.99 * len(lat)))], 2),
-                          "max_ms": round(1000 * lat[-1], 2),
-                          "not_200": sum(1 for code, _ in health if code != 200)}
+        out["healthz"] = {
+            "count": len(lat),
+            "p50_ms": round(1000 * statistics.median(lat), 2),
+            "p99_ms": round(1000 * lat[min(len(lat) - 1, int(0.99 * len(lat)))], 2),
+            "max_ms": round(1000 * lat[-1], 2),
+            "not_200": sum(1 for code, _ in health if code != 200),
+        }
     for kind, lat in sorted(by_kind.items()):
         lat.sort()
         out["endpoints"][kind] = {
-            "count": len(lat), "p50_ms": round(1000 * statistics.median(lat), 2),
-            "p99_ms": round(1000 * lat[min(len(lat) - 1, int(0.99 * len(lat)))], 2)}
+            "count": len(lat),
+            "p50_ms": round(1000 * statistics.median(lat), 2),
+            "p99_ms": round(1000 * lat[min(len(lat) - 1, int(0.99 * len(lat)))], 2),
+        }
     return out
 
 
@@ -165,8 +185,12 @@ def main(argv=None) -> int:
     p.add_argument("--seconds", type=float, default=60.0)
     p.add_argument("--concurrency", type=int, default=16)
     p.add_argument("--url", help="use a running service instead of starting one")
-    p.add_argument("--mix", default="mixed", choices=["mixed", "long-routes"],
-                   help="long-routes: only cross-area routes, to keep both cores busy")
+    p.add_argument(
+        "--mix",
+        default="mixed",
+        choices=["mixed", "long-routes"],
+        help="long-routes: only cross-area routes, to keep both cores busy",
+    )
     args = p.parse_args(argv)
     proc = None
     url = args.url
@@ -187,9 +211,10 @@ def main(argv=None) -> int:
         health: list = []
 
         async def run():
-            await asyncio.gather(probe_health(url, stop_at, health),
-                                 *(worker(url, i, mix, results, stop_at)
-                                   for i in range(args.concurrency)))
+            await asyncio.gather(
+                probe_health(url, stop_at, health),
+                *(worker(url, i, mix, results, stop_at) for i in range(args.concurrency)),
+            )
 
         t0 = time.monotonic()
         asyncio.run(run())

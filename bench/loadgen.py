@@ -17,13 +17,20 @@ from collections.abc import Callable
 
 def _request(path: str, body: dict) -> bytes:
     payload = json.dumps(body).encode()
-    return (f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
-            f"Content-Length: {len(payload)}\r\n\r\n").encode() + payload
+    return (
+        f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+        f"Content-Length: {len(payload)}\r\n\r\n"
+    ).encode() + payload
 
 
-def run(port: int, path: str, next_body: Callable[[int], dict],
-        on_response: Callable[[int, int, bytes], None], requests: int,
-        connections: int = 8) -> float:
+def run(
+    port: int,
+    path: str,
+    next_body: Callable[[int], dict],
+    on_response: Callable[[int, int, bytes], None],
+    requests: int,
+    connections: int = 8,
+) -> float:
     """Send ``requests`` POSTs over ``connections`` keep-alive sockets; returns seconds.
 
     ``next_body(i)`` gives the body of request ``i``; ``on_response(i, status, body)``
@@ -60,11 +67,10 @@ def run(port: int, path: str, next_body: Callable[[int], dict],
                 if end < 0:
                     continue
                 head = bytes(buf[:end]).decode("latin-1").lower().split("\r\n")
-                length = next(int(h.split(":")[1]) for h in head if h.startswith(
-                    "content-length:"))
+                length = next(int(h.split(":")[1]) for h in head if h.startswith("content-length:"))
                 if len(buf) < end + 4 + length:
                     continue
-                on_response(index, int(head[0].split()[1]), bytes(buf[end + 4:end + 4 + length]))
+                on_response(index, int(head[0].split()[1]), bytes(buf[end + 4 : end + 4 + length]))
                 done += 1
                 if issued < requests:
                     send(sock)

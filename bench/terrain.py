@@ -116,8 +116,9 @@ def road_segments(size: int, seed: int, spacing: int = 700) -> np.ndarray:
             along = np.arange(0, size + step, step, dtype=np.float64)
             across = base + np.cumsum(rng.normal(0, step * 0.35, along.size))
             across = np.clip(across, 0, size - 1)
-            pts = np.column_stack((across, along)) if axis == 1 else np.column_stack(
-                (along, across))
+            pts = (
+                np.column_stack((across, along)) if axis == 1 else np.column_stack((along, across))
+            )
             segs.append(np.column_stack((pts[:-1], pts[1:])))
     # A few long diagonals make the network less Manhattan-like.
     for _ in range(max(1, size // 2000)):
@@ -127,8 +128,9 @@ def road_segments(size: int, seed: int, spacing: int = 700) -> np.ndarray:
     return np.vstack(segs)
 
 
-def terrain_window(row0: int, col0: int, h: int, w: int, size: int, seed: int = 7,
-                   segs: np.ndarray | None = None) -> np.ndarray:
+def terrain_window(
+    row0: int, col0: int, h: int, w: int, size: int, seed: int = 7, segs: np.ndarray | None = None
+) -> np.ndarray:
     """Cost values (uint8, 0..90) of the window ``[row0, row0 + h) x [col0, col0 + w)``."""
     elev = _fbm(row0 - 1, col0 - 1, h + 2, w + 2, seed, 512.0, 7, 0.5) * 400.0
     gy = (elev[2:, 1:-1] - elev[:-2, 1:-1]) / 2.0
@@ -161,5 +163,5 @@ def terrain(size: int = 4096, seed: int = 7, tile: int = 1024) -> np.ndarray:
     for r in range(0, size, tile):
         for c in range(0, size, tile):
             h, w = min(tile, size - r), min(tile, size - c)
-            out[r:r + h, c:c + w] = terrain_window(r, c, h, w, size, seed, segs)
+            out[r : r + h, c : c + w] = terrain_window(r, c, h, w, size, seed, segs)
     return out

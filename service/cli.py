@@ -15,8 +15,16 @@ from service.errors import RasterLoadError
 def _settings(args: argparse.Namespace):
     from service.config import Settings
 
-    given = {k: v for k, v in (("rasters", args.rasters), ("profiles", args.profiles),
-                                ("host", args.host), ("port", args.port)) if v is not None}
+    given = {
+        k: v
+        for k, v in (
+            ("rasters", args.rasters),
+            ("profiles", args.profiles),
+            ("host", args.host),
+            ("port", args.port),
+        )
+        if v is not None
+    }
     return Settings(**given)
 
 
@@ -41,15 +49,23 @@ def serve(args: argparse.Namespace) -> int:
         return 2
     for raster in registry:
         meta = raster.metadata()
-        print(f"loaded {meta['name']}: {meta['width']}x{meta['height']} cells, "
-              f"{meta['crs']}, {meta['no_go_share']:.1%} NO-GO", file=sys.stderr)
+        print(
+            f"loaded {meta['name']}: {meta['width']}x{meta['height']} cells, "
+            f"{meta['crs']}, {meta['no_go_share']:.1%} NO-GO",
+            file=sys.stderr,
+        )
     for name, reason in registry.problems.items():
         print(f"skipped {name}: {reason}", file=sys.stderr)
     _warn_if_exposed(settings)
     app = create_app(settings, registry=registry)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level="info",
-                access_log=not settings.access_log,  # ours is structured; not both
-                timeout_graceful_shutdown=settings.graceful_shutdown_s)
+    uvicorn.run(
+        app,
+        host=settings.host,
+        port=settings.port,
+        log_level="info",
+        access_log=not settings.access_log,  # ours is structured; not both
+        timeout_graceful_shutdown=settings.graceful_shutdown_s,
+    )
     return 0
 
 
@@ -66,7 +82,9 @@ def _warn_if_exposed(settings) -> None:
         logging.getLogger("costrasterkit").warning(
             "!!! binding to %s WITHOUT a token: anyone who can reach port %d can use this "
             "service. Set COSTRASTERKIT_TOKEN (and keep it secret), or bind to 127.0.0.1. !!!",
-            settings.host, settings.port)
+            settings.host,
+            settings.port,
+        )
 
 
 def info(args: argparse.Namespace) -> int:
@@ -88,8 +106,7 @@ def info(args: argparse.Namespace) -> int:
         elif path.is_dir():
             rasters = list(Registry.from_folder(path, replace(load, profiles=args.profiles)))
         else:
-            rasters = [with_elevation(open_raster(path, lazy_min_cells=load.lazy_min_cells),
-                                      path)]
+            rasters = [with_elevation(open_raster(path, lazy_min_cells=load.lazy_min_cells), path)]
     except RasterLoadError as exc:
         print(f"costrasterkit info: error: {exc.detail}", file=sys.stderr)
         return 2
@@ -109,16 +126,24 @@ def parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("serve", help="serve the rasters of a folder over HTTP")
-    s.add_argument("--rasters", type=Path,
-                   help="folder of *.tif and *.layers stacks (env COSTRASTERKIT_RASTERS)")
-    s.add_argument("--profiles", type=Path, help="unit-class profiles for the stacks "
-                   "(default: RASTERS/profiles; env COSTRASTERKIT_PROFILES)")
+    s.add_argument(
+        "--rasters",
+        type=Path,
+        help="folder of *.tif and *.layers stacks (env COSTRASTERKIT_RASTERS)",
+    )
+    s.add_argument(
+        "--profiles",
+        type=Path,
+        help="unit-class profiles for the stacks "
+        "(default: RASTERS/profiles; env COSTRASTERKIT_PROFILES)",
+    )
     s.add_argument("--host", help="bind address, default 127.0.0.1 (COSTRASTERKIT_HOST)")
     s.add_argument("--port", type=int, help="port, default 8000 (COSTRASTERKIT_PORT)")
     s.set_defaults(func=serve)
 
-    b = sub.add_parser("build", help="build cost rasters or a layer stack from a DEM, "
-                       "forest and map vectors")
+    b = sub.add_parser(
+        "build", help="build cost rasters or a layer stack from a DEM, forest and map vectors"
+    )
     from service.build import add_build_arguments
 
     add_build_arguments(b)

@@ -25,7 +25,8 @@ class Settings(BaseSettings):
 
     rasters: Path = Field(REPO_RASTERS, description="folder whose *.tif files are loaded")
     profiles: Path | None = Field(
-        None, description="unit-class profiles for the folder's *.layers stacks "
+        None,
+        description="unit-class profiles for the folder's *.layers stacks "
         "(default: <rasters>/profiles)",
     )
     host: str = Field("127.0.0.1", description="bind address (loopback by default)")
@@ -39,80 +40,109 @@ class Settings(BaseSettings):
         2, ge=1, le=64, description="route searches run at once per raster (one workspace each)"
     )
     route_cache_bytes: int = Field(
-        256 * MIB, ge=0, description="byte budget of the search trees kept per raster for "
-        "successive time steps toward the same destination (0 = no reuse cache)"
+        256 * MIB,
+        ge=0,
+        description="byte budget of the search trees kept per raster for "
+        "successive time steps toward the same destination (0 = no reuse cache)",
     )
     landmarks: int = Field(
         16, ge=0, le=64, description="landmarks for ALT route search (0 = no preprocessing)"
     )
     landmark_max_bytes: int = Field(
-        1024 * MIB, ge=0, description="largest landmark tables per raster (4 bytes a cell "
-        "and landmark); fewer landmarks are used if the configured number does not fit"
+        1024 * MIB,
+        ge=0,
+        description="largest landmark tables per raster (4 bytes a cell "
+        "and landmark); fewer landmarks are used if the configured number does not fit",
     )
     landmark_min_cells: int = Field(
         1_000_000, ge=0, description="rasters smaller than this get no landmark tables"
     )
     lazy_min_cells: int = Field(
-        1 << 28, ge=1, description="rasters with at least this many cells are not loaded but "
-        "read window by window (tiled GeoTIFF / COG, uint8 or uint16)"
+        1 << 28,
+        ge=1,
+        description="rasters with at least this many cells are not loaded but "
+        "read window by window (tiled GeoTIFF / COG, uint8 or uint16)",
     )
     window_max_cells: int = Field(
-        36_000_000, ge=1, description="largest window a route search on a lazily read raster "
-        "may read to prove its path optimal (about 14 bytes a cell while it searches)"
+        36_000_000,
+        ge=1,
+        description="largest window a route search on a lazily read raster "
+        "may read to prove its path optimal (about 14 bytes a cell while it searches)",
     )
     landmark_min_region: int = Field(
         1000, ge=1, description="connected regions smaller than this get no landmarks"
     )
     cost_distance_max_cells: int = Field(
-        16_000_000, ge=1, description="most cells a cost-distance or isochrone window may "
+        16_000_000,
+        ge=1,
+        description="most cells a cost-distance or isochrone window may "
         "hold (about 15 bytes a cell while it runs, plus the GeoTIFF); beyond: 413 "
-        "cost_distance_too_large"
+        "cost_distance_too_large",
     )
     max_search_cells: int = Field(
-        20_000_000, ge=0, description="cells one route search may expand before it is "
-        "stopped with 422 search_too_large (0: no limit); bounds the work of any request")
-    max_batch: int = Field(
-        2000, ge=1, description="most queries one batch request may hold"
+        20_000_000,
+        ge=0,
+        description="cells one route search may expand before it is "
+        "stopped with 422 search_too_large (0: no limit); bounds the work of any request",
     )
+    max_batch: int = Field(2000, ge=1, description="most queries one batch request may hold")
 
     def load_options(self) -> LoadOptions:
         """How the raster folder is read and each raster's router made (plain values:
         the layers below know nothing of pydantic)."""
         routing = RouterConfig(
-            workspaces=self.search_workers, cache_bytes=self.route_cache_bytes,
-            landmarks=self.landmarks, landmark_max_bytes=self.landmark_max_bytes,
+            workspaces=self.search_workers,
+            cache_bytes=self.route_cache_bytes,
+            landmarks=self.landmarks,
+            landmark_max_bytes=self.landmark_max_bytes,
             landmark_min_cells=self.landmark_min_cells,
-            landmark_min_region=self.landmark_min_region)
-        return LoadOptions(default_max_cost=self.default_max_cost, profiles=self.profiles,
-                           on_bad=self.on_bad_raster, lazy_min_cells=self.lazy_min_cells,
-                           window_max_cells=self.window_max_cells, routing=routing)
+            landmark_min_region=self.landmark_min_region,
+        )
+        return LoadOptions(
+            default_max_cost=self.default_max_cost,
+            profiles=self.profiles,
+            on_bad=self.on_bad_raster,
+            lazy_min_cells=self.lazy_min_cells,
+            window_max_cells=self.window_max_cells,
+            routing=routing,
+        )
 
     def limits(self) -> Limits:
         """What one request may cost, for every operation."""
-        return Limits(max_path_cells=self.max_path_cells,
-                      max_search_cells=self.max_search_cells,
-                      cost_distance_max_cells=self.cost_distance_max_cells,
-                      max_batch=self.max_batch)
+        return Limits(
+            max_path_cells=self.max_path_cells,
+            max_search_cells=self.max_search_cells,
+            cost_distance_max_cells=self.cost_distance_max_cells,
+            max_batch=self.max_batch,
+        )
 
     # -- access ---------------------------------------------------------------------
     token: SecretStr | None = Field(
-        None, description="bearer token; when set, every endpoint but /healthz needs it, "
-                          "and admin endpoints always do")
+        None,
+        description="bearer token; when set, every endpoint but /healthz needs it, "
+        "and admin endpoints always do",
+    )
     cors_origins: list[str] = Field(
-        default_factory=list, description="origins allowed by CORS (off when empty)")
+        default_factory=list, description="origins allowed by CORS (off when empty)"
+    )
 
     # -- rasters that cannot be used --------------------------------------------------
     on_bad_raster: Literal["refuse", "skip"] = Field(
-        "refuse", description="refuse: a bad file stops start-up (and fails a reload); "
-                              "skip: it is left out and reported in /readyz")
+        "refuse",
+        description="refuse: a bad file stops start-up (and fails a reload); "
+        "skip: it is left out and reported in /readyz",
+    )
 
     # -- work and limits --------------------------------------------------------------
     workers: int = Field(2, ge=1, le=64, description="threads doing route searches")
     queue_limit: int = Field(
-        16, ge=0, description="requests that may wait for a worker; beyond: 503 overloaded")
+        16, ge=0, description="requests that may wait for a worker; beyond: 503 overloaded"
+    )
     request_timeout_s: float = Field(
-        30.0, gt=0, description="longest a request may take; beyond: 504 timeout")
+        30.0, gt=0, description="longest a request may take; beyond: 504 timeout"
+    )
     max_body_bytes: int = Field(2_000_000, ge=1024, description="largest request body")
     graceful_shutdown_s: float = Field(
-        10.0, ge=0, description="how long in-flight requests may finish after SIGTERM")
+        10.0, ge=0, description="how long in-flight requests may finish after SIGTERM"
+    )
     access_log: bool = Field(True, description="one JSON line per request on stderr")

@@ -10,11 +10,18 @@ from urllib.parse import urlsplit
 
 import pytest
 
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                  "--no-first-run", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync",
-                  # offline but for this machine: a CDN, a font host, anything else fails
-                  '--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1']
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    # offline but for this machine: a CDN, a font host, anything else fails
+    "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
+]
 
 
 def in_ci() -> bool:
@@ -35,11 +42,20 @@ def start_chromium(profile_dir, width: int = 1280, height: int = 860):
         from selenium.webdriver.chrome.service import Service
     except ImportError:
         webdriver = None
-    missing = [name for name, found in (("chromium", chromium), ("chromedriver", chromedriver),
-                                        ("selenium", webdriver)) if not found]
+    missing = [
+        name
+        for name, found in (
+            ("chromium", chromium),
+            ("chromedriver", chromedriver),
+            ("selenium", webdriver),
+        )
+        if not found
+    ]
     if missing:
-        raise NoBrowser(f"no headless browser ({', '.join(missing)} missing): `make test` "
-                        "installs chromium and chromium-driver with apt-get when run as root")
+        raise NoBrowser(
+            f"no headless browser ({', '.join(missing)} missing): `make test` "
+            "installs chromium and chromium-driver with apt-get when run as root"
+        )
     options = Options()
     options.binary_location = chromium
     for flag in CHROMIUM_FLAGS:
@@ -52,9 +68,10 @@ def start_chromium(profile_dir, width: int = 1280, height: int = 860):
 
 
 def size(driver, width: int, height: int) -> None:
-    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
-                           {"width": width, "height": height, "deviceScaleFactor": 1,
-                            "mobile": False})
+    driver.execute_cdp_cmd(
+        "Emulation.setDeviceMetricsOverride",
+        {"width": width, "height": height, "deviceScaleFactor": 1, "mobile": False},
+    )
 
 
 def browser_fixture(tmp_path_factory, width: int = 1280, height: int = 860):
@@ -69,8 +86,12 @@ def browser_fixture(tmp_path_factory, width: int = 1280, height: int = 860):
 
 def off_host(urls: list[str]) -> list[str]:
     """The URLs among ``urls`` that would leave the machine (data: and blob: stay)."""
-    return [u for u in urls if urlsplit(u).scheme not in ("data", "blob", "about")
-            and urlsplit(u).hostname != "127.0.0.1"]
+    return [
+        u
+        for u in urls
+        if urlsplit(u).scheme not in ("data", "blob", "about")
+        and urlsplit(u).hostname != "127.0.0.1"
+    ]
 
 
 def network_log(driver) -> tuple[dict[str, str], set[str]]:
@@ -83,6 +104,8 @@ def network_log(driver) -> tuple[dict[str, str], set[str]]:
         if message["method"] == "Network.requestWillBeSent":
             urls[params["requestId"]] = params["request"]["url"]
         elif message["method"] == "Network.loadingFailed" and params.get("blockedReason") in (
-                "csp", "content-type"):
+            "csp",
+            "content-type",
+        ):
             blocked.add(params["requestId"])
     return urls, blocked

@@ -17,16 +17,31 @@ WEST, NORTH = 320_000.0, 6_400_000.0  # whole multiples of RES: grids are kept a
 ROWS, COLS = 20, 30
 
 
-def write_plane_dem(path: Path, gradient_x: float = 0.0, gradient_y: float = 0.0,
-                    rows: int = ROWS, cols: int = COLS, base: float = 100.0,
-                    crs: str = "EPSG:3006") -> Path:
+def write_plane_dem(
+    path: Path,
+    gradient_x: float = 0.0,
+    gradient_y: float = 0.0,
+    rows: int = ROWS,
+    cols: int = COLS,
+    base: float = 100.0,
+    crs: str = "EPSG:3006",
+) -> Path:
     """A plane z = base + gx*x + gy*y (metres) on a 10 m grid at (WEST, NORTH) in ``crs``."""
     x = np.arange(cols)[None, :] * RES
     y = -np.arange(rows)[:, None] * RES
     z = (base + gradient_x * x + gradient_y * y).astype(np.float32)
-    with rasterio.open(path, "w", driver="GTiff", width=cols, height=rows, count=1,
-                       dtype="float32", crs=crs, nodata=-9999.0,
-                       transform=Affine(RES, 0, WEST, 0, -RES, NORTH)) as dst:
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        width=cols,
+        height=rows,
+        count=1,
+        dtype="float32",
+        crs=crs,
+        nodata=-9999.0,
+        transform=Affine(RES, 0, WEST, 0, -RES, NORTH),
+    ) as dst:
         dst.write(z, 1)
     return path
 
@@ -42,12 +57,15 @@ def row_line(row: int, col0: float = -5, col1: float = COLS + 5) -> shapely.Line
     return shapely.LineString([(WEST + col0 * RES, y), (WEST + col1 * RES, y)])
 
 
-def write_geojson(path: Path, geometries: list, properties: list[dict] | None = None,
-                  crs: str = "EPSG:3006") -> Path:
+def write_geojson(
+    path: Path, geometries: list, properties: list[dict] | None = None, crs: str = "EPSG:3006"
+) -> Path:
     """GeoJSON with a ``crs`` member (GDAL honours it); lon/lat when ``crs`` is EPSG:4326."""
     properties = properties or [{} for _ in geometries]
-    features = [{"type": "Feature", "properties": p, "geometry": shapely.geometry.mapping(g)}
-                for g, p in zip(geometries, properties)]
+    features = [
+        {"type": "Feature", "properties": p, "geometry": shapely.geometry.mapping(g)}
+        for g, p in zip(geometries, properties)
+    ]
     body = {"type": "FeatureCollection", "features": features}
     if crs != "EPSG:4326":
         code = crs.split(":")[1]
@@ -68,6 +86,13 @@ def write_gpkg(path: Path, geometries: list, crs: str = "EPSG:3006", **fields) -
     """A GeoPackage (a second OGR format) with string ``fields``."""
     names = list(fields)
     data = [np.array(fields[n], dtype=object) for n in names]
-    pyogrio.raw.write(path, shapely.to_wkb(np.array(geometries, dtype=object)), data, names,
-                      crs=crs, driver="GPKG", geometry_type="Unknown")
+    pyogrio.raw.write(
+        path,
+        shapely.to_wkb(np.array(geometries, dtype=object)),
+        data,
+        names,
+        crs=crs,
+        driver="GPKG",
+        geometry_type="Unknown",
+    )
     return path

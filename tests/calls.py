@@ -13,13 +13,32 @@ from service.ops import route as route_ops
 from service.ops.endpoints import locate  # noqa: F401 - re-exported for the tests
 from service.ops.options import Alternatives, Exposure, Limits, Observer, RouteOptions
 
-__all__ = ["Limits", "Observer", "RouteOptions", "concealed_route", "cost_distance_tiff",
-           "isochrone", "line", "locate", "options", "path_check", "resistance",
-           "resistance_along", "route", "viewshed", "viewshed_geotiff", "waypoints"]
+__all__ = [
+    "Limits",
+    "Observer",
+    "RouteOptions",
+    "concealed_route",
+    "cost_distance_tiff",
+    "isochrone",
+    "line",
+    "locate",
+    "options",
+    "path_check",
+    "resistance",
+    "resistance_along",
+    "route",
+    "viewshed",
+    "viewshed_geotiff",
+    "waypoints",
+]
 
 _OPTION_NAMES = ("corner_cutting", "neighbours", "slope_distance")
-_ALTERNATIVE_NAMES = {"alternatives": "count", "max_stretch": "max_stretch",
-                      "max_shared": "max_shared", "corridor_cells": "corridor_cells"}
+_ALTERNATIVE_NAMES = {
+    "alternatives": "count",
+    "max_stretch": "max_stretch",
+    "max_shared": "max_shared",
+    "corridor_cells": "corridor_cells",
+}
 
 
 def options(kw: dict, observers=None, exposure_weight=5.0) -> RouteOptions:
@@ -39,8 +58,7 @@ def route(raster, start, dest, **kw):
 
 
 def waypoints(raster, start, dest, epsilon_m=12.5, **kw):
-    return route_ops.route(raster, start, dest, options(kw), _limits(kw), epsilon_m=epsilon_m,
-                           **kw)
+    return route_ops.route(raster, start, dest, options(kw), _limits(kw), epsilon_m=epsilon_m, **kw)
 
 
 def concealed_route(raster, start, dest, observers, exposure_weight=5.0, **kw):
@@ -53,8 +71,7 @@ def resistance(raster, start, dest, **kw):
 
 
 def resistance_along(raster, start, dest, **kw):
-    return resistance_ops.resistance_along(raster, start, dest, options(kw), _limits(kw),
-                                           **kw)
+    return resistance_ops.resistance_along(raster, start, dest, options(kw), _limits(kw), **kw)
 
 
 def line(raster, start, dest, **kw):
@@ -66,14 +83,16 @@ def path_check(raster, points, **kw):
 
 
 def cost_distance_tiff(raster, sources, **kw):
-    limits = Limits(cost_distance_max_cells=kw.pop("max_cells")) if "max_cells" in kw \
-        else _limits(kw)
+    limits = (
+        Limits(cost_distance_max_cells=kw.pop("max_cells")) if "max_cells" in kw else _limits(kw)
+    )
     return reach.cost_distance_tiff(raster, sources, options(kw), limits, **kw)
 
 
 def isochrone(raster, point, **kw):
-    limits = Limits(cost_distance_max_cells=kw.pop("max_cells")) if "max_cells" in kw \
-        else _limits(kw)
+    limits = (
+        Limits(cost_distance_max_cells=kw.pop("max_cells")) if "max_cells" in kw else _limits(kw)
+    )
     return reach.isochrone(raster, point, options(kw), limits, **kw)
 
 

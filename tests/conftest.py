@@ -17,8 +17,8 @@ import rasterio
 import uvicorn
 from affine import Affine
 
-from service.config import Settings
 from service.api.app import create_app
+from service.config import Settings
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_RASTERS = REPO / "rasters"
@@ -41,8 +41,12 @@ def write_raster(
     values = np.asarray(values)
     bands = values if values.ndim == 3 else values[None]
     profile = {
-        "driver": "GTiff", "width": bands.shape[2], "height": bands.shape[1],
-        "count": bands.shape[0], "dtype": bands.dtype, "nodata": nodata,
+        "driver": "GTiff",
+        "width": bands.shape[2],
+        "height": bands.shape[1],
+        "count": bands.shape[0],
+        "dtype": bands.dtype,
+        "nodata": nodata,
         "transform": transform or Affine(res[0], 0, origin[0], 0, -res[1], origin[1]),
     }
     if crs is not None:
@@ -108,8 +112,13 @@ class Server:
     def __init__(self, settings: Settings) -> None:
         self.port = _free_port()
         self.url = f"http://127.0.0.1:{self.port}"
-        config = uvicorn.Config(create_app(settings), host="127.0.0.1", port=self.port,
-                                log_level="warning", lifespan="on")
+        config = uvicorn.Config(
+            create_app(settings),
+            host="127.0.0.1",
+            port=self.port,
+            log_level="warning",
+            lifespan="on",
+        )
         self.server = uvicorn.Server(config)
         self.app = config.app
         self.loop = asyncio.new_event_loop()

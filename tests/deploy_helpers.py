@@ -28,7 +28,6 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-
 def shipped_config(servers: list[str], listen_port: int, balancing: str = "hash") -> str:
     """The shipped file with ``servers`` as its upstream lines and ``listen_port``;
     ``balancing="round_robin"`` also drops the ``hash`` line."""
@@ -38,10 +37,15 @@ def shipped_config(servers: list[str], listen_port: int, balancing: str = "hash"
     assert len(found) == 2, "the shipped upstream should list two replicas"
     indent, params = found[0].group(1), found[0].group(2) or ""
     ours = "".join(f"{indent}server {s}{params};\n" for s in servers)
-    text = (text[:found[0].start()] + ours + text[found[0].end():found[1].start()]
-            + text[found[1].end():])
-    text, n = re.subn(r"^(\s*)listen\s+8080;", rf"\1listen 127.0.0.1:{listen_port};", text,
-                      flags=re.M)
+    text = (
+        text[: found[0].start()]
+        + ours
+        + text[found[0].end() : found[1].start()]
+        + text[found[1].end() :]
+    )
+    text, n = re.subn(
+        r"^(\s*)listen\s+8080;", rf"\1listen 127.0.0.1:{listen_port};", text, flags=re.M
+    )
     assert n == 1, "the shipped server should listen on 8080"
     if balancing == "round_robin":
         text, n = re.subn(r"^\s*hash\s+\$routing_key\s+consistent;\n", "", text, flags=re.M)
@@ -52,16 +56,20 @@ def shipped_config(servers: list[str], listen_port: int, balancing: str = "hash"
 class Nginx:
     """A foreground nginx on a loopback port, everything under its own folder."""
 
-    LOG = ('$request_method $uri $status key="$routing_key" upstream="$upstream_addr" '
-           'upstream_status="$upstream_status"')
+    LOG = (
+        '$request_method $uri $status key="$routing_key" upstream="$upstream_addr" '
+        'upstream_status="$upstream_status"'
+    )
 
     def __init__(self, binary: str, folder: Path, site: str, port: int) -> None:
         self.binary, self.folder, self.port = binary, folder, port
         self.url = f"http://127.0.0.1:{port}"
         folder.mkdir(parents=True)
         (folder / "costrasterkit.conf").write_text(site)
-        temp = "\n".join(f"    {kind}_temp_path {folder / kind};"
-                         for kind in ("client_body", "proxy", "fastcgi", "uwsgi", "scgi"))
+        temp = "\n".join(
+            f"    {kind}_temp_path {folder / kind};"
+            for kind in ("client_body", "proxy", "fastcgi", "uwsgi", "scgi")
+        )
         # A root master would run its worker as `nobody`, which cannot enter pytest's
         # 0700 temporary folders.
         user = "user root;\n" if os.geteuid() == 0 else ""
@@ -70,9 +78,17 @@ class Nginx:
             f"error_log {folder / 'error.log'} warn;\nevents {{ worker_connections 512; }}\n"
             f"http {{\n{temp}\n    log_format upstreams '{self.LOG}';\n"
             f"    access_log {folder / 'access.log'} upstreams;\n"
-            f"    include {folder / 'costrasterkit.conf'};\n}}\n")
-        self.args = [binary, "-p", str(folder), "-c", str(folder / "nginx.conf"),
-                     "-e", str(folder / "error.log")]
+            f"    include {folder / 'costrasterkit.conf'};\n}}\n"
+        )
+        self.args = [
+            binary,
+            "-p",
+            str(folder),
+            "-c",
+            str(folder / "nginx.conf"),
+            "-e",
+            str(folder / "error.log"),
+        ]
 
     def check(self) -> None:
         done = subprocess.run([*self.args, "-t"], capture_output=True, text=True, timeout=30)
@@ -81,8 +97,9 @@ class Nginx:
 
     def __enter__(self) -> Nginx:
         self.check()
-        self.process = subprocess.Popen([*self.args, "-g", "daemon off;"],
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.process = subprocess.Popen(
+            [*self.args, "-g", "daemon off;"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         _wait_for_port(self.port, self.process, self.folder / "error.log", 20)
         return self
 
@@ -95,14 +112,23 @@ class Nginx:
             self.process.wait()
 
     def access_log(self) -> list[dict]:
-        pattern = re.compile(r'(\S+) (\S+) (\d+) key="([^"]*)" upstream="([^"]*)" '
-                             r'upstream_status="([^"]*)"')
+        pattern = re.compile(
+            r'(\S+) (\S+) (\d+) key="([^"]*)" upstream="([^"]*)" '
+            r'upstream_status="([^"]*)"'
+        )
         rows = []
         for line in (self.folder / "access.log").read_text().splitlines():
             method, uri, status, key, upstream, upstream_status = pattern.match(line).groups()
-            rows.append({"method": method, "uri": uri, "status": int(status), "key": key,
-                         "upstreams": upstream.split(", "),
-                         "upstream_statuses": upstream_status.split(", ")})
+            rows.append(
+                {
+                    "method": method,
+                    "uri": uri,
+                    "status": int(status),
+                    "key": key,
+                    "upstreams": upstream.split(", "),
+                    "upstream_statuses": upstream_status.split(", "),
+                }
+            )
         return rows
 
 
@@ -117,9 +143,21 @@ class Replica:
         env = {**os.environ, "COSTRASTERKIT_TOKEN": TOKEN, "COSTRASTERKIT_ACCESS_LOG": "false"}
         with open(log, "wb") as out:
             self.process = subprocess.Popen(
-                [sys.executable, "-m", "service.cli", "serve", "--rasters", str(rasters),
-                 "--port", str(self.port)], cwd=REPO, env=env,
-                stdout=out, stderr=subprocess.STDOUT)
+                [
+                    sys.executable,
+                    "-m",
+                    "service.cli",
+                    "serve",
+                    "--rasters",
+                    str(rasters),
+                    "--port",
+                    str(self.port),
+                ],
+                cwd=REPO,
+                env=env,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+            )
 
     def wait_ready(self, timeout_s: float = 240) -> None:
         """Until ``/readyz`` says ready (a cold numba cache compiles every kernel first)."""
@@ -140,8 +178,9 @@ class Replica:
         text = httpx.get(self.url + "/metrics", headers=AUTH, timeout=10).text
 
         def value(name: str) -> int:
-            found = re.search(rf'^costrasterkit_route_cache_{name}{{raster="{RASTER}"}} (\S+)$',
-                              text, re.M)
+            found = re.search(
+                rf'^costrasterkit_route_cache_{name}{{raster="{RASTER}"}} (\S+)$', text, re.M
+            )
             assert found, f"no costrasterkit_route_cache_{name} for {RASTER} in /metrics"
             return int(float(found.group(1)))
 
@@ -168,4 +207,3 @@ def _wait_for_port(port: int, process: subprocess.Popen, log: Path, timeout_s: f
         except OSError:
             time.sleep(0.05)
     raise RuntimeError(f"nginx did not listen on {port} in {timeout_s} s")
-

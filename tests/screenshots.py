@@ -15,8 +15,10 @@ from service.config import Settings
 from tests.browser import NoBrowser, start_chromium
 from tests.conftest import DEFAULT_RASTERS, REPO, Server
 
-LINK = ("raster=goteborg&x=317075&y=6400775&mpp=16&start=314575,6405775"
-        "&dest=319575,6395775&speed=4&step=300&eps=12.5&alt=3&path=least_cost&reach=1")
+LINK = (
+    "raster=goteborg&x=317075&y=6400775&mpp=16&start=314575,6405775"
+    "&dest=319575,6395775&speed=4&step=300&eps=12.5&alt=3&path=least_cost&reach=1"
+)
 
 
 def _wait(driver, condition: str, timeout_s: float = 120.0) -> None:
@@ -28,8 +30,10 @@ def _wait(driver, condition: str, timeout_s: float = 120.0) -> None:
 
 
 def main() -> int:
-    with Server(Settings(rasters=DEFAULT_RASTERS)) as server, \
-            tempfile.TemporaryDirectory() as profile:
+    with (
+        Server(Settings(rasters=DEFAULT_RASTERS)) as server,
+        tempfile.TemporaryDirectory() as profile,
+    ):
         try:
             driver = start_chromium(profile, 1400, 900)
         except NoBrowser as exc:
@@ -37,8 +41,11 @@ def main() -> int:
             return 1
         try:
             driver.get(f"{server.url}/map#{LINK}")
-            _wait(driver, "window.costMap && costMap.state.ready && costMap.state.computed > 0"
-                          " && !costMap.state.computing && costMap.state.reliefs > 0")
+            _wait(
+                driver,
+                "window.costMap && costMap.state.ready && costMap.state.computed > 0"
+                " && !costMap.state.computing && costMap.state.reliefs > 0",
+            )
             _wait(driver, "costMap.state.frames > costMap.state.computedAtFrame")
             shot = REPO / "test-artifacts" / "map-screenshot.png"
             shot.parent.mkdir(exist_ok=True)
@@ -48,7 +55,8 @@ def main() -> int:
     out = REPO / "docs" / "map.png"
     # fast octree keeps the few saturated marker and route colours that median cut loses
     Image.open(shot).convert("RGB").quantize(256, method=Image.Quantize.FASTOCTREE).save(
-        out, optimize=True)
+        out, optimize=True
+    )
     print(f"wrote {out.relative_to(REPO)}")
     return 0
 

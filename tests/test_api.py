@@ -40,6 +40,7 @@ def to_cell(xy, res=(10.0, 10.0)):
 
 def query(body: dict) -> dict:
     """A JSON body as GET query parameters."""
+
     def text(v):
         if isinstance(v, list | tuple):
             return ",".join(str(p) for p in v)
@@ -93,8 +94,11 @@ def no_go(tmp_path_factory) -> dict[str, np.ndarray]:
 
 def squeezes(cells: np.ndarray, mask: np.ndarray) -> list[int]:
     """Steps of a cell path that slip diagonally between two NO-GO cells."""
-    return [i for i, (a, b) in enumerate(zip(cells[:-1], cells[1:], strict=True))
-            if a[0] != b[0] and a[1] != b[1] and mask[b[0], a[1]] and mask[a[0], b[1]]]
+    return [
+        i
+        for i, (a, b) in enumerate(zip(cells[:-1], cells[1:], strict=True))
+        if a[0] != b[0] and a[1] != b[1] and mask[b[0], a[1]] and mask[a[0], b[1]]
+    ]
 
 
 # -- service and rasters -------------------------------------------------------------
@@ -132,8 +136,18 @@ def test_one_raster(api, name):
     check_meta(ok(api.get(f"/rasters/{name}")), name)
 
 
-@pytest.mark.parametrize("name", ["nope", "goteborg", "goteborg.tif", "%2E%2E", "Corridor",
-                                  "..%2Fetc", "..%2F..%2Fetc%2Fpasswd"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "nope",
+        "goteborg",
+        "goteborg.tif",
+        "%2E%2E",
+        "Corridor",
+        "..%2Fetc",
+        "..%2F..%2Fetc%2Fpasswd",
+    ],
+)
 def test_unknown_raster(api, name):
     shown = name.replace("%2E", ".").replace("%2F", "/")
     error(api.get(f"/rasters/{name}"), 404, "raster_not_found", repr(shown), "corridor")
@@ -149,13 +163,16 @@ def test_unknown_raster_in_queries(api, endpoint):
 # -- route, way points, line: hand-checked numbers ------------------------------------
 
 
-@pytest.mark.parametrize("raster, start, dest, res, length, cost", [
-    ("corridor", [0, 5], [7, 5], (10, 10), 70, 70),     # cheap row, cost 0
-    ("corridor", [0, 5], [11, 5], (10, 10), 110, 110),  # through the gap in the wall
-    ("oblong", [0, 0], [0, 3], (10, 20), 60, 90),       # r = 1/3; rows 20 m apart
-    ("oblong", [0, 0], [5, 0], (10, 20), 50, 75),       # columns 10 m apart
-    ("tagged", [1, 1], [4, 1], (10, 10), 30, 60),       # 100 of max_cost 200: r = 0.5
-])
+@pytest.mark.parametrize(
+    "raster, start, dest, res, length, cost",
+    [
+        ("corridor", [0, 5], [7, 5], (10, 10), 70, 70),  # cheap row, cost 0
+        ("corridor", [0, 5], [11, 5], (10, 10), 110, 110),  # through the gap in the wall
+        ("oblong", [0, 0], [0, 3], (10, 20), 60, 90),  # r = 1/3; rows 20 m apart
+        ("oblong", [0, 0], [5, 0], (10, 20), 50, 75),  # columns 10 m apart
+        ("tagged", [1, 1], [4, 1], (10, 10), 30, 60),  # 100 of max_cost 200: r = 0.5
+    ],
+)
 def test_route_numbers(api, raster, start, dest, res, length, cost):
     body = ok(post(api, raster, "route", **pix(start, dest, max_speed_mps=2.5)))
     assert body["length_m"] == pytest.approx(length, rel=1e-12)
@@ -196,13 +213,16 @@ def test_route_diagonal_chain_needs_corner_cutting(api):
     assert body["path"] == [centre(i, i) for i in range(6)]
 
 
-@pytest.mark.parametrize("raster, start, dest, epsilon, extra", [
-    ("corridor", [0, 0], [11, 9], None, {}),
-    ("corridor", [0, 0], [11, 9], 1000, {}),  # one leg would cross the wall: must split
-    ("corridor", [11, 0], [0, 9], 0, {}),
-    ("walled", [0, 0], [3, 7], 1000, {}),
-    ("diagonal", [0, 0], [5, 5], 1000, {"corner_cutting": True}),
-])
+@pytest.mark.parametrize(
+    "raster, start, dest, epsilon, extra",
+    [
+        ("corridor", [0, 0], [11, 9], None, {}),
+        ("corridor", [0, 0], [11, 9], 1000, {}),  # one leg would cross the wall: must split
+        ("corridor", [11, 0], [0, 9], 0, {}),
+        ("walled", [0, 0], [3, 7], 1000, {}),
+        ("diagonal", [0, 0], [5, 5], 1000, {"corner_cutting": True}),
+    ],
+)
 def test_waypoints_never_cross_no_go(api, no_go, raster, start, dest, epsilon, extra):
     req = pix(start, dest, **extra, **({} if epsilon is None else {"epsilon_m": epsilon}))
     body = ok(post(api, raster, "waypoints", **req))
@@ -265,18 +285,31 @@ def test_crs_forms_land_in_the_same_cell(api, cell, form):
 # -- GET and POST agree --------------------------------------------------------------
 
 
-@pytest.mark.parametrize("raster, endpoint, body", [
-    ("corridor", "resistance", pix([0, 4], [11, 5], time_step_s=17, max_speed_mps=1)),
-    ("walled", "resistance", pix([0, 3], [7, 3], path="straight", **STEP)),
-    ("diagonal", "resistance", pix([0, 0], [5, 5], path="straight", corner_cutting=True, **STEP)),
-    ("oblong", "route", pix([0, 0], [5, 3], max_speed_mps=3)),
-    ("corridor", "route", pix([0, 0], [11, 9], format="geojson")),
-    ("diagonal", "waypoints", pix([0, 0], [5, 5], epsilon_m=5, corner_cutting=True)),
-    ("corridor", "waypoints", {"start": centre(0, 0), "destination": centre(11, 9),
-                               "format": "geojson"}),
-    ("corridor", "line", {"start": lonlat(0, 0), "destination": lonlat(11, 9),
-                          "crs": "EPSG:4326"}),
-])
+@pytest.mark.parametrize(
+    "raster, endpoint, body",
+    [
+        ("corridor", "resistance", pix([0, 4], [11, 5], time_step_s=17, max_speed_mps=1)),
+        ("walled", "resistance", pix([0, 3], [7, 3], path="straight", **STEP)),
+        (
+            "diagonal",
+            "resistance",
+            pix([0, 0], [5, 5], path="straight", corner_cutting=True, **STEP),
+        ),
+        ("oblong", "route", pix([0, 0], [5, 3], max_speed_mps=3)),
+        ("corridor", "route", pix([0, 0], [11, 9], format="geojson")),
+        ("diagonal", "waypoints", pix([0, 0], [5, 5], epsilon_m=5, corner_cutting=True)),
+        (
+            "corridor",
+            "waypoints",
+            {"start": centre(0, 0), "destination": centre(11, 9), "format": "geojson"},
+        ),
+        (
+            "corridor",
+            "line",
+            {"start": lonlat(0, 0), "destination": lonlat(11, 9), "crs": "EPSG:4326"},
+        ),
+    ],
+)
 def test_get_equals_post(api, raster, endpoint, body):
     posted = ok(post(api, raster, endpoint, **body))
     assert ok(api.get(f"/rasters/{raster}/{endpoint}", params=query(body))) == posted
@@ -298,12 +331,39 @@ D = 25 * math.sqrt(2)
 ST = {"path": "straight"}
 WALKS = {  # raster, start, dest, extra -> distance, time_s, resistance, position, reached
     # 5 m at slowness 3 (15 s), then 2 m at slowness 1 (2 s): 7 m in 17 s
-    "partial": ("corridor", [0, 4], [0, 5], {"time_step_s": 17},
-                7, 17, 10 / 17, [X0 + 5, Y0 - 52], False),
-    "partial-straight": ("corridor", [0, 4], [0, 5], {"time_step_s": 17, **ST},
-                         7, 17, 10 / 17, [X0 + 5, Y0 - 52], False),
-    "runs-out-on-go": ("corridor", [0, 5], [7, 5], {"time_step_s": 10, "max_speed_mps": 2},
-                       20, 10, 0, centre(2, 5), False),
+    "partial": (
+        "corridor",
+        [0, 4],
+        [0, 5],
+        {"time_step_s": 17},
+        7,
+        17,
+        10 / 17,
+        [X0 + 5, Y0 - 52],
+        False,
+    ),
+    "partial-straight": (
+        "corridor",
+        [0, 4],
+        [0, 5],
+        {"time_step_s": 17, **ST},
+        7,
+        17,
+        10 / 17,
+        [X0 + 5, Y0 - 52],
+        False,
+    ),
+    "runs-out-on-go": (
+        "corridor",
+        [0, 5],
+        [7, 5],
+        {"time_step_s": 10, "max_speed_mps": 2},
+        20,
+        10,
+        0,
+        centre(2, 5),
+        False,
+    ),
     "early-go": ("corridor", [0, 5], [3, 5], {}, 30, 30, 0, centre(3, 5), True),
     "early-r1/9": ("walled", [0, 0], [0, 3], {}, 30, 33.75, 1 / 9, centre(0, 3), True),
     "same-cell": ("corridor", [0, 0], [0, 0], {}, 0, 0, 2 / 3, centre(0, 0), True),
@@ -313,12 +373,24 @@ WALKS = {  # raster, start, dest, extra -> distance, time_s, resistance, positio
     "start-no-go": ("corridor", [8, 0], [7, 5], {}, 0, 100, 1, centre(8, 0), False),
     "start-no-go-straight": ("corridor", [8, 0], [7, 5], ST, 0, 100, 1, centre(8, 0), False),
     "squeeze": ("diagonal", [0, 0], [5, 5], ST, D, 100, 1 - D / 100, [X0 + 30, Y0 - 30], False),
-    "squeeze-cut": ("diagonal", [0, 0], [5, 5], {**ST, "corner_cutting": True},
-                    2 * D, 2 * D, 0, centre(5, 5), True),
+    "squeeze-cut": (
+        "diagonal",
+        [0, 0],
+        [5, 5],
+        {**ST, "corner_cutting": True},
+        2 * D,
+        2 * D,
+        0,
+        centre(5, 5),
+        True,
+    ),
 }
-BLOCKED = {"wall": ((4, 3), "no_go_cell"), "start-no-go": ((8, 0), "no_go_cell"),
-           "start-no-go-straight": ((8, 0), "no_go_cell"),
-           "squeeze": ((3, 3), "diagonal_squeeze")}
+BLOCKED = {
+    "wall": ((4, 3), "no_go_cell"),
+    "start-no-go": ((8, 0), "no_go_cell"),
+    "start-no-go-straight": ((8, 0), "no_go_cell"),
+    "squeeze": ((3, 3), "diagonal_squeeze"),
+}
 
 
 @pytest.mark.parametrize("case", WALKS)
@@ -349,16 +421,25 @@ def test_straight_line_really_squeezes_through_the_chain(no_go):
 # -- errors ----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("req, needles", [
-    ({"start": [0, 5], "destination": centre(1, 1)},
-     ["start [0, 5]", "'corridor'", "[600000, 6699900, 600120, 6700000]"]),
-    ({"start": centre(1, 1), "destination": [X0 + 120.5, Y0 - 50]},
-     ["destination [600120.5, 6699950]", "bounds [600000, 6699900, 600120, 6700000]"]),
-    (pix([0, 5], [12, 5]), ["destination pixel [12, 5]", "columns 0..11, rows 0..9"]),
-    (pix([-0.5, 5], [1, 5]), ["start pixel [-0.5, 5]"]),
-    ({"start": [11.97, 57.7], "destination": [11.97, 57.7], "crs": "EPSG:4326"},
-     ["start [11.97, 57.7] (EPSG:4326", "bounds [600000"]),
-])
+@pytest.mark.parametrize(
+    "req, needles",
+    [
+        (
+            {"start": [0, 5], "destination": centre(1, 1)},
+            ["start [0, 5]", "'corridor'", "[600000, 6699900, 600120, 6700000]"],
+        ),
+        (
+            {"start": centre(1, 1), "destination": [X0 + 120.5, Y0 - 50]},
+            ["destination [600120.5, 6699950]", "bounds [600000, 6699900, 600120, 6700000]"],
+        ),
+        (pix([0, 5], [12, 5]), ["destination pixel [12, 5]", "columns 0..11, rows 0..9"]),
+        (pix([-0.5, 5], [1, 5]), ["start pixel [-0.5, 5]"]),
+        (
+            {"start": [11.97, 57.7], "destination": [11.97, 57.7], "crs": "EPSG:4326"},
+            ["start [11.97, 57.7] (EPSG:4326", "bounds [600000"],
+        ),
+    ],
+)
 @pytest.mark.parametrize("endpoint", ["route", "line", "resistance"])
 def test_point_outside_raster(api, endpoint, req, needles):
     resp = post(api, "corridor", endpoint, **for_(endpoint, req))
@@ -373,21 +454,37 @@ def test_invalid_latitude_is_outside_not_500(api, start):
     assert api.get("/healthz").status_code == 200
 
 
-@pytest.mark.parametrize("endpoint, which", [
-    ("route", "start"), ("route", "destination"), ("waypoints", "start"),
-    ("waypoints", "destination"), ("resistance", "destination"),  # least-cost path only
-])
+@pytest.mark.parametrize(
+    "endpoint, which",
+    [
+        ("route", "start"),
+        ("route", "destination"),
+        ("waypoints", "start"),
+        ("waypoints", "destination"),
+        ("resistance", "destination"),  # least-cost path only
+    ],
+)
 def test_endpoint_no_go(api, endpoint, which):
     ends = {"start": [0, 5], "destination": [7, 5], which: [8, 0]}
     req = for_(endpoint, pix(ends["start"], ends["destination"]))
-    error(post(api, "corridor", endpoint, **req), 422, "endpoint_no_go",
-          f"{which} lies in NO-GO cell [col 8, row 0]", "'corridor'")
+    error(
+        post(api, "corridor", endpoint, **req),
+        422,
+        "endpoint_no_go",
+        f"{which} lies in NO-GO cell [col 8, row 0]",
+        "'corridor'",
+    )
 
 
 @pytest.mark.parametrize("endpoint", ["route", "waypoints", "resistance"])
 def test_no_route_through_a_full_wall(api, endpoint):
-    error(post(api, "walled", endpoint, **for_(endpoint, pix([1, 2], [6, 5]))), 422,
-          "no_route", "'walled'", "separated by NO-GO")
+    error(
+        post(api, "walled", endpoint, **for_(endpoint, pix([1, 2], [6, 5]))),
+        422,
+        "no_route",
+        "'walled'",
+        "separated by NO-GO",
+    )
 
 
 GOOD = pix([0, 5], [7, 5], **STEP)
@@ -398,38 +495,44 @@ def raw(text: str) -> dict:
     return {"content": text.encode(), "headers": JSON}
 
 
-@pytest.mark.parametrize("endpoint, kwargs, needle", [
-    ("route", raw('{"start": [NaN, 5], "destination": [7, 5]}'), "start.0"),
-    ("route", raw('{"start": [0, 5], "destination": [Infinity, 5]}'), "destination.0"),
-    ("resistance", raw('{"start": [0, 5], "destination": [7, 5], "time_step_s": NaN, '
-                       '"max_speed_mps": 1}'), "time_step_s"),
-    ("resistance", {"json": {**GOOD, "max_speed_mps": -1}}, "max_speed_mps"),
-    ("resistance", {"json": {**GOOD, "max_speed_mps": 0}}, "max_speed_mps"),
-    ("route", {"json": {**pix([0, 5], [7, 5]), "max_speed_mps": 0}}, "max_speed_mps"),
-    ("resistance", {"json": {**GOOD, "time_step_s": 0}}, "time_step_s"),
-    ("resistance", {"json": {**GOOD, "time_step_s": -5}}, "time_step_s"),
-    ("resistance", {"json": {**GOOD, "path": "curvy"}}, "'curvy'"),
-    ("route", {"json": pix([0, 5], [7, 5]) | {"crs": "EPSG:99999"}}, "'EPSG:99999'"),
-    ("line", {"json": pix([0, 5], [7, 5]) | {"crs": "EPSG:99999"}}, "'EPSG:99999'"),
-    ("line", {"json": pix([0, 5], [7, 5]) | {"crs": "foo"}}, "'foo'"),
-    ("line", {"json": pix([0, 5, 1], [7, 5])}, "start"),
-    ("line", {"json": pix(["a", "b"], [7, 5])}, "'a'"),
-    ("line", {"json": {"start": [0, 5], "crs": "pixel"}}, "destination: Field required"),
-    ("line", {"json": pix([0, 5], [7, 5]) | {"bogus": 1}}, "bogus"),
-    ("waypoints", {"json": pix([0, 5], [7, 5]) | {"epsilon_m": -1}}, "epsilon_m"),
-    ("route", raw("this is not json"), "JSON"),
-    ("route", raw(""), "required"),
-    ("route", {"content": b"plain text"}, "request"),
-    ("line", {"params": {"start": "abc", "destination": "7,5"}}, "'abc'"),
-    ("line", {"params": {"start": "1,2,3", "destination": "7,5"}}, "start"),
-    ("line", {"params": {"start": "nan,5", "destination": "7,5"}}, "finite"),
-    ("line", {"params": {"destination": "7,5"}}, "start: Field required"),
-    ("line", {"params": {"start": "0,5", "destination": "7,5", "crs": "foo"}}, "'foo'"),
-    ("resistance", {"params": query(GOOD) | {"max_speed_mps": "0"}}, "max_speed_mps"),
-    ("resistance", {"params": query(GOOD) | {"time_step_s": "-1"}}, "time_step_s"),
-    ("resistance", {"params": query(GOOD) | {"path": "curvy"}}, "'curvy'"),
-    ("route", {"params": {"start": "0,5", "destination": "7,5", "format": "xml"}}, "'xml'"),
-])
+@pytest.mark.parametrize(
+    "endpoint, kwargs, needle",
+    [
+        ("route", raw('{"start": [NaN, 5], "destination": [7, 5]}'), "start.0"),
+        ("route", raw('{"start": [0, 5], "destination": [Infinity, 5]}'), "destination.0"),
+        (
+            "resistance",
+            raw('{"start": [0, 5], "destination": [7, 5], "time_step_s": NaN, "max_speed_mps": 1}'),
+            "time_step_s",
+        ),
+        ("resistance", {"json": {**GOOD, "max_speed_mps": -1}}, "max_speed_mps"),
+        ("resistance", {"json": {**GOOD, "max_speed_mps": 0}}, "max_speed_mps"),
+        ("route", {"json": {**pix([0, 5], [7, 5]), "max_speed_mps": 0}}, "max_speed_mps"),
+        ("resistance", {"json": {**GOOD, "time_step_s": 0}}, "time_step_s"),
+        ("resistance", {"json": {**GOOD, "time_step_s": -5}}, "time_step_s"),
+        ("resistance", {"json": {**GOOD, "path": "curvy"}}, "'curvy'"),
+        ("route", {"json": pix([0, 5], [7, 5]) | {"crs": "EPSG:99999"}}, "'EPSG:99999'"),
+        ("line", {"json": pix([0, 5], [7, 5]) | {"crs": "EPSG:99999"}}, "'EPSG:99999'"),
+        ("line", {"json": pix([0, 5], [7, 5]) | {"crs": "foo"}}, "'foo'"),
+        ("line", {"json": pix([0, 5, 1], [7, 5])}, "start"),
+        ("line", {"json": pix(["a", "b"], [7, 5])}, "'a'"),
+        ("line", {"json": {"start": [0, 5], "crs": "pixel"}}, "destination: Field required"),
+        ("line", {"json": pix([0, 5], [7, 5]) | {"bogus": 1}}, "bogus"),
+        ("waypoints", {"json": pix([0, 5], [7, 5]) | {"epsilon_m": -1}}, "epsilon_m"),
+        ("route", raw("this is not json"), "JSON"),
+        ("route", raw(""), "required"),
+        ("route", {"content": b"plain text"}, "request"),
+        ("line", {"params": {"start": "abc", "destination": "7,5"}}, "'abc'"),
+        ("line", {"params": {"start": "1,2,3", "destination": "7,5"}}, "start"),
+        ("line", {"params": {"start": "nan,5", "destination": "7,5"}}, "finite"),
+        ("line", {"params": {"destination": "7,5"}}, "start: Field required"),
+        ("line", {"params": {"start": "0,5", "destination": "7,5", "crs": "foo"}}, "'foo'"),
+        ("resistance", {"params": query(GOOD) | {"max_speed_mps": "0"}}, "max_speed_mps"),
+        ("resistance", {"params": query(GOOD) | {"time_step_s": "-1"}}, "time_step_s"),
+        ("resistance", {"params": query(GOOD) | {"path": "curvy"}}, "'curvy'"),
+        ("route", {"params": {"start": "0,5", "destination": "7,5", "format": "xml"}}, "'xml'"),
+    ],
+)
 def test_validation_error(api, endpoint, kwargs, needle):
     method = "GET" if "params" in kwargs else "POST"
     resp = api.request(method, f"/rasters/corridor/{endpoint}", **kwargs)
@@ -467,10 +570,15 @@ def sensible(endpoint: str, body: dict) -> None:
         assert 2 <= len(points) <= body["cell_count"]
 
 
-@pytest.mark.parametrize("schema, endpoint", [
-    ("ResistanceRequest", "resistance"), ("RouteRequest", "route"),
-    ("WaypointsRequest", "waypoints"), ("LineRequest", "line"),
-])
+@pytest.mark.parametrize(
+    "schema, endpoint",
+    [
+        ("ResistanceRequest", "resistance"),
+        ("RouteRequest", "route"),
+        ("WaypointsRequest", "waypoints"),
+        ("LineRequest", "line"),
+    ],
+)
 def test_openapi_body_examples_work(gbg, schema, endpoint):
     for example in gbg.doc["components"]["schemas"][schema]["examples"]:
         sensible(endpoint, ok(gbg.post(f"/rasters/goteborg/{endpoint}", json=example)))
@@ -479,8 +587,11 @@ def test_openapi_body_examples_work(gbg, schema, endpoint):
 @pytest.mark.parametrize("endpoint", ["resistance", "route", "waypoints", "line"])
 def test_openapi_query_examples_work(gbg, endpoint):
     op = gbg.doc["paths"]["/rasters/{name}/" + endpoint]["get"]
-    given = {p["name"]: (p["in"], p["schema"]["examples"][0]) for p in op["parameters"]
-             if p.get("schema", {}).get("examples")}
+    given = {
+        p["name"]: (p["in"], p["schema"]["examples"][0])
+        for p in op["parameters"]
+        if p.get("schema", {}).get("examples")
+    }
     assert {n for n, (where, _) in given.items() if where == "query"} >= {"start", "destination"}
     params = {n: str(v) for n, (where, v) in given.items() if where == "query"}
     sensible(endpoint, ok(gbg.get(f"/rasters/{given['name'][1]}/{endpoint}", params=params)))
@@ -507,8 +618,11 @@ def test_method_not_allowed_names_the_allowed_ones(api):
 
 
 def test_invalid_json_says_where(api):
-    resp = api.post("/rasters/corridor/route", content=b'{"start": [0, 0],',
-                    headers={"content-type": "application/json"})
+    resp = api.post(
+        "/rasters/corridor/route",
+        content=b'{"start": [0, 0],',
+        headers={"content-type": "application/json"},
+    )
     error(resp, 422, "validation_error", "not valid JSON", "character")
 
 

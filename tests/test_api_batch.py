@@ -22,28 +22,45 @@ ONE = {"start": A, "destination": B, "time_step_s": 60, "max_speed_mps": 2}
 def served(tmp_path_factory):
     folder = served_folder(tmp_path_factory.mktemp("batch") / "rasters")
     write_tiled(folder / "tiled.tif", terrain(2))
-    settings = Settings(rasters=folder, max_batch=5, landmark_min_cells=0, landmark_min_region=5,
-                        lazy_min_cells=5000)
+    settings = Settings(
+        rasters=folder,
+        max_batch=5,
+        landmark_min_cells=0,
+        landmark_min_region=5,
+        lazy_min_cells=5000,
+    )
     with Server(settings) as server, httpx.Client(base_url=server.url, timeout=30) as client:
         yield client
 
 
 def test_batch_answers_each_query_on_its_own(served):
-    queries = [ONE, {**ONE, "path": "straight"}, {**ONE, "time_step_s": -1}, "unit",
-               {**ONE, "destination": [0, 0]}]
+    queries = [
+        ONE,
+        {**ONE, "path": "straight"},
+        {**ONE, "time_step_s": -1},
+        "unit",
+        {**ONE, "destination": [0, 0]},
+    ]
     r = served.post("/rasters/corridor/resistance/batch", json={"queries": queries})
     assert r.status_code == 200
     body = r.json()
     assert (body["raster"], body["count"], body["answered"], body["failed"]) == (
-        "corridor", 5, 2, 3)
+        "corridor",
+        5,
+        2,
+        3,
+    )
     results = body["results"]
     single = served.post("/rasters/corridor/resistance", json=ONE).json()
     assert results[0] == {"ok": True, **single}
     assert results[1]["ok"] and results[1]["path"] == "straight"
     assert results[2]["ok"] is False and results[2]["code"] == "validation_error"
     assert "queries[2]" in results[2]["detail"] and "time_step_s" in results[2]["detail"]
-    assert results[3] == {"ok": False, "code": "validation_error",
-                          "detail": "queries[3] must be a JSON object, got str"}
+    assert results[3] == {
+        "ok": False,
+        "code": "validation_error",
+        "detail": "queries[3] must be a JSON object, got str",
+    }
     assert results[4]["code"] == "point_outside_raster"
 
 
@@ -92,8 +109,12 @@ def test_preprocessing_becomes_ready_and_routes_stay_the_same(served):
 def test_route_cache_counts_successive_time_steps(served):
     start = [ORIGIN[0] + 5, ORIGIN[1] - 5]
     before = served.get("/rasters/corridor").json()["route_cache"]
-    body = {"start": start, "destination": [ORIGIN[0] + 115, ORIGIN[1] - 95],
-            "time_step_s": 20, "max_speed_mps": 1}
+    body = {
+        "start": start,
+        "destination": [ORIGIN[0] + 115, ORIGIN[1] - 95],
+        "time_step_s": 20,
+        "max_speed_mps": 1,
+    }
     for _ in range(4):  # a unit walking its route toward the same destination
         step = served.post("/rasters/corridor/resistance", json=body).json()
         assert not step["reached_destination"]

@@ -29,8 +29,10 @@ def ring() -> np.ndarray:
 def served(tmp_path_factory):
     folder = served_folder(tmp_path_factory.mktemp("issue7") / "rasters")
     path = write_raster(folder / "ring.tif", ring())
-    with Server(Settings(rasters=folder)) as server, \
-            httpx.Client(base_url=server.url, timeout=30) as client:
+    with (
+        Server(Settings(rasters=folder)) as server,
+        httpx.Client(base_url=server.url, timeout=30) as client,
+    ):
         yield client, load_raster(path)
 
 
@@ -72,9 +74,18 @@ def test_route_alternatives_through_both_lanes(served):
     assert many["alternatives"][1]["travel_time_s"] == pytest.approx(costs[1] / 2)
     assert many["alternatives"][1]["shared_share"] <= 0.5
     assert many["alternatives_note"].startswith("only 2 of 3 routes")
-    got = ok(api.get("/rasters/ring/route", params={
-        "start": "600035,6699895", "destination": "600365,6699895", "max_speed_mps": 2,
-        "alternatives": 3, "max_stretch": 3}))
+    got = ok(
+        api.get(
+            "/rasters/ring/route",
+            params={
+                "start": "600035,6699895",
+                "destination": "600365,6699895",
+                "max_speed_mps": 2,
+                "alternatives": 3,
+                "max_stretch": 3,
+            },
+        )
+    )
     assert got == many
 
 
@@ -90,19 +101,27 @@ def test_alternatives_in_geojson_and_way_points(served):
     assert all(len(a["waypoints"]) >= 2 for a in wp["alternatives"])
 
 
-@pytest.mark.parametrize("extra, code, words", [
-    ({"alternatives": 6}, "validation_error", ["alternatives"]),
-    ({"alternatives": 0}, "validation_error", ["alternatives"]),
-    ({"max_stretch": 0.9}, "validation_error", ["max_stretch"]),
-    ({"max_shared": 1.5}, "validation_error", ["max_shared"]),
-    ({"alternatives": 2, "format": "png"}, "unsupported_combination", ["png"]),
-])
+@pytest.mark.parametrize(
+    "extra, code, words",
+    [
+        ({"alternatives": 6}, "validation_error", ["alternatives"]),
+        ({"alternatives": 0}, "validation_error", ["alternatives"]),
+        ({"max_stretch": 0.9}, "validation_error", ["max_stretch"]),
+        ({"max_shared": 1.5}, "validation_error", ["max_shared"]),
+        ({"alternatives": 2, "format": "png"}, "unsupported_combination", ["png"]),
+    ],
+)
 def test_bad_alternatives_are_refused(served, extra, code, words):
     refused(served[0].post("/rasters/ring/route", json={**RING, **extra}), 422, code, *words)
 
 
-STEP = {"start": centre(10, 3), "destination": centre(2, 3), "then": [centre(2, 36)],
-        "time_step_s": 60, "max_speed_mps": 2}
+STEP = {
+    "start": centre(10, 3),
+    "destination": centre(2, 3),
+    "then": [centre(2, 36)],
+    "time_step_s": 60,
+    "max_speed_mps": 2,
+}
 
 
 def test_resistance_with_then_in_post_get_and_batch(served):
@@ -110,9 +129,18 @@ def test_resistance_with_then_in_post_get_and_batch(served):
     one = ok(api.post("/rasters/ring/resistance", json=STEP))
     assert (one["waypoints_passed"], one["waypoints_total"]) == (1, 2)
     assert one["distance_m"] > 80.0 and not one["reached_destination"]
-    got = ok(api.get("/rasters/ring/resistance", params={
-        "start": "600035,6699895", "destination": "600035,6699975",
-        "then": "600365,6699975", "time_step_s": 60, "max_speed_mps": 2}))
+    got = ok(
+        api.get(
+            "/rasters/ring/resistance",
+            params={
+                "start": "600035,6699895",
+                "destination": "600035,6699975",
+                "then": "600365,6699975",
+                "time_step_s": 60,
+                "max_speed_mps": 2,
+            },
+        )
+    )
     assert got == one
     batch = ok(api.post("/rasters/ring/resistance/batch", json={"queries": [STEP]}))
     assert batch["results"][0] == {"ok": True, **one}
@@ -120,10 +148,18 @@ def test_resistance_with_then_in_post_get_and_batch(served):
 
 def test_resistance_then_errors(served):
     api, _ = served
-    refused(api.post("/rasters/ring/resistance", json={**STEP, "then": [[0, 0]]}), 422,
-            "point_outside_raster", "then[0]")
-    refused(api.post("/rasters/ring/resistance", json={**STEP, "then": [[1, "x"]]}), 422,
-            "validation_error", "then")
+    refused(
+        api.post("/rasters/ring/resistance", json={**STEP, "then": [[0, 0]]}),
+        422,
+        "point_outside_raster",
+        "then[0]",
+    )
+    refused(
+        api.post("/rasters/ring/resistance", json={**STEP, "then": [[1, "x"]]}),
+        422,
+        "validation_error",
+        "then",
+    )
 
 
 CHECK = {"waypoints": [centre(10, 3), centre(10, 36), centre(16, 36)], "max_speed_mps": 2}
@@ -136,8 +172,15 @@ def test_path_check_json_get_and_geojson(served):
     assert out["legs"][0]["first_no_go"]["cell"]["col"] == 5
     assert out["legs"][0]["detour"]["cost_m"] == pytest.approx(forced(raster, "lower"))
     assert out["legs"][1]["passable"]
-    got = ok(api.get("/rasters/ring/path/check", params={
-        "waypoints": "600035,6699895;600365,6699895;600365,6699835", "max_speed_mps": 2}))
+    got = ok(
+        api.get(
+            "/rasters/ring/path/check",
+            params={
+                "waypoints": "600035,6699895;600365,6699895;600365,6699835",
+                "max_speed_mps": 2,
+            },
+        )
+    )
     assert got == out
     fc = ok(api.post("/rasters/ring/path/check", json={**CHECK, "format": "geojson"}))
     assert [f["properties"]["role"] for f in fc["features"]] == ["leg", "detour", "leg"]
@@ -146,14 +189,25 @@ def test_path_check_json_get_and_geojson(served):
 
 def test_path_check_errors(served):
     api, _ = served
-    refused(api.post("/rasters/ring/path/check", json={**CHECK, "waypoints": [centre(1, 1)]}),
-            422, "validation_error", "waypoints")
-    refused(api.post("/rasters/ring/path/check",
-                     json={**CHECK, "waypoints": [centre(1, 1), [0, 0]]}),
-            422, "point_outside_raster", "waypoints[1]")
+    refused(
+        api.post("/rasters/ring/path/check", json={**CHECK, "waypoints": [centre(1, 1)]}),
+        422,
+        "validation_error",
+        "waypoints",
+    )
+    refused(
+        api.post("/rasters/ring/path/check", json={**CHECK, "waypoints": [centre(1, 1), [0, 0]]}),
+        422,
+        "point_outside_raster",
+        "waypoints[1]",
+    )
     refused(api.post("/rasters/nope/path/check", json=CHECK), 404, "raster_not_found")
-    refused(api.get("/rasters/ring/path/check", params={"waypoints": "1,2", "bogus": 1}),
-            422, "validation_error", "bogus")
+    refused(
+        api.get("/rasters/ring/path/check", params={"waypoints": "1,2", "bogus": 1}),
+        422,
+        "validation_error",
+        "bogus",
+    )
 
 
 def test_a_raster_read_window_by_window_answers_the_same(served, tmp_path):
@@ -163,8 +217,10 @@ def test_a_raster_read_window_by_window_answers_the_same(served, tmp_path):
     folder = tmp_path / "rasters"
     folder.mkdir()
     write_tiled(folder / "ring.tif", ring(), tile=16, overviews=False)
-    with Server(Settings(rasters=folder, lazy_min_cells=500)) as server, \
-            httpx.Client(base_url=server.url, timeout=30) as lazy:
+    with (
+        Server(Settings(rasters=folder, lazy_min_cells=500)) as server,
+        httpx.Client(base_url=server.url, timeout=30) as lazy,
+    ):
         assert ok(lazy.get("/rasters/ring"))["storage"] == "lazy"
         body = {**RING, "alternatives": 3, "max_stretch": 3.0}
         memory, windowed = (ok(c.post("/rasters/ring/route", json=body)) for c in (api, lazy))

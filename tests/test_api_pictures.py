@@ -54,14 +54,19 @@ def test_preview_width_sets_the_size(gbg):
     assert image.size == (300, round(300 * 114500 / 65700))
 
 
-@pytest.mark.parametrize(("width", "message"), [
-    (0, "greater than or equal to 1"), (4097, "less than or equal to 4096"),
-    (4096, "7138 px high, more than the limit of 4096; ask for width <= 2350"),
-    ("wide", "valid integer"),
-])
+@pytest.mark.parametrize(
+    ("width", "message"),
+    [
+        (0, "greater than or equal to 1"),
+        (4097, "less than or equal to 4096"),
+        (4096, "7138 px high, more than the limit of 4096; ask for width <= 2350"),
+        ("wide", "valid integer"),
+    ],
+)
 def test_preview_width_limits(gbg, width, message):
-    detail = error(gbg.get("/rasters/goteborg/preview.png", params={"width": width}), 422,
-                   "validation_error")
+    detail = error(
+        gbg.get("/rasters/goteborg/preview.png", params={"width": width}), 422, "validation_error"
+    )
     assert message in detail and "width" in detail
 
 
@@ -70,15 +75,23 @@ def test_preview_largest_picture_is_served(gbg):
     assert image.size == (2350, 4096)
 
 
-@pytest.mark.parametrize(("bbox", "status", "code", "message"), [
-    ("0,0,1,1", 422, "point_outside_raster",
-     "bbox [0, 0, 1, 1] does not intersect raster 'goteborg' bounds [257050, 6321300, 322750"),
-    ("322750,6321300,330000,6435800", 422, "point_outside_raster", "does not intersect"),
-    ("1,2,3", 422, "validation_error", "four finite numbers"),
-    ("300000,6400000,300000,6410000", 422, "validation_error", "minx < maxx"),
-    ("a,b,c,d", 422, "validation_error", "four finite numbers"),
-    ("300000,6400000,nan,6410000", 422, "validation_error", "four finite numbers"),
-])
+@pytest.mark.parametrize(
+    ("bbox", "status", "code", "message"),
+    [
+        (
+            "0,0,1,1",
+            422,
+            "point_outside_raster",
+            "bbox [0, 0, 1, 1] does not intersect raster 'goteborg' bounds "
+            "[257050, 6321300, 322750",
+        ),
+        ("322750,6321300,330000,6435800", 422, "point_outside_raster", "does not intersect"),
+        ("1,2,3", 422, "validation_error", "four finite numbers"),
+        ("300000,6400000,300000,6410000", 422, "validation_error", "minx < maxx"),
+        ("a,b,c,d", 422, "validation_error", "four finite numbers"),
+        ("300000,6400000,nan,6410000", 422, "validation_error", "four finite numbers"),
+    ],
+)
 def test_preview_bbox_errors(gbg, bbox, status, code, message):
     r = gbg.get("/rasters/goteborg/preview.png", params={"bbox": bbox})
     assert message in error(r, status, code)
@@ -86,9 +99,10 @@ def test_preview_bbox_errors(gbg, bbox, status, code, message):
 
 def test_preview_bbox_crops_and_is_transparent_outside(gbg):
     # the east half of the view lies beyond the raster's east edge (x = 322750)
-    r = gbg.get("/rasters/goteborg/preview.png",
-                params={"bbox": "317750,6400000,327750,6410000", "width": 200,
-                        "legend": "false"})
+    r = gbg.get(
+        "/rasters/goteborg/preview.png",
+        params={"bbox": "317750,6400000,327750,6410000", "width": 200, "legend": "false"},
+    )
     image = picture(r).convert("RGBA")
     assert image.size == (200, 200)
     alpha = np.asarray(image)[:, :, 3]
@@ -98,8 +112,9 @@ def test_preview_bbox_crops_and_is_transparent_outside(gbg):
 
 def test_preview_colours_of_each_cell(api):
     # corridor: cost 60 field, a GO row 5, a NO-GO wall in column 8 with a gap in row 5
-    image = picture(api.get("/rasters/corridor/preview.png",
-                            params={"width": 12, "legend": "false"})).convert("RGB")
+    image = picture(
+        api.get("/rasters/corridor/preview.png", params={"width": 12, "legend": "false"})
+    ).convert("RGB")
     pixels = np.asarray(image)
     assert image.size == (12, 10)
     assert tuple(pixels[5, 0]) == ramp.GO_RGB and tuple(pixels[5, 8]) == ramp.GO_RGB
@@ -108,8 +123,9 @@ def test_preview_colours_of_each_cell(api):
 
 
 def test_preview_scaled_down_keeps_the_wall(api):
-    image = picture(api.get("/rasters/walled/preview.png",
-                            params={"width": 3, "legend": "false"})).convert("RGB")
+    image = picture(
+        api.get("/rasters/walled/preview.png", params={"width": 3, "legend": "false"})
+    ).convert("RGB")
     pixels = np.asarray(image)
     walls = [x for x in range(3) if all(tuple(p) == ramp.NO_GO_RGB for p in pixels[:, x])]
     assert walls == [1]  # 8 cells wide, wall in column 4: the middle pixel covers 2..4
@@ -118,8 +134,11 @@ def test_preview_scaled_down_keeps_the_wall(api):
 def test_preview_bbox_in_the_raster_crs(api):
     # the cheap row of 'corridor' is y = 6700000 - 55 (row 5); a 20 m high strip around it
     bbox = f"{ORIGIN[0]},{ORIGIN[1] - 60},{ORIGIN[0] + 120},{ORIGIN[1] - 50}"
-    image = picture(api.get("/rasters/corridor/preview.png",
-                            params={"bbox": bbox, "width": 120, "legend": "false"}))
+    image = picture(
+        api.get(
+            "/rasters/corridor/preview.png", params={"bbox": bbox, "width": 120, "legend": "false"}
+        )
+    )
     assert image.size == (120, 10)
     assert {tuple(p) for p in np.asarray(image.convert("RGB")).reshape(-1, 3)} == {ramp.GO_RGB}
 
@@ -142,14 +161,16 @@ def test_preview_caching(gbg):
 
 
 def test_preview_refuses_unknown_query_parameters(gbg):
-    detail = error(gbg.get("/rasters/goteborg/preview.png", params={"height": 100}), 422,
-                   "validation_error")
+    detail = error(
+        gbg.get("/rasters/goteborg/preview.png", params={"height": 100}), 422, "validation_error"
+    )
     assert "unknown query parameter(s) height" in detail and "width" in detail
 
 
 def test_preview_of_an_unknown_raster(api):
-    assert "no raster named 'nope'" in error(api.get("/rasters/nope/preview.png"), 404,
-                                            "raster_not_found")
+    assert "no raster named 'nope'" in error(
+        api.get("/rasters/nope/preview.png"), 404, "raster_not_found"
+    )
 
 
 def route_pixel_colours(image: Image.Image, bbox: str, xy) -> list[tuple[int, int, int]]:
@@ -168,9 +189,15 @@ def test_route_png_post_and_get(gbg):
     posted = gbg.post("/rasters/goteborg/route", json=body)
     image = picture(posted)
     assert max(image.size) == 1024
-    got = gbg.get("/rasters/goteborg/route", params={
-        "start": "314575,6405775", "destination": "319575,6395775", "max_speed_mps": 4,
-        "format": "png"})
+    got = gbg.get(
+        "/rasters/goteborg/route",
+        params={
+            "start": "314575,6405775",
+            "destination": "319575,6395775",
+            "max_speed_mps": 4,
+            "format": "png",
+        },
+    )
     assert got.content == posted.content
     # the crop holds the route with a margin, inside the raster
     minx, miny, maxx, maxy = (float(v) for v in posted.headers["x-bbox"].split(","))
@@ -178,7 +205,7 @@ def test_route_png_post_and_get(gbg):
     assert miny < DESTINATION[1] - 1000 and maxy > START[1] + 1000
     # the drawn path follows the JSON route
     path = gbg.post("/rasters/goteborg/route", json={**body, "format": "json"}).json()["path"]
-    middle = path[len(path) // 3: 2 * len(path) // 3: 10]
+    middle = path[len(path) // 3 : 2 * len(path) // 3 : 10]
     colours = route_pixel_colours(image, posted.headers["x-bbox"], middle)
     assert sum(c == draw.ROUTE_RGB for c in colours) >= 0.8 * len(colours)
     ends = route_pixel_colours(image, posted.headers["x-bbox"], [path[0], path[-1]])
@@ -192,28 +219,37 @@ def test_waypoints_png_marks_the_way_points(gbg):
     waypoints = gbg.post("/rasters/goteborg/waypoints", json=body).json()["waypoints"]
     colours = route_pixel_colours(image, r.headers["x-bbox"], waypoints[1:-1])
     assert colours and all(c == draw.WAYPOINT_RGB for c in colours)
-    got = gbg.get("/rasters/goteborg/waypoints", params={
-        "start": "314575,6405775", "destination": "319575,6395775", "epsilon_m": 50,
-        "format": "png"})
+    got = gbg.get(
+        "/rasters/goteborg/waypoints",
+        params={
+            "start": "314575,6405775",
+            "destination": "319575,6395775",
+            "epsilon_m": 50,
+            "format": "png",
+        },
+    )
     assert got.content == r.content
 
 
-@pytest.mark.parametrize(("path", "params", "status", "code"), [
-    ("route", {"destination": ",".join(map(str, SEA))}, 422, "endpoint_no_go"),
-    ("waypoints", {"destination": "0,0"}, 422, "point_outside_raster"),
-    ("route", {"format": "gif"}, 422, "validation_error"),
-    ("waypoints", {"epsilon_m": -1}, 422, "validation_error"),
-])
+@pytest.mark.parametrize(
+    ("path", "params", "status", "code"),
+    [
+        ("route", {"destination": ",".join(map(str, SEA))}, 422, "endpoint_no_go"),
+        ("waypoints", {"destination": "0,0"}, 422, "point_outside_raster"),
+        ("route", {"format": "gif"}, 422, "validation_error"),
+        ("waypoints", {"epsilon_m": -1}, 422, "validation_error"),
+    ],
+)
 def test_route_png_errors_stay_json(gbg, path, params, status, code):
-    query = {"start": "314575,6405775", "destination": "319575,6395775", "format": "png",
-             **params}
+    query = {"start": "314575,6405775", "destination": "319575,6395775", "format": "png", **params}
     error(gbg.get(f"/rasters/goteborg/{path}", params=query), status, code)
 
 
 def test_route_png_no_route(api):
     body = {"start": [600005, 6699995], "destination": [600055, 6699945], "format": "png"}
     assert "no route in raster 'diagonal'" in error(
-        api.post("/rasters/diagonal/route", json=body), 422, "no_route")
+        api.post("/rasters/diagonal/route", json=body), 422, "no_route"
+    )
 
 
 def test_route_png_on_a_tiny_raster(api):

@@ -17,9 +17,18 @@ REPO = Path(__file__).resolve().parents[1]
 PROFILES = REPO / "rasters" / "profiles"
 ZIP = "/vsizip/rasters/source/helsinki-osm.zip"
 HELSINKI_ARGS = [
-    "--go", f"{ZIP}/roads.geojson", "--no-go", f"{ZIP}/buildings.geojson",
-    f"{ZIP}/water.geojson", f"{ZIP}/wetland.geojson", "--vegetation",
-    f"{ZIP}/vegetation.geojson", "--crs", "EPSG:3067", "--resolution", "2",
+    "--go",
+    f"{ZIP}/roads.geojson",
+    "--no-go",
+    f"{ZIP}/buildings.geojson",
+    f"{ZIP}/water.geojson",
+    f"{ZIP}/wetland.geojson",
+    "--vegetation",
+    f"{ZIP}/vegetation.geojson",
+    "--crs",
+    "EPSG:3067",
+    "--resolution",
+    "2",
 ]  # fmt: skip  (the commands in rasters/README.md)
 
 
@@ -41,22 +50,45 @@ def inputs(tmp_path) -> dict[str, str]:
             f.write(np.full((src.height, src.width), 60, np.uint8), 1)
     buildings = write_geojson(folder / "buildings.geojson", [box(2, 2, 5, 5)])
     roads = write_geojson(folder / "roads.geojson", [row_line(10)], [{"highway": "footway"}])
-    return {"dem": str(dem), "forest": str(forest), "buildings": str(buildings),
-            "roads": str(roads), "folder": str(folder)}
+    return {
+        "dem": str(dem),
+        "forest": str(forest),
+        "buildings": str(buildings),
+        "roads": str(roads),
+        "folder": str(folder),
+    }
 
 
 def test_thesis_recipe_from_all_layers(tmp_path, inputs, capsys):
     out = tmp_path / "cost.tif"
-    assert run(["--dem", inputs["dem"], "--forest", inputs["forest"], "--forest-units",
-                "percent", "--no-go", inputs["buildings"], "--go", inputs["roads"],
-                "--out", str(out), "--quiet"]) == 0
+    assert (
+        run(
+            [
+                "--dem",
+                inputs["dem"],
+                "--forest",
+                inputs["forest"],
+                "--forest-units",
+                "percent",
+                "--no-go",
+                inputs["buildings"],
+                "--go",
+                inputs["roads"],
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     with rasterio.open(out) as src:
         cost, tags = src.read(1), src.tags()
     assert cost[3, 3] == 90 and (cost[10] == 0).all()
     assert cost[15, 15] == round(11.3099 + 30 * 0.6)  # 29
     assert tags["COSTRASTERKIT_RECIPE"] == (
         "slope_deg(horn) + 30*forest_density clip 0..89 rounded; height<=0 m or nodata -> 90; "
-        "areas buildings -> 90; roads -> 0 (crossing water,wetland,sea)")
+        "areas buildings -> 90; roads -> 0 (crossing water,wetland,sea)"
+    )
     assert tags["COSTRASTERKIT_SOURCES"] == "dem.tif,forest.tif,buildings.geojson,roads.geojson"
     assert "COSTRASTERKIT_PROFILE" not in tags
     line = capsys.readouterr().out
@@ -64,8 +96,16 @@ def test_thesis_recipe_from_all_layers(tmp_path, inputs, capsys):
 
 
 def test_one_raster_per_profile(tmp_path, inputs, capsys):
-    args = ["--dem", inputs["dem"], "--no-go", inputs["buildings"], "--go", inputs["roads"],
-            "--out", str(tmp_path / "area-{profile}.tif")]
+    args = [
+        "--dem",
+        inputs["dem"],
+        "--no-go",
+        inputs["buildings"],
+        "--go",
+        inputs["roads"],
+        "--out",
+        str(tmp_path / "area-{profile}.tif"),
+    ]
     for name in ("infantry", "wheeled", "tracked"):
         args += ["--profile", str(PROFILES / f"{name}.toml")]
     assert run(args) == 0
@@ -84,8 +124,18 @@ def test_one_raster_per_profile(tmp_path, inputs, capsys):
 
 def test_layer_stack_round_trip(tmp_path, inputs):
     out = tmp_path / "area.layers"
-    args = ["--dem", inputs["dem"], "--forest", inputs["forest"], "--forest-units", "percent",
-            "--no-go", inputs["buildings"], "--go", inputs["roads"]]
+    args = [
+        "--dem",
+        inputs["dem"],
+        "--forest",
+        inputs["forest"],
+        "--forest-units",
+        "percent",
+        "--no-go",
+        inputs["buildings"],
+        "--go",
+        inputs["roads"],
+    ]
     assert run([*args, "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == [
         "elevation.tif", "features.tif", "forest.tif", "manifest.json"]  # fmt: skip
@@ -111,25 +161,46 @@ def bad_cases(inputs: dict[str, str], tmp: Path) -> dict[str, tuple[list[str], s
     far = write_geojson(tmp / "in" / "far.geojson", [box(5000, 5000, 5001, 5001)])
     geographic = write_plane_dem(tmp / "in" / "geo.tif", crs="EPSG:4326")
     dem = ["--dem", inputs["dem"]]
-    profiles = ["--profile", str(PROFILES / "infantry.toml"),
-                "--profile", str(PROFILES / "wheeled.toml")]
+    profiles = [
+        "--profile",
+        str(PROFILES / "infantry.toml"),
+        "--profile",
+        str(PROFILES / "wheeled.toml"),
+    ]
     return {
         "missing file": (["--dem", str(tmp / "in" / "nope.tif")], "DEM file not found: "),
-        "missing vectors": ([*dem, "--no-go", str(tmp / "in" / "nope.gpkg")],
-                            "--no-go file not found"),
+        "missing vectors": (
+            [*dem, "--no-go", str(tmp / "in" / "nope.gpkg")],
+            "--no-go file not found",
+        ),
         "unreadable raster": ([*dem, "--forest", str(text)], "cannot read forest raster"),
         "unreadable vectors": ([*dem, "--go", str(text)], "cannot read --go"),
         "vectors off the grid": ([*dem, "--no-go", str(far)], "none of its 1 features lies"),
         "geographic grid": ([*dem, "--crs", "EPSG:4326"], "is geographic"),
         "geographic DEM": (["--dem", str(geographic)], "not a projected CRS in metres"),
         "no CRS for vectors": (["--no-go", inputs["buildings"]], "pass a projected CRS"),
-        "no resolution": (["--no-go", inputs["buildings"], "--crs", "EPSG:3006"],
-                          "pass --resolution"),
+        "no resolution": (
+            ["--no-go", inputs["buildings"], "--crs", "EPSG:3006"],
+            "pass --resolution",
+        ),
         "nothing": ([], "nothing to build from"),
-        "sea level without DEM": (["--no-go", inputs["buildings"], "--crs", "EPSG:3006",
-                                   "--resolution", "10", "--sea-level", "1"], "--sea-level needs"),
-        "forest and vegetation": ([*dem, "--forest", inputs["forest"], "--vegetation",
-                                   inputs["buildings"]], "--forest and --vegetation"),
+        "sea level without DEM": (
+            [
+                "--no-go",
+                inputs["buildings"],
+                "--crs",
+                "EPSG:3006",
+                "--resolution",
+                "10",
+                "--sea-level",
+                "1",
+            ],
+            "--sea-level needs",
+        ),
+        "forest and vegetation": (
+            [*dem, "--forest", inputs["forest"], "--vegetation", inputs["buildings"]],
+            "--forest and --vegetation",
+        ),
         "forest units": ([*dem, "--forest", inputs["forest"]], "pass --forest-units percent"),
         "profiles without {profile}": ([*dem, *profiles], "need an --out holding {profile}"),
         "max cost with profile": ([*dem, "--max-cost", "50", *profiles[:2]], "--max-cost 50"),
@@ -137,10 +208,24 @@ def bad_cases(inputs: dict[str, str], tmp: Path) -> dict[str, tuple[list[str], s
     }
 
 
-CASES = ["missing file", "missing vectors", "unreadable raster", "unreadable vectors",
-         "vectors off the grid", "geographic grid", "geographic DEM", "no CRS for vectors",
-         "no resolution", "nothing", "sea level without DEM", "forest and vegetation",
-         "forest units", "profiles without {profile}", "max cost with profile", "bad profile"]
+CASES = [
+    "missing file",
+    "missing vectors",
+    "unreadable raster",
+    "unreadable vectors",
+    "vectors off the grid",
+    "geographic grid",
+    "geographic DEM",
+    "no CRS for vectors",
+    "no resolution",
+    "nothing",
+    "sea level without DEM",
+    "forest and vegetation",
+    "forest units",
+    "profiles without {profile}",
+    "max cost with profile",
+    "bad profile",
+]
 
 
 @pytest.mark.parametrize("case", CASES)

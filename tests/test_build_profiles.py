@@ -72,8 +72,9 @@ def test_shipped_wheeled_profile():
 
 def test_shipped_tracked_profile():
     p = load_profile(PROFILES / "tracked.toml")
-    np.testing.assert_allclose(p.slope(np.array([0.0, 10.0, 20.0])),
-                               0.8 * np.exp(-0.05 * np.array([0.0, 10.0, 20.0])))
+    np.testing.assert_allclose(
+        p.slope(np.array([0.0, 10.0, 20.0])), 0.8 * np.exp(-0.05 * np.array([0.0, 10.0, 20.0]))
+    )
     assert p.slope.no_go(np.array([34.9, 35.0])).tolist() == [False, True]
     assert p.forest(np.array([0.1, 0.3, 0.9])).tolist() == [1.0, 0.8, 0.5]
     assert p.area_effect("wetland") == 0.3
@@ -139,9 +140,14 @@ def layers(forest_pct: int = 50, classes: dict[str, list] | None = None, rows=5,
         for r, c in cells:
             features[r, c] |= 1 << bit
         table.append(FeatureClass(kind, name, bit, "test"))
-    return Layers(grid=grid, elevation=elevation, sea_level_m=0.0,
-                  forest_pct=np.full((rows, cols), forest_pct, np.uint8),
-                  features=features if table else None, classes=tuple(table))
+    return Layers(
+        grid=grid,
+        elevation=elevation,
+        sea_level_m=0.0,
+        forest_pct=np.full((rows, cols), forest_pct, np.uint8),
+        features=features if table else None,
+        classes=tuple(table),
+    )
 
 
 SLOPE = math.degrees(math.atan(SLOPE_GRADIENT))
@@ -155,20 +161,24 @@ def test_thesis_is_additive_slope_plus_30_forest():
 
 def test_additive_sum_with_areas_and_clip():
     p = profile(slope={"gain": 2.0}, forest={"gain": 10.0}, areas={"wetland": 25.0, "mud": 90})
-    result = compose(layers(forest_pct=40, classes={"area:wetland": [(2, 2)],
-                                                    "area:mud": [(2, 3)]}), p)
+    result = compose(
+        layers(forest_pct=40, classes={"area:wetland": [(2, 2)], "area:mud": [(2, 3)]}), p
+    )
     assert result.cost[1, 1] == round(2 * SLOPE + 10 * 0.4)  # 22.6 + 4 -> 27
     assert result.cost[2, 2] == round(2 * SLOPE + 4 + 25)
     assert result.cost[2, 3] == 89  # clipped to max_cost - 1: slow, not NO-GO
 
 
 def test_multiplicative_product_of_coefficients():
-    p = profile(combine="multiplicative",
-                slope={"response": "exponential", "scale": 1.0, "rate": -0.02},
-                forest={"response": "threshold", "steps": [[0, 1.0], [0.5, 0.6]]},
-                areas={"wetland": 0.5, "bog": 0.0})
-    result = compose(layers(forest_pct=50, classes={"area:wetland": [(2, 2)],
-                                                    "area:bog": [(2, 3)]}), p)
+    p = profile(
+        combine="multiplicative",
+        slope={"response": "exponential", "scale": 1.0, "rate": -0.02},
+        forest={"response": "threshold", "steps": [[0, 1.0], [0.5, 0.6]]},
+        areas={"wetland": 0.5, "bog": 0.0},
+    )
+    result = compose(
+        layers(forest_pct=50, classes={"area:wetland": [(2, 2)], "area:bog": [(2, 3)]}), p
+    )
     c_slope = math.exp(-0.02 * SLOPE)
     assert result.cost[1, 1] == round((1 - c_slope * 0.6) * 90)
     assert result.cost[2, 2] == round((1 - c_slope * 0.6 * 0.5) * 90)
@@ -183,9 +193,13 @@ def test_no_go_at_limits_make_cells_no_go():
 
 
 def test_roads_override_terrain_cross_listed_areas_but_not_buildings():
-    classes = {"area:water": [(2, 1), (2, 2)], "area:buildings": [(2, 3)],
-               "road:primary": [(2, c) for c in range(6)], "road:steps": [(3, 2)],
-               "road:track": [(4, 2)]}
+    classes = {
+        "area:water": [(2, 1), (2, 2)],
+        "area:buildings": [(2, 3)],
+        "road:primary": [(2, c) for c in range(6)],
+        "road:steps": [(3, 2)],
+        "road:track": [(4, 2)],
+    }
     p = profile(roads={"steps": "terrain", "track": 12.0}, slope={"no_go_at": 5.0})
     result = compose(layers(classes=classes), p)
     assert result.cost[2].tolist() == [0, 0, 0, 90, 0, 0]  # bridge over water; no road in a house
@@ -217,7 +231,8 @@ def test_sea_is_an_area_class_and_nodata_is_always_no_go():
 
 
 def test_recipe_tags_name_the_layers():
-    assert compose(layers()).recipe == ("slope_deg(horn) + 30*forest_density clip 0..89 "
-                                        "rounded; height<=0 m or nodata -> 90")
+    assert compose(layers()).recipe == (
+        "slope_deg(horn) + 30*forest_density clip 0..89 rounded; height<=0 m or nodata -> 90"
+    )
     assert THESIS.describe().startswith("profile thesis (additive)")
     assert compose(layers(), profile()).recipe.startswith("profile test (additive)")

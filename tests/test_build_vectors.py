@@ -78,8 +78,9 @@ def test_road_classes_take_default_widths_and_the_link_of_their_parent(tmp_path)
 def test_a_diagonal_line_burns_an_unbroken_chain(tmp_path):
     import shapely
 
-    line = shapely.LineString([(WEST + 0.5 * RES, NORTH - 0.5 * RES),
-                               (WEST + 19.5 * RES, NORTH - 19.5 * RES)])
+    line = shapely.LineString(
+        [(WEST + 0.5 * RES, NORTH - 0.5 * RES), (WEST + 19.5 * RES, NORTH - 19.5 * RES)]
+    )
     path = write_geojson(tmp_path / "walls.geojson", [line])
     mask = masks(layers_of(no_go_paths=(str(path),)))["area:walls"]
     assert all(mask[i, i] for i in range(ROWS))
@@ -89,8 +90,12 @@ def test_a_diagonal_line_burns_an_unbroken_chain(tmp_path):
 
 def test_vegetation_density_per_class_densest_wins(tmp_path):
     polygons = [box(0, 0, 10, 10), box(5, 5, 15, 15), box(20, 0, 25, 5), box(25, 10, 30, 20)]
-    props = [{"landuse": "forest"}, {"natural": "scrub", "landuse": "forest"},
-             {"natural": "heath"}, {"landuse": "quarry"}]
+    props = [
+        {"landuse": "forest"},
+        {"natural": "scrub", "landuse": "forest"},
+        {"natural": "heath"},
+        {"landuse": "quarry"},
+    ]
     path = write_geojson(tmp_path / "veg.geojson", polygons, props)
     layers = layers_of(vegetation_paths=(str(path),), vegetation_density={"heath": 0.25})
     density = layers.forest_pct
@@ -105,8 +110,9 @@ def test_reprojection_round_trip_gives_the_same_cells(tmp_path):
     polygons = [box(2, 3, 6, 7), box(14, 10, 21, 18)]
     line = row_line(12, 3.2, 24.8)  # cells 3..24 of row 12
     native = write_geojson(tmp_path / "native.geojson", polygons + [line])
-    lonlat = write_geojson(tmp_path / "lonlat.geojson", [to_lonlat(g) for g in polygons + [line]],
-                           crs="EPSG:4326")
+    lonlat = write_geojson(
+        tmp_path / "lonlat.geojson", [to_lonlat(g) for g in polygons + [line]], crs="EPSG:4326"
+    )
     a = masks(layers_of(no_go_paths=(f"x={native}",)))["area:x"]
     b = masks(layers_of(no_go_paths=(f"x={lonlat}",)))["area:x"]
     assert a.sum() == 16 + 56 + 22 - 7  # the line crosses the second box in 7 of its cells
@@ -124,8 +130,12 @@ def test_dem_reprojection_round_trip(tmp_path):
         west, south, east, north = transform_bounds(src.crs, "EPSG:4326", *src.bounds)
         res = 4e-5
         width, height = int((east - west) / res) + 1, int((north - south) / res) + 1
-        profile = src.profile | {"crs": "EPSG:4326", "width": width, "height": height,
-                                 "transform": Affine(res, 0, west, 0, -res, north)}
+        profile = src.profile | {
+            "crs": "EPSG:4326",
+            "width": width,
+            "height": height,
+            "transform": Affine(res, 0, west, 0, -res, north),
+        }
         with rasterio.open(geographic, "w", **profile) as dst:
             reproject(rasterio.band(src, 1), rasterio.band(dst, 1), resampling=1)
     back = layers_of(dem_path=geographic).elevation
@@ -144,6 +154,7 @@ def test_vectors_that_miss_the_grid_are_refused(tmp_path):
 def test_vectors_alone_take_the_union_of_their_extents(tmp_path):
     a = write_geojson(tmp_path / "a.geojson", [box(0, 0, 2, 2)])
     b = write_geojson(tmp_path / "b.geojson", [row_line(5, 1, 4)], [{"highway": "service"}])
-    layers = build_layers(no_go_paths=(str(a),), go_paths=(str(b),), crs="EPSG:3006",
-                          resolution_m=RES)
+    layers = build_layers(
+        no_go_paths=(str(a),), go_paths=(str(b),), crs="EPSG:3006", resolution_m=RES
+    )
     assert layers.grid.bounds == (WEST, NORTH - 6 * RES, WEST + 4 * RES, NORTH)

@@ -31,8 +31,9 @@ def env(**extra: str) -> dict[str, str]:
 
 
 def run(*args: str, environ: dict | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=60,
-                          env=environ or env(), cwd=REPO)
+    return subprocess.run(
+        [*CLI, *args], capture_output=True, text=True, timeout=60, env=environ or env(), cwd=REPO
+    )
 
 
 def free_port() -> int:
@@ -52,8 +53,9 @@ def good_folder(folder: Path) -> Path:
 def serving(args: list[str], environ: dict, log: Path) -> Iterator[subprocess.Popen]:
     """Start ``costrasterkit serve``; terminate it and wait for it on the way out."""
     with log.open("w") as out:
-        proc = subprocess.Popen([*CLI, "serve", *args], stdout=out, stderr=subprocess.STDOUT,
-                                env=environ, cwd=REPO)
+        proc = subprocess.Popen(
+            [*CLI, "serve", *args], stdout=out, stderr=subprocess.STDOUT, env=environ, cwd=REPO
+        )
         try:
             yield proc
         finally:
@@ -86,9 +88,10 @@ def test_serve(tmp_path, how):
     args, environ = {
         "flags": (["--rasters", str(folder), "--port", str(port)], env()),
         "env": ([], env(COSTRASTERKIT_RASTERS=str(folder), COSTRASTERKIT_PORT=str(port))),
-        "flags-over-env": (["--rasters", str(folder), "--port", str(port)],
-                           env(COSTRASTERKIT_RASTERS=str(tmp_path / "nowhere"),
-                               COSTRASTERKIT_PORT=str(other))),
+        "flags-over-env": (
+            ["--rasters", str(folder), "--port", str(port)],
+            env(COSTRASTERKIT_RASTERS=str(tmp_path / "nowhere"), COSTRASTERKIT_PORT=str(other)),
+        ),
     }[how]
     log = tmp_path / "serve.log"
     with serving(args, environ, log) as proc:
@@ -96,8 +99,11 @@ def test_serve(tmp_path, how):
         assert health["status"] == "ok" and health["version"] == service.__version__
         assert health["rasters"] == ["alpha", "beta-2"]
         meta = httpx.get(f"http://127.0.0.1:{port}/rasters/beta-2", timeout=5).json()
-        assert (meta["shape"], meta["resolution"], meta["crs"]) == ([3, 4], [25.0, 25.0],
-                                                                     "EPSG:3006")
+        assert (meta["shape"], meta["resolution"], meta["crs"]) == (
+            [3, 4],
+            [25.0, 25.0],
+            "EPSG:3006",
+        )
     text = log.read_text()
     # uvicorn shuts down gracefully, then re-raises SIGTERM (newer versions)
     assert proc.returncode in (0, -signal.SIGTERM), text
@@ -155,10 +161,14 @@ def test_serve_refuses_a_bad_raster(tmp_path, make, reason):
     assert "Traceback" not in result.stderr and "Uvicorn running" not in result.stderr
 
 
-@pytest.mark.parametrize("name, setup, reason", [
-    ("missing", lambda p: None, "does not exist"),
-    ("empty", lambda p: p.mkdir(), "holds no *.tif file"),
-], ids=["missing", "empty"])
+@pytest.mark.parametrize(
+    "name, setup, reason",
+    [
+        ("missing", lambda p: None, "does not exist"),
+        ("empty", lambda p: p.mkdir(), "holds no *.tif file"),
+    ],
+    ids=["missing", "empty"],
+)
 def test_serve_refuses_a_bad_folder(tmp_path, name, setup, reason):
     folder = tmp_path / name
     setup(folder)
@@ -174,12 +184,24 @@ def test_info_file(tmp_path):
     assert result.returncode == 0, result.stderr
     (meta,) = json.loads(result.stdout)
     assert meta["preprocessing"]["state"] in ("off", "pending", "ready")  # routing state
-    assert {k: meta[k] for k in meta if k not in ("preprocessing", "route_cache",
-                                                  "memory_bytes", "storage")} == {
-        "name": "alpha", "crs": "EPSG:3006", "bounds": [600000.0, 6699900.0, 600120.0, 6700000.0],
-        "resolution": [10.0, 10.0], "shape": [10, 12], "width": 12, "height": 10,
-        "dtype": "uint8", "nodata": None, "max_cost": 90, "no_go_share": 0.075,
-        "source": "alpha.tif", "has_elevation": False,
+    assert {
+        k: meta[k]
+        for k in meta
+        if k not in ("preprocessing", "route_cache", "memory_bytes", "storage")
+    } == {
+        "name": "alpha",
+        "crs": "EPSG:3006",
+        "bounds": [600000.0, 6699900.0, 600120.0, 6700000.0],
+        "resolution": [10.0, 10.0],
+        "shape": [10, 12],
+        "width": 12,
+        "height": 10,
+        "dtype": "uint8",
+        "nodata": None,
+        "max_cost": 90,
+        "no_go_share": 0.075,
+        "source": "alpha.tif",
+        "has_elevation": False,
     }
 
 
@@ -191,8 +213,9 @@ def test_info_folder_and_bad_file(tmp_path):
     bad = float32(tmp_path)
     result = run("info", str(bad))
     assert result.returncode == 2 and result.stdout == ""
-    assert f"costrasterkit info: error: raster file {str(bad)!r}: has dtype float32" \
-        in result.stderr
+    assert (
+        f"costrasterkit info: error: raster file {str(bad)!r}: has dtype float32" in result.stderr
+    )
 
 
 def test_version():

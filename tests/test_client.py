@@ -75,11 +75,14 @@ class Silent:
         self.sock.close()
 
 
-def _http(status: str, body: bytes, content_type: str = "application/json",
-          length: int | None = None) -> bytes:
-    head = (f"HTTP/1.1 {status}\r\nContent-Type: {content_type}\r\n"
-            f"Content-Length: {len(body) if length is None else length}\r\n"
-            "Connection: close\r\n\r\n")
+def _http(
+    status: str, body: bytes, content_type: str = "application/json", length: int | None = None
+) -> bytes:
+    head = (
+        f"HTTP/1.1 {status}\r\nContent-Type: {content_type}\r\n"
+        f"Content-Length: {len(body) if length is None else length}\r\n"
+        "Connection: close\r\n\r\n"
+    )
     return head.encode() + body
 
 
@@ -87,9 +90,12 @@ def _http(status: str, body: bytes, content_type: str = "application/json",
 CANNED = {
     "notjson": _http("200 OK", b"<html><body>a captive portal</body></html>", "text/html"),
     "truncated": _http("200 OK", b'{"status": "ok", "rasters": ["corr', length=400),
-    "internal": _http("500 Internal Server Error", json.dumps(
-        {"detail": "internal error; the server log has details",
-         "code": "internal_error"}).encode()),
+    "internal": _http(
+        "500 Internal Server Error",
+        json.dumps(
+            {"detail": "internal error; the server log has details", "code": "internal_error"}
+        ).encode(),
+    ),
     "htmlerror": _http("502 Bad Gateway", b"<html>502 Bad Gateway</html>", "text/html"),
     "hangup": b"",
     "wrongshape": _http("200 OK", b'{"name": "corridor"}'),
@@ -164,22 +170,36 @@ class _Flaky(http.server.BaseHTTPRequestHandler):
             return self._forward("/" + "/".join(rest), body)
         if kind == "503":
             headers = {} if args[0] == "x" else {"Retry-After": args[0]}
-            return self._send(503, {"detail": "1 requests are already waiting; retry shortly",
-                                    "code": "overloaded"}, headers)
+            return self._send(
+                503,
+                {"detail": "1 requests are already waiting; retry shortly", "code": "overloaded"},
+                headers,
+            )
         if kind == "504":
-            return self._send(504, {"detail": "the request took longer than 30 s and was "
-                                              "abandoned", "code": "timeout"})
+            return self._send(
+                504,
+                {
+                    "detail": "the request took longer than 30 s and was abandoned",
+                    "code": "timeout",
+                },
+            )
         if kind == "422":
-            return self._send(422, {"detail": "max_speed_mps för 'göteborg' är för hög",
-                                    "code": "validation_error"})
+            return self._send(
+                422,
+                {"detail": "max_speed_mps för 'göteborg' är för hög", "code": "validation_error"},
+            )
         if kind == "502":
             self._raw(_http("502 Bad Gateway", b"<html>502 Bad Gateway</html>", "text/html"))
         elif kind == "drop":
-            cut = {"none": b"", "head": b"HTTP/1.1 200 OK\r\nContent-Type: application/js",
-                   "body": _http("200 OK", b'{"status": "o', length=300)}
+            cut = {
+                "none": b"",
+                "head": b"HTTP/1.1 200 OK\r\nContent-Type: application/js",
+                "body": _http("200 OK", b'{"status": "o', length=300),
+            }
             if args[0] == "reset":  # an RST instead of a FIN: ECONNRESET on the client
-                self.connection.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER,
-                                           struct.pack("ii", 1, 0))
+                self.connection.setsockopt(
+                    socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0)
+                )
                 self.connection.close()
             else:
                 self._raw(cut[args[0]])
@@ -187,8 +207,11 @@ class _Flaky(http.server.BaseHTTPRequestHandler):
     def _send(self, status: int, answer: dict, headers: dict | None = None) -> None:
         data = json.dumps(answer).encode()
         self.send_response(status)
-        for name, value in {"Content-Type": "application/json",
-                            "Content-Length": str(len(data)), **(headers or {})}.items():
+        for name, value in {
+            "Content-Type": "application/json",
+            "Content-Length": str(len(data)),
+            **(headers or {}),
+        }.items():
             self.send_header(name, value)
         self.end_headers()
         self.wfile.write(data)
@@ -201,8 +224,12 @@ class _Flaky(http.server.BaseHTTPRequestHandler):
     def _forward(self, path: str, body: bytes) -> None:
         conn = http.client.HTTPConnection("127.0.0.1", self.server.target_port, timeout=60)
         try:
-            conn.request(self.command, path, body or None,
-                         {"Content-Type": self.headers.get("Content-Type", "text/plain")})
+            conn.request(
+                self.command,
+                path,
+                body or None,
+                {"Content-Type": self.headers.get("Content-Type", "text/plain")},
+            )
             answer = conn.getresponse()
             data = answer.read()
         finally:
@@ -240,8 +267,13 @@ class Flaky(http.server.ThreadingHTTPServer):
 @pytest.fixture(scope="module")
 def urls(server: Server) -> Iterator[dict]:
     with Silent() as silent, Canned() as canned, Flaky(server.port) as flaky:
-        yield {"server": server.url, "silent": silent.url, "canned": canned.url,
-               "refused": f"http://127.0.0.1:{_free_port()}", "flaky": flaky.url}
+        yield {
+            "server": server.url,
+            "silent": silent.url,
+            "canned": canned.url,
+            "refused": f"http://127.0.0.1:{_free_port()}",
+            "flaky": flaky.url,
+        }
 
 
 # -- the other interpreters ------------------------------------------------------------
@@ -249,8 +281,12 @@ def urls(server: Server) -> Iterator[dict]:
 
 def _version_of(python: str) -> str | None:
     try:
-        out = subprocess.run([python, "-c", "import sys; print('%d.%d' % sys.version_info[:2])"],
-                             capture_output=True, text=True, timeout=20)
+        out = subprocess.run(
+            [python, "-c", "import sys; print('%d.%d' % sys.version_info[:2])"],
+            capture_output=True,
+            text=True,
+            timeout=20,
+        )
     except (OSError, subprocess.TimeoutExpired):
         return None
     return out.stdout.strip() if out.returncode == 0 else None
@@ -267,16 +303,19 @@ def find_python(version: str, env_var: str, pyenv_version: str) -> tuple[str | N
     candidates = [shutil.which(f"python{version}")]
     pyenv = shutil.which("pyenv")
     if pyenv:
-        out = subprocess.run([pyenv, "prefix", pyenv_version], capture_output=True, text=True,
-                             timeout=20)
+        out = subprocess.run(
+            [pyenv, "prefix", pyenv_version], capture_output=True, text=True, timeout=20
+        )
         if out.returncode == 0 and out.stdout.strip():
             candidates.append(str(Path(out.stdout.strip()) / "bin" / f"python{version}"))
     for candidate in candidates:
         if candidate and _version_of(candidate) == version:
             return candidate, ""
-    return None, (f"no Python {version} interpreter found (tried ${env_var}, python{version} "
-                  f"on PATH, `pyenv prefix {pyenv_version}`); install one with "
-                  f"`pyenv install {pyenv_version}`, or set {env_var} to its python{version}")
+    return None, (
+        f"no Python {version} interpreter found (tried ${env_var}, python{version} "
+        f"on PATH, `pyenv prefix {pyenv_version}`); install one with "
+        f"`pyenv install {pyenv_version}`, or set {env_var} to its python{version}"
+    )
 
 
 @pytest.fixture(scope="session")
@@ -302,8 +341,9 @@ def python38() -> str:
 def run(python: str, args: list[str], cwd: Path = REPO, **env: str):
     environ = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
     environ.update(PYTHONDONTWRITEBYTECODE="1", PYTHONIOENCODING="utf-8", **env)
-    return subprocess.run([python, *args], cwd=cwd, env=environ, capture_output=True,
-                          text=True, timeout=60)
+    return subprocess.run(
+        [python, *args], cwd=cwd, env=environ, capture_output=True, text=True, timeout=60
+    )
 
 
 def run_checks(python: str, urls: dict) -> None:
@@ -340,8 +380,11 @@ def test_py_compile_under_python27(python27: str, tmp_path: Path) -> None:
 def test_import_check_catches_a_third_party_import() -> None:
     source = CLIENT.read_text()
     client_checks.assert_stdlib_27_only(source)
-    for extra in ("import requests", "from urllib.request import urlopen",
-                  "try:\n    import simplejson as json\nexcept ImportError:\n    import json"):
+    for extra in (
+        "import requests",
+        "from urllib.request import urlopen",
+        "try:\n    import simplejson as json\nexcept ImportError:\n    import json",
+    ):
         with pytest.raises(AssertionError, match="not in the Python 2.7 standard library"):
             client_checks.assert_stdlib_27_only(source + "\n" + extra + "\n")
 
@@ -355,11 +398,14 @@ def test_thesis_listing_6_1(python: str, request, default_server: Server) -> Non
         listing = listing.replace("print resistance", "print(resistance)")
     else:
         interpreter = request.getfixturevalue("python27")
-    out = run(interpreter, ["-c", listing], cwd=REPO / "client",
-              COSTRASTERKIT_URL=default_server.url)
+    out = run(
+        interpreter, ["-c", listing], cwd=REPO / "client", COSTRASTERKIT_URL=default_server.url
+    )
     assert out.returncode == 0, out.stderr
-    answer = httpx.post(f"{default_server.url}/rasters/goteborg/resistance", json={
-        "start": START, "destination": DEST, "time_step_s": 60, "max_speed_mps": 4}).json()
+    answer = httpx.post(
+        f"{default_server.url}/rasters/goteborg/resistance",
+        json={"start": START, "destination": DEST, "time_step_s": 60, "max_speed_mps": 4},
+    ).json()
     assert 0 < answer["resistance"] < 1
     assert float(out.stdout) == pytest.approx(answer["resistance"], rel=1e-9)
 
@@ -368,11 +414,15 @@ def test_answers_are_the_services_json(urls: dict) -> None:
     """The client returns the service's answer untouched, NumPy coordinates included."""
     client = client_checks.ck.Client(urls["server"])
     body = {"start": [600005.0, 6699945.0], "destination": [600105.0, 6699975.0]}
-    for endpoint, extra in [("resistance", {"time_step_s": 30, "max_speed_mps": 2}),
-                            ("route", {"max_speed_mps": 2}), ("waypoints", {"epsilon_m": 5}),
-                            ("line", {})]:
-        want = httpx.post(f"{urls['server']}/rasters/corridor/{endpoint}",
-                          json={**body, **extra}).json()
+    for endpoint, extra in [
+        ("resistance", {"time_step_s": 30, "max_speed_mps": 2}),
+        ("route", {"max_speed_mps": 2}),
+        ("waypoints", {"epsilon_m": 5}),
+        ("line", {}),
+    ]:
+        want = httpx.post(
+            f"{urls['server']}/rasters/corridor/{endpoint}", json={**body, **extra}
+        ).json()
         start = np.array(body["start"])  # NumPy float64 and int64 as the simulator has them
         dest = np.array(body["destination"], dtype=np.int64)
         got = getattr(client, endpoint)("corridor", start, dest, **extra)

@@ -23,9 +23,13 @@ LABELS = {"app.kubernetes.io/name": "costrasterkit", "app.kubernetes.io/componen
 
 
 def manifests() -> list[tuple[str, dict]]:
-    return [(path.name, doc) for path in sorted(FOLDER.glob("*.yaml"))
-            if path.name != "kustomization.yaml"
-            for doc in yaml.safe_load_all(path.read_text()) if doc]
+    return [
+        (path.name, doc)
+        for path in sorted(FOLDER.glob("*.yaml"))
+        if path.name != "kustomization.yaml"
+        for doc in yaml.safe_load_all(path.read_text())
+        if doc
+    ]
 
 
 def one(kind: str) -> dict:
@@ -49,8 +53,7 @@ def env_of(container: dict) -> dict:
     return {e["name"]: e.get("value", e.get("valueFrom")) for e in container["env"]}
 
 
-@pytest.mark.parametrize("name,doc", manifests(),
-                         ids=[f"{n}:{d['kind']}" for n, d in manifests()])
+@pytest.mark.parametrize("name,doc", manifests(), ids=[f"{n}:{d['kind']}" for n, d in manifests()])
 def test_manifest_is_valid_for_kubernetes(name, doc):
     try:
         kubernetes_validate.validate(doc, KUBERNETES_VERSION, strict=True)
@@ -65,7 +68,8 @@ def test_kustomization_applies_every_manifest_but_the_examples():
     shipped = {p.name for p in FOLDER.glob("*.yaml")} - {"kustomization.yaml"} - EXAMPLES
     assert set(kustomization["resources"]) == shipped
     assert {i["name"] for i in kustomization["images"]} == {
-        c["image"] for c in one("Deployment")["spec"]["template"]["spec"]["containers"]}
+        c["image"] for c in one("Deployment")["spec"]["template"]["spec"]["containers"]
+    }
 
 
 def test_probes_point_at_the_service_health_endpoints(container):
@@ -76,8 +80,9 @@ def test_probes_point_at_the_service_health_endpoints(container):
     assert "http://127.0.0.1:8000/readyz" in readiness
     assert "COSTRASTERKIT_TOKEN" in readiness
     startup = container["startupProbe"]
-    assert startup["periodSeconds"] * startup["failureThreshold"] >= 180, \
+    assert startup["periodSeconds"] * startup["failureThreshold"] >= 180, (
         "a cold numba cache compiles for tens of seconds before anything listens"
+    )
     for probe in ("startupProbe", "livenessProbe"):
         assert container[probe]["httpGet"]["port"] == "http"
 
@@ -101,8 +106,11 @@ def test_runs_non_root_on_a_read_only_root_with_writable_tmp_and_cache(pod, cont
     assert "emptyDir" in volumes[mounts["/tmp"]["name"]]
     # numba must be able to write its cache folder, even to read the kernels from it.
     numba_cache = env_of(container)["NUMBA_CACHE_DIR"]
-    writable = [path for path, m in mounts.items()
-                if "emptyDir" in volumes[m["name"]] and numba_cache.startswith(path + "/")]
+    writable = [
+        path
+        for path, m in mounts.items()
+        if "emptyDir" in volumes[m["name"]] and numba_cache.startswith(path + "/")
+    ]
     assert writable, f"NUMBA_CACHE_DIR {numba_cache} is on no emptyDir"
     (init,) = pod["initContainers"]
     assert numba_cache in " ".join(init["command"])
@@ -117,8 +125,11 @@ def test_environment_is_the_service_settings(container):
         if name.startswith("COSTRASTERKIT_"):
             assert name.removeprefix("COSTRASTERKIT_").lower() in fields, name
     (port,) = container["ports"]
-    assert port == {"name": "http", "containerPort": int(env["COSTRASTERKIT_PORT"]),
-                    "protocol": "TCP"}
+    assert port == {
+        "name": "http",
+        "containerPort": int(env["COSTRASTERKIT_PORT"]),
+        "protocol": "TCP",
+    }
     mounts = {m["mountPath"]: m for m in container["volumeMounts"]}
     assert mounts[env["COSTRASTERKIT_RASTERS"]]["readOnly"] is True
     # The object-storage alternative is there, commented out (not available yet).
@@ -146,8 +157,11 @@ def test_selectors_match_the_deployment():
     assert {p["targetPort"] for p in service["spec"]["ports"]} == {"http"}
     hpa = one("HorizontalPodAutoscaler")
     assert hpa["apiVersion"] == "autoscaling/v2"
-    assert hpa["spec"]["scaleTargetRef"] == {"apiVersion": "apps/v1", "kind": "Deployment",
-                                             "name": deployment["metadata"]["name"]}
+    assert hpa["spec"]["scaleTargetRef"] == {
+        "apiVersion": "apps/v1",
+        "kind": "Deployment",
+        "name": deployment["metadata"]["name"],
+    }
     assert hpa["spec"]["minReplicas"] >= 2  # so the PDB's one disruption leaves one pod
     claim = one("PersistentVolumeClaim")["metadata"]["name"]
     volumes = deployment["spec"]["template"]["spec"]["volumes"]

@@ -38,8 +38,10 @@ def nginx_binary() -> str:
     # /usr/sbin is not on every user's PATH.
     found = shutil.which("nginx") or shutil.which("nginx", path="/usr/sbin")
     if found is None:
-        message = ("no nginx (Debian package `nginx`, /usr/sbin/nginx): `make test` installs "
-                   "it with apt-get when run as root")
+        message = (
+            "no nginx (Debian package `nginx`, /usr/sbin/nginx): `make test` installs "
+            "it with apt-get when run as root"
+        )
         if _in_ci():
             pytest.fail(message)
         pytest.skip(message)
@@ -71,11 +73,17 @@ def deployment(nginx_binary, tmp_path_factory):
             replicas[-1].wait_ready()
         servers = [r.address for r in replicas]
         hashed_port, round_robin_port = free_port(), free_port()
-        with Nginx(nginx_binary, root / "nginx-hash", shipped_config(servers, hashed_port),
-                   hashed_port) as hashed, \
-             Nginx(nginx_binary, root / "nginx-rr",
-                   shipped_config(servers, round_robin_port, "round_robin"),
-                   round_robin_port) as round_robin:
+        with (
+            Nginx(
+                nginx_binary, root / "nginx-hash", shipped_config(servers, hashed_port), hashed_port
+            ) as hashed,
+            Nginx(
+                nginx_binary,
+                root / "nginx-rr",
+                shipped_config(servers, round_robin_port, "round_robin"),
+                round_robin_port,
+            ) as round_robin,
+        ):
             yield {"replicas": replicas, "hashed": hashed, "round_robin": round_robin}
     finally:
         for replica in replicas:
@@ -99,8 +107,10 @@ def units(seed: int) -> list[tuple[tuple[float, float], tuple[float, float]]]:
     x0, y0, side = ORIGIN[0], ORIGIN[1], CELLS * RES_M
 
     def point() -> tuple[float, float]:
-        return (round(x0 + rng.uniform(100, side - 100), 1),
-                round(y0 - rng.uniform(100, side - 100), 1))
+        return (
+            round(x0 + rng.uniform(100, side - 100), 1),
+            round(y0 - rng.uniform(100, side - 100), 1),
+        )
 
     pairs = []
     for _ in range(DESTINATIONS):
@@ -126,8 +136,7 @@ def drive(base_url: str, pairs, on_request=None, threads: int = 6) -> Run:
             for _ in range(STEPS):
                 body = {"start": list(position), "destination": list(destination), **STEP}
                 try:
-                    r = client.post(f"/rasters/{RASTER}/resistance", json=body,
-                                    headers=headers)
+                    r = client.post(f"/rasters/{RASTER}/resistance", json=body, headers=headers)
                     failure = None if r.status_code == 200 else f"{r.status_code} {r.text}"
                 except httpx.HTTPError as exc:
                     failure = repr(exc)
@@ -194,9 +203,13 @@ def test_hashing_by_route_key_beats_round_robin_on_the_reuse_cache(deployment, c
         assert run.requests > DESTINATIONS * UNITS_PER_DESTINATION * 2
         ratios[name] = hit_ratio(replicas, before)
     with capsys.disabled():
-        print("\nroute-cache hit ratio through nginx: "
-              + ", ".join(f"{name} {ratio:.3f} ({hits} hits, {misses} misses)"
-                          for name, (ratio, hits, misses) in ratios.items()))
+        print(
+            "\nroute-cache hit ratio through nginx: "
+            + ", ".join(
+                f"{name} {ratio:.3f} ({hits} hits, {misses} misses)"
+                for name, (ratio, hits, misses) in ratios.items()
+            )
+        )
     assert ratios["hashed"][0] > ratios["round_robin"][0]
     # Hashed, each unit searches about once (its first step); round robin, about once on
     # each replica.
@@ -232,11 +245,15 @@ def test_a_replica_killed_mid_run_costs_no_request(deployment, capsys):
     served_by = [row["upstreams"][-1] for row in rows]
     retried = [i for i, row in enumerate(rows) if len(row["upstreams"]) > 1]
     assert retried, "no request was retried: the kill met no request for that replica"
-    assert all(rows[i]["upstreams"][0] == victim.address
-               and rows[i]["upstreams"][-1] == survivor.address for i in retried)
-    assert victim.address in served_by[:retried[0]]  # it had its share before it died
-    assert set(served_by[retried[0]:]) == {survivor.address}
+    assert all(
+        rows[i]["upstreams"][0] == victim.address and rows[i]["upstreams"][-1] == survivor.address
+        for i in retried
+    )
+    assert victim.address in served_by[: retried[0]]  # it had its share before it died
+    assert set(served_by[retried[0] :]) == {survivor.address}
     assert survivor.process.poll() is None
     with capsys.disabled():
-        print(f"\nreplica killed (SIGKILL) after {kill_at} of {run.requests} requests: "
-              f"{len(run.failures)} failed, {len(retried)} retried on the other replica")
+        print(
+            f"\nreplica killed (SIGKILL) after {kill_at} of {run.requests} requests: "
+            f"{len(run.failures)} failed, {len(retried)} retried on the other replica"
+        )

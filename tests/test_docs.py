@@ -23,9 +23,12 @@ def test_docs_pages_name_no_other_host(server):
             assert "default-src 'self'" in page.headers["content-security-policy"]
     assets = re.findall(r'(?:src|href)="([^"]+)"', httpx.get(server.url + "/docs").text)
     assets += re.findall(r'(?:src|href)="([^"]+)"', httpx.get(server.url + "/redoc").text)
-    assert sorted(set(assets)) == ["/static/docs/favicon.png", "/static/docs/redoc.standalone.js",
-                                   "/static/docs/swagger-ui-bundle.js",
-                                   "/static/docs/swagger-ui.css"]
+    assert sorted(set(assets)) == [
+        "/static/docs/favicon.png",
+        "/static/docs/redoc.standalone.js",
+        "/static/docs/swagger-ui-bundle.js",
+        "/static/docs/swagger-ui.css",
+    ]
     for asset in assets:
         assert httpx.get(server.url + asset).status_code == 200, asset
 
@@ -45,8 +48,14 @@ def test_docs_and_their_assets_need_no_token(tmp_path):
     folder.mkdir()
     shutil.copy(DEFAULT_RASTERS / "goteborg.tif", folder / "goteborg.tif")
     with Server(Settings(rasters=folder, token="docs-token")) as secured:
-        for path in ("/docs", "/redoc", "/docs/oauth2-redirect", "/openapi.json",
-                     "/static/docs/swagger-ui-bundle.js", "/static/docs/favicon.png"):
+        for path in (
+            "/docs",
+            "/redoc",
+            "/docs/oauth2-redirect",
+            "/openapi.json",
+            "/static/docs/swagger-ui-bundle.js",
+            "/static/docs/favicon.png",
+        ):
             assert httpx.get(secured.url + path).status_code == 200, path
         assert httpx.get(secured.url + "/rasters").status_code == 401
 
@@ -70,13 +79,17 @@ def wait_for(driver, condition: str, timeout_s: float = 30.0):
         if value:
             return value
         time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {condition!r}: "
-                         f"{driver.execute_script('return document.body.innerText')[:500]!r}")
+    raise AssertionError(
+        f"timed out waiting for {condition!r}: "
+        f"{driver.execute_script('return document.body.innerText')[:500]!r}"
+    )
 
 
 def opblock(path: str, method: str) -> str:
-    return (f"[...document.querySelectorAll('.opblock-{method}')].find((b) => "
-            f"b.querySelector('.opblock-summary-path')?.dataset.path === '{path}')")
+    return (
+        f"[...document.querySelectorAll('.opblock-{method}')].find((b) => "
+        f"b.querySelector('.opblock-summary-path')?.dataset.path === '{path}')"
+    )
 
 
 def test_swagger_ui_renders_and_runs_a_request_offline(browser, default_server):
@@ -87,18 +100,21 @@ def test_swagger_ui_renders_and_runs_a_request_offline(browser, default_server):
     assert "OAS 3.1" in browser.execute_script("return document.querySelector('.info').innerText")
 
     # "Try it out" + "Execute" on GET /rasters: the page shows the service's 200 answer
-    browser.execute_script(f"{opblock('/rasters', 'get')}.querySelector("
-                           "'.opblock-summary-control').click()")
+    browser.execute_script(
+        f"{opblock('/rasters', 'get')}.querySelector('.opblock-summary-control').click()"
+    )
     wait_for(browser, f"{opblock('/rasters', 'get')}.querySelector('.try-out__btn')")
     browser.execute_script(f"{opblock('/rasters', 'get')}.querySelector('.try-out__btn').click()")
     wait_for(browser, f"{opblock('/rasters', 'get')}.querySelector('.execute')")
     browser.execute_script(f"{opblock('/rasters', 'get')}.querySelector('.execute').click()")
     live = f"{opblock('/rasters', 'get')}.querySelector('.live-responses-table')"
     wait_for(browser, f"{live} && {live}.querySelector('tbody .response-col_status')")
-    status = browser.execute_script(f"return {live}.querySelector('tbody .response-col_status')"
-                                    ".innerText.trim()")
-    body = browser.execute_script(f"return {live}.querySelector('tbody .response-col_description')"
-                                  ".innerText")
+    status = browser.execute_script(
+        f"return {live}.querySelector('tbody .response-col_status').innerText.trim()"
+    )
+    body = browser.execute_script(
+        f"return {live}.querySelector('tbody .response-col_description').innerText"
+    )
     assert status == "200" and '"goteborg"' in body
 
     requests, blocked = network_log(browser)
@@ -111,8 +127,11 @@ def test_swagger_ui_renders_and_runs_a_request_offline(browser, default_server):
 def test_redoc_renders_offline(browser, default_server):
     network_log(browser)
     browser.get(default_server.url + "/redoc")
-    wait_for(browser, "document.querySelector('h1') && "
-                      "document.body.innerText.includes('Least-cost route')", timeout_s=60)
+    wait_for(
+        browser,
+        "document.querySelector('h1') && document.body.innerText.includes('Least-cost route')",
+        timeout_s=60,
+    )
     text = browser.execute_script("return document.body.innerText")
     assert "costrasterkit" in text and "/rasters/{name}/route" in text
     requests, blocked = network_log(browser)

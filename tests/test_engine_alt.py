@@ -16,9 +16,9 @@ from service.engine.landmarks import build_landmarks, choose_landmarks, lipschit
 from service.engine.line import blocked_steps
 from service.engine.reference import path_cost, reference_least_cost
 from service.engine.route import find_path
+from service.engine.router import Router, RouterConfig
 from service.engine.window import windowed_path
 from service.errors import NoRoute, RequestTooLarge
-from service.engine.router import Router, RouterConfig
 from tests.test_engine_route import rasters
 
 EIGHT = np.ones((3, 3), dtype=bool)
@@ -37,16 +37,15 @@ def assert_valid_path(cells, s, start, dest, res, corner_cutting, cost):
 
 def skimage_cost(s, start, dest, res) -> float:
     finite = np.where(np.isinf(s), 1e12, s)
-    costs, _ = MCP_Geometric(finite, fully_connected=True, sampling=res).find_costs(
-        [start], [dest])
+    costs, _ = MCP_Geometric(finite, fully_connected=True, sampling=res).find_costs([start], [dest])
     return float(costs[dest])
 
 
 @settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(rasters(max_side=18), st.booleans(), st.integers(1, 8), st.booleans(),
-       st.sampled_from([1, 6]))
-def test_alt_and_dijkstra_equal_the_references(case, corner_cutting, count, compact,
-                                               min_region):
+@given(
+    rasters(max_side=18), st.booleans(), st.integers(1, 8), st.booleans(), st.sampled_from([1, 6])
+)
+def test_alt_and_dijkstra_equal_the_references(case, corner_cutting, count, compact, min_region):
     s, start, dest, res = case
     grid = grid_from_slowness(s)
     marks = build_landmarks(grid, res, labels_of(s), count, min_region, compact=compact)
@@ -119,8 +118,9 @@ def test_landmarks_serve_the_default_mode_despite_diagonal_gaps():
     marks = build_landmarks(grid, (1.0, 1.0), labels_of(s), 4, min_region=1)
     for cut in (False, True):
         found = find_path(grid, (0, 0), (8, 8), (1.0, 1.0), cut, landmarks=marks)
-        assert found.cost == pytest.approx(reference_least_cost(s, (0, 0), (8, 8),
-                                                                corner_cutting=cut))
+        assert found.cost == pytest.approx(
+            reference_least_cost(s, (0, 0), (8, 8), corner_cutting=cut)
+        )
 
 
 # -- reuse across time steps --------------------------------------------------------
@@ -136,8 +136,13 @@ def router_for(s, res, cache_bytes=1 << 24, tables=False):
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(rasters(max_side=16), st.booleans(), st.booleans(), st.integers(0, 2**32 - 1),
-       st.sampled_from([1 << 24, 2000]))
+@given(
+    rasters(max_side=16),
+    st.booleans(),
+    st.booleans(),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([1 << 24, 2000]),
+)
 def test_reused_and_resumed_trees_stay_exact(case, corner_cutting, tables, seed, budget):
     s, _, dest, res = case
     router = router_for(s, res, budget, tables)
@@ -219,6 +224,7 @@ def reader(grid, log):
         r0, r1, c0, c1 = window
         log.append(window)
         return type(grid)(np.ascontiguousarray(grid.codes[r0:r1, c0:c1]), grid.lut)
+
     return read
 
 
@@ -248,8 +254,9 @@ def test_window_grows_around_a_wall_and_reads_only_what_it_needs():
     s[50, 20:181] = math.inf  # a wall between the endpoints, open at both ends
     grid = grid_from_slowness(s)
     windows = []
-    found = windowed_path(reader(grid, windows), s.shape, (45, 100), (55, 100), (1.0, 1.0),
-                          False, 1.0, first_margin=4)
+    found = windowed_path(
+        reader(grid, windows), s.shape, (45, 100), (55, 100), (1.0, 1.0), False, 1.0, first_margin=4
+    )
     assert found.cost == pytest.approx(reference_least_cost(s, (45, 100), (55, 100)))
     assert found.attempts > 1
     assert found.cells_read < 2 * s.size  # never the whole raster twice over
@@ -259,8 +266,9 @@ def test_window_limit_is_refused_with_its_code():
     s = np.full((100, 100), 2.0)
     grid = grid_from_slowness(s)
     with pytest.raises(RequestTooLarge, match="COSTRASTERKIT_WINDOW_MAX_CELLS"):
-        windowed_path(reader(grid, []), s.shape, (0, 0), (99, 99), (1.0, 1.0), False, 1.0,
-                      max_cells=5000)
+        windowed_path(
+            reader(grid, []), s.shape, (0, 0), (99, 99), (1.0, 1.0), False, 1.0, max_cells=5000
+        )
 
 
 def test_window_finds_an_enclosed_destination_without_reading_the_raster():
@@ -270,8 +278,7 @@ def test_window_finds_an_enclosed_destination_without_reading_the_raster():
     grid = grid_from_slowness(s)
     windows = []
     with pytest.raises(NoRoute):
-        windowed_path(reader(grid, windows), s.shape, (200, 200), (10, 10), (1.0, 1.0),
-                      False, 1.0)
+        windowed_path(reader(grid, windows), s.shape, (200, 200), (10, 10), (1.0, 1.0), False, 1.0)
     assert len(windows) == 1
 
 

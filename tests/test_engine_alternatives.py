@@ -9,9 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from service.engine.paths import Graph
 from service.engine.alternatives import alternative_paths
 from service.engine.grid import grid_from_slowness
+from service.engine.paths import Graph
 from service.engine.reference import path_cost, reference_least_cost
 
 START, DEST = (10, 3), (10, 36)
@@ -50,8 +50,9 @@ def shares(a, b, width) -> float:
 @pytest.mark.parametrize("seed", range(6))
 def test_two_corridors_are_found_with_exact_costs(seed):
     s = ring(seed)
-    found = alternative_paths(grid_from_slowness(s), START, DEST, (1.0, 1.0), Graph(), 2,
-                              max_stretch=3.0)
+    found = alternative_paths(
+        grid_from_slowness(s), START, DEST, (1.0, 1.0), Graph(), 2, max_stretch=3.0
+    )
     want = sorted([forced(s, "upper"), forced(s, "lower")])
     assert [r.cost for r in found.routes] == pytest.approx(want, rel=1e-9)
     assert found.note is None
@@ -65,47 +66,69 @@ def test_two_corridors_are_found_with_exact_costs(seed):
 def test_a_tight_stretch_says_why_fewer_came_back():
     s = ring(0)
     s[15:18, 5:35] = 3.0  # the lower lane is far dearer than 1.1x the upper one
-    found = alternative_paths(grid_from_slowness(s), START, DEST, (1.0, 1.0), Graph(), 3,
-                              max_stretch=1.1)
+    found = alternative_paths(
+        grid_from_slowness(s), START, DEST, (1.0, 1.0), Graph(), 3, max_stretch=1.1
+    )
     assert len(found.routes) == 1
     assert found.note.startswith("only 1 of 3 routes within 1.1x the optimum differ enough")
     assert found.routes[0].cost == pytest.approx(reference_least_cost(s, START, DEST))
 
 
 def test_one_cell_route_is_the_only_route():
-    found = alternative_paths(grid_from_slowness(np.ones((3, 3))), (1, 1), (1, 1),
-                              (1.0, 1.0), Graph(), 3)
+    found = alternative_paths(
+        grid_from_slowness(np.ones((3, 3))), (1, 1), (1, 1), (1.0, 1.0), Graph(), 3
+    )
     assert [r.cost for r in found.routes] == [0.0]
     assert "share a cell" in found.note
 
 
 def test_bad_arguments_are_refused():
     with pytest.raises(ValueError):
-        alternative_paths(grid_from_slowness(np.ones((3, 3))), (0, 0), (2, 2), (1.0, 1.0),
-                          Graph(), 0)
+        alternative_paths(
+            grid_from_slowness(np.ones((3, 3))), (0, 0), (2, 2), (1.0, 1.0), Graph(), 0
+        )
 
 
 @st.composite
 def rasters(draw):
     rows, cols = draw(st.integers(4, 12)), draw(st.integers(4, 12))
-    cells = draw(st.lists(st.sampled_from([1.0, 1.2, 1.5, 2.0, 4.0, math.inf]),
-                          min_size=rows * cols, max_size=rows * cols))
+    cells = draw(
+        st.lists(
+            st.sampled_from([1.0, 1.2, 1.5, 2.0, 4.0, math.inf]),
+            min_size=rows * cols,
+            max_size=rows * cols,
+        )
+    )
     s = np.array(cells).reshape(rows, cols)
     s[0, 0] = s[-1, -1] = 1.0
     return s
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(s=rasters(), k=st.integers(1, 4), stretch=st.sampled_from([1.0, 1.3, 2.0]),
-       shared=st.sampled_from([0.2, 0.5, 0.9]), width=st.integers(0, 2),
-       cut=st.booleans())
+@given(
+    s=rasters(),
+    k=st.integers(1, 4),
+    stretch=st.sampled_from([1.0, 1.3, 2.0]),
+    shared=st.sampled_from([0.2, 0.5, 0.9]),
+    width=st.integers(0, 2),
+    cut=st.booleans(),
+)
 def test_routes_are_sorted_within_stretch_and_different(s, k, stretch, shared, width, cut):
     start, dest = (0, 0), (s.shape[0] - 1, s.shape[1] - 1)
     best = reference_least_cost(s, start, dest, corner_cutting=cut)
     if math.isinf(best):
         return
-    found = alternative_paths(grid_from_slowness(s), start, dest, (1.0, 1.0), Graph(cut), k,
-                              max_stretch=stretch, max_shared=shared, corridor_cells=width)
+    found = alternative_paths(
+        grid_from_slowness(s),
+        start,
+        dest,
+        (1.0, 1.0),
+        Graph(cut),
+        k,
+        max_stretch=stretch,
+        max_shared=shared,
+        corridor_cells=width,
+    )
     costs = [r.cost for r in found.routes]
     assert 1 <= len(costs) <= k
     assert (found.note is None) == (len(costs) == k)

@@ -100,8 +100,12 @@ def test_equals_skimage_find_costs_with_corner_cutting(case):
         return
     expected, _ = MCP_Geometric(s, fully_connected=True, sampling=res).find_costs(passable)
     finite = np.isfinite(s)
-    np.testing.assert_allclose(cost[finite & np.isfinite(cost)],
-                               expected[finite & np.isfinite(cost)], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        cost[finite & np.isfinite(cost)],
+        expected[finite & np.isfinite(cost)],
+        rtol=1e-9,
+        atol=1e-12,
+    )
     assert np.isinf(expected[finite & np.isinf(cost)]).all()
 
 

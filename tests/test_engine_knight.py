@@ -113,8 +113,7 @@ def test_walk_with_knight_steps_equals_reference(case, time_step, corner_cutting
     rng = np.random.default_rng(int(time_step * 1000))
     # a random 16-neighbour walk (NO-GO cells and squeezes included) from the start
     cells = [start]
-    moves = [(-1, 0), (1, 0), (0, -1), (0, 1), (1, 1), (-1, -1), (1, 2), (-2, 1), (2, -1),
-             (-1, -2)]
+    moves = [(-1, 0), (1, 0), (0, -1), (0, 1), (1, 1), (-1, -1), (1, 2), (-2, 1), (2, -1), (-1, -2)]
     for _ in range(8):
         dr, dc = moves[rng.integers(len(moves))]
         r, c = cells[-1][0] + dr, cells[-1][1] + dc
@@ -123,7 +122,8 @@ def test_walk_with_knight_steps_equals_reference(case, time_step, corner_cutting
     cells = np.array(cells)
     step = time_step_walk(cells, s, res, 1.5, time_step, corner_cutting)
     distance, time_used, blocked, reached = reference_time_step16(
-        cells, s, res, 1.5, time_step, corner_cutting)
+        cells, s, res, 1.5, time_step, corner_cutting
+    )
     assert step.distance_m == pytest.approx(distance, rel=1e-9, abs=1e-9)
     assert step.time_s == pytest.approx(time_used, rel=1e-9, abs=1e-9)
     assert (step.blocked, step.reached_destination) == (blocked, reached)

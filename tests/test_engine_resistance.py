@@ -120,16 +120,16 @@ def walks(draw):
 def test_walk_equals_plain_loop(case, corner_cutting):
     cells, s, res, vmax, t = case
     step = time_step_walk(cells, s, res, vmax, t, corner_cutting)
-    distance, time_used, blocked, reached = reference_time_step(cells, s, res, vmax, t,
-                                                                corner_cutting)
+    distance, time_used, blocked, reached = reference_time_step(
+        cells, s, res, vmax, t, corner_cutting
+    )
     assert step.distance_m == pytest.approx(distance, rel=1e-9, abs=1e-9)
     assert step.time_s == pytest.approx(time_used, rel=1e-9, abs=1e-9)
     assert step.blocked == blocked and step.reached_destination == reached
     assert 0.0 <= step.speed_factor <= 1.0
     assert step.resistance == pytest.approx(1.0 - step.speed_factor)
     if time_used > 1e-6:  # below that, distance / time is dominated by rounding
-        assert step.speed_factor == pytest.approx(distance / time_used / vmax, rel=1e-9,
-                                                  abs=1e-12)
+        assert step.speed_factor == pytest.approx(distance / time_used / vmax, rel=1e-9, abs=1e-12)
 
 
 @pytest.mark.parametrize("tiny", [5e-324, 1e-310, 1e-12])

@@ -69,8 +69,9 @@ def test_same_cell_costs_nothing():
 def test_matches_skimage_doc_example():
     a = np.array([[1, 2, 3], [4, 5, 6], [7, 8, 9]], float)
     cells, cost = least_cost_path(a, (0, 0), (2, 2), corner_cutting=True)
-    ref_path, ref_cost = route_through_array(a, (0, 0), (2, 2), fully_connected=True,
-                                             geometric=True)
+    ref_path, ref_cost = route_through_array(
+        a, (0, 0), (2, 2), fully_connected=True, geometric=True
+    )
     assert cost == pytest.approx(float(ref_cost), rel=1e-12)
     assert [tuple(c) for c in cells] == [tuple(p) for p in ref_path]
 
@@ -136,7 +137,8 @@ def test_corner_cutting_equals_route_through_array(case):
         _, ref = route_through_array(finite, start, dest, fully_connected=True, geometric=True)
     else:  # route_through_array has no sampling; the class under it does
         costs, _ = MCP_Geometric(finite, fully_connected=True, sampling=res).find_costs(
-            [start], [dest])
+            [start], [dest]
+        )
         ref = costs[dest]
     if ref >= 1e11:
         return

@@ -10,10 +10,13 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from service.engine.grid import Grid, grid_from_slowness
-from service.engine.reference import reference_least_cost, reference_time_step
+from service.engine.reference import (
+    reference_least_cost,
+    reference_least_cost_3d,
+    reference_time_step,
+)
 from service.engine.resistance import time_step_walk
 from service.engine.route import find_path
-from service.engine.reference import reference_least_cost_3d
 from service.engine.slope import find_path_3d, step_lengths
 from service.engine.viewshed import add_viewshed, exposed_grid, reference_visible
 from service.errors import NoRoute
@@ -96,8 +99,9 @@ def test_viewshed_matches_the_line_of_sight_reference(case):
     seen = viewshed(z, observer, sampling, eye, target, range_m)
     for r in range(z.shape[0]):
         for c in range(z.shape[1]):
-            want, margin = reference_visible(z.tolist(), observer, (r, c), sampling, eye,
-                                             target, range_m)
+            want, margin = reference_visible(
+                z.tolist(), observer, (r, c), sampling, eye, target, range_m
+            )
             if abs(margin) > GRAZING_M:
                 assert seen[r, c] == want, ((r, c), margin)
 
@@ -114,8 +118,12 @@ def dense_clearance(z, observer, target, eye, target_height, per_cell=64):
         r, c = r0 + t * (r1 - r0), c0 + t * (c1 - c0)
         lr, lc = min(int(r), z.shape[0] - 2), min(int(c), z.shape[1] - 2)
         fr, fc = r - lr, c - lc
-        ground = ((1 - fr) * (1 - fc) * z[lr, lc] + (1 - fr) * fc * z[lr, lc + 1]
-                  + fr * (1 - fc) * z[lr + 1, lc] + fr * fc * z[lr + 1, lc + 1])
+        ground = (
+            (1 - fr) * (1 - fc) * z[lr, lc]
+            + (1 - fr) * fc * z[lr, lc + 1]
+            + fr * (1 - fc) * z[lr + 1, lc]
+            + fr * fc * z[lr + 1, lc + 1]
+        )
         least = min(least, z0 + t * (zt - z0) - ground)
     return least
 
@@ -133,8 +141,9 @@ def test_viewshed_agrees_with_dense_sampling_outside_a_band(seed, rows, cols):
     band = 2 * 10.0 / 64 + 1e-6
     for r in range(rows):
         for c in range(cols):
-            clearance = dense_clearance(z.astype(np.float32).astype(np.float64), observer,
-                                        (r, c), 2.0, 1.0)
+            clearance = dense_clearance(
+                z.astype(np.float32).astype(np.float64), observer, (r, c), 2.0, 1.0
+            )
             if clearance > band:
                 assert seen[r, c], ((r, c), clearance)
 
@@ -183,8 +192,9 @@ def test_exposed_grid_refuses_a_negative_weight():
 
 def test_a_steady_slope_lengthens_each_step_by_one_over_cos():
     z = np.tile(np.arange(6, dtype=np.float32) * 5.0, (1, 1))  # 5 m up each 10 m cell
-    found = find_path_3d(grid_from_slowness(np.ones((1, 6))), z, (0, 0), (0, 5),
-                         (10.0, 10.0), False)
+    found = find_path_3d(
+        grid_from_slowness(np.ones((1, 6))), z, (0, 0), (0, 5), (10.0, 10.0), False
+    )
     assert found.cost == pytest.approx(5 * math.hypot(10.0, 5.0), rel=1e-12)
     assert step_lengths(found.cells, (10.0, 10.0), z) == pytest.approx([math.hypot(10, 5)] * 5)
 

@@ -62,8 +62,7 @@ def test_no_leg_crosses_no_go(seed, epsilon, corner_cutting):
     no_go[0, 0] = no_go[-1, -1] = False
     s = np.where(no_go, math.inf, 1.0 + rng.random((rows, cols)) * 5)
     try:
-        cells, _ = least_cost_path(s, (0, 0), (rows - 1, cols - 1), (10.0, 10.0),
-                                   corner_cutting)
+        cells, _ = least_cost_path(s, (0, 0), (rows - 1, cols - 1), (10.0, 10.0), corner_cutting)
     except ValueError:
         return
     xy = np.column_stack((cells[:, 1] * 10.0 + 5, cells[:, 0] * -10.0 - 5))

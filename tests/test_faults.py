@@ -37,8 +37,13 @@ def folder(tmp_path: Path) -> Path:
 
 
 def test_reload_under_load_fails_no_request(folder):
-    body = {"start": [0, 0], "destination": [299, 299], "crs": "pixel",
-            "time_step_s": 60, "max_speed_mps": 4}
+    body = {
+        "start": [0, 0],
+        "destination": [299, 299],
+        "crs": "pixel",
+        "time_step_s": 60,
+        "max_speed_mps": 4,
+    }
     failures: list = []
     counts = {"ok": 0}
     stop = threading.Event()
@@ -72,9 +77,10 @@ def test_reload_under_load_fails_no_request(folder):
 
 def test_client_hanging_up_mid_route_leaks_no_work(folder):
     body = json.dumps({"start": [0, 0], "destination": [299, 299], "crs": "pixel"}).encode()
-    request = (b"POST /rasters/field/route HTTP/1.1\r\nHost: t\r\nContent-Type: "
-               b"application/json\r\nContent-Length: " + str(len(body)).encode()
-               + b"\r\n\r\n" + body)
+    request = (
+        b"POST /rasters/field/route HTTP/1.1\r\nHost: t\r\nContent-Type: "
+        b"application/json\r\nContent-Length: " + str(len(body)).encode() + b"\r\n\r\n" + body
+    )
     with Server(Settings(rasters=folder, workers=1, queue_limit=4)) as server:
         for _ in range(20):
             with socket.create_connection(("127.0.0.1", server.port)) as sock:
@@ -93,5 +99,11 @@ def test_client_hanging_up_mid_route_leaks_no_work(folder):
         assert pool.in_flight == 0
         with httpx.Client(base_url=server.url, timeout=30) as c:
             assert c.get("/healthz").status_code == 200
-            assert c.post("/rasters/field/route", content=body,
-                          headers={"content-type": "application/json"}).status_code == 200
+            assert (
+                c.post(
+                    "/rasters/field/route",
+                    content=body,
+                    headers={"content-type": "application/json"},
+                ).status_code
+                == 200
+            )

@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 from schemathesis import GenerationMode
 from schemathesis.specs.openapi.checks import positive_data_acceptance
 
-from service.config import Settings
 from service.api.app import create_app
+from service.config import Settings
 
 SCHEMA = schemathesis.openapi.from_dict(create_app(Settings(warm_kernels=False)).openapi())
 NAMES = ["corridor", "walled", "diagonal", "oblong", "tagged"]
@@ -32,8 +32,9 @@ CASES = st.one_of(
 
 
 @pytest.mark.slow
-@settings(max_examples=EXAMPLES, deadline=None, database=None,
-          suppress_health_check=list(HealthCheck))
+@settings(
+    max_examples=EXAMPLES, deadline=None, database=None, suppress_health_check=list(HealthCheck)
+)
 @given(case=CASES)
 def test_fuzz_every_operation(server, case):
     response = case.call(base_url=server.url, timeout=60)

@@ -12,9 +12,9 @@ import httpx
 import numpy as np
 import pytest
 
+from service.api.pool import WorkerPool
 from service.config import Settings
 from service.errors import Overloaded, RequestTimeout
-from service.api.pool import WorkerPool
 from tests.conftest import Server, corridor, write_raster
 
 TOKEN = "s3cret-token"
@@ -54,14 +54,23 @@ def test_token_protects_every_data_endpoint(folder):
         doc = c.get("/openapi.json").json()
         assert doc["components"]["securitySchemes"]["bearer"]["scheme"] == "bearer"
         assert doc["paths"]["/rasters"]["get"]["security"] == [{"bearer": []}]
-        for path in ("/rasters", "/rasters/corridor", "/readyz", "/metrics",
-                     "/rasters/corridor/preview.png",
-                     "/rasters/corridor/line?start=0,0&destination=1,1"):
+        for path in (
+            "/rasters",
+            "/rasters/corridor",
+            "/readyz",
+            "/metrics",
+            "/rasters/corridor/preview.png",
+            "/rasters/corridor/line?start=0,0&destination=1,1",
+        ):
             resp = c.get(path)
             check_error(resp, 401, "unauthorized", "Authorization: Bearer")
             assert resp.headers["www-authenticate"] == "Bearer"
-            check_error(c.get(path, headers={"Authorization": "Bearer wrong"}), 401,
-                        "unauthorized", "not valid")
+            check_error(
+                c.get(path, headers={"Authorization": "Bearer wrong"}),
+                401,
+                "unauthorized",
+                "not valid",
+            )
         check_error(c.post("/rasters/corridor/route", json=ROUTE), 401, "unauthorized")
         good = {"Authorization": f"Bearer {TOKEN}"}
         assert c.get("/rasters", headers=good).status_code == 200
@@ -71,24 +80,38 @@ def test_token_protects_every_data_endpoint(folder):
 def test_admin_needs_a_configured_token(folder):
     with serve(folder) as s, httpx.Client(base_url=s.url) as c:
         check_error(c.post("/admin/reload"), 403, "admin_disabled", "COSTRASTERKIT_TOKEN")
-        check_error(c.post("/admin/reload", headers={"Authorization": "Bearer x"}), 403,
-                    "admin_disabled")
+        check_error(
+            c.post("/admin/reload", headers={"Authorization": "Bearer x"}), 403, "admin_disabled"
+        )
 
 
-@pytest.mark.parametrize("name", ["..", "..%2F..%2Fetc%2Fpasswd", "%2Fetc%2Fpasswd",
-                                  "corridor.tif", "C:%5Cwindows", "corridor%00"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "..",
+        "..%2F..%2Fetc%2Fpasswd",
+        "%2Fetc%2Fpasswd",
+        "corridor.tif",
+        "C:%5Cwindows",
+        "corridor%00",
+    ],
+)
 def test_path_traversal_names_never_reach_the_disk(folder, name, tmp_path):
     secret = tmp_path / "secret.tif"
     shutil.copy(folder / "corridor.tif", secret)
     with serve(folder) as s, httpx.Client(base_url=s.url) as c:
-        for path, params in ((f"/rasters/{name}", {}),
-                             (f"/rasters/{name}/route", {"start": "0,0", "destination": "1,1"})):
+        for path, params in (
+            (f"/rasters/{name}", {}),
+            (f"/rasters/{name}/route", {"start": "0,0", "destination": "1,1"}),
+        ):
             resp = c.get(path, params=params)
             if resp.request.url.path == "/":  # the client resolved "/rasters/.." to the map page
                 assert resp.headers["content-type"].startswith("text/html")
                 continue
-            assert resp.status_code == 404 and resp.json()["code"] in ("raster_not_found",
-                                                                         "not_found")
+            assert resp.status_code == 404 and resp.json()["code"] in (
+                "raster_not_found",
+                "not_found",
+            )
         assert c.get("/rasters").json()[0]["name"] == "corridor"
 
 
@@ -97,8 +120,10 @@ def test_cors_is_off_unless_configured(folder):
     with serve(folder) as s, httpx.Client(base_url=s.url) as c:
         resp = c.get("/healthz", headers={"Origin": "http://example.test"})
         assert "access-control-allow-origin" not in resp.headers
-    with serve(folder, cors_origins=["http://example.test"]) as s, \
-            httpx.Client(base_url=s.url) as c:
+    with (
+        serve(folder, cors_origins=["http://example.test"]) as s,
+        httpx.Client(base_url=s.url) as c,
+    ):
         resp = c.options("/rasters/corridor/route", headers=preflight)
         assert resp.headers["access-control-allow-origin"] == "http://example.test"
 
@@ -121,15 +146,17 @@ def test_exposed_bind_without_token_warns(caplog):
 def test_body_size_limit(folder):
     with serve(folder, max_body_bytes=2048) as s, httpx.Client(base_url=s.url) as c:
         big = {**ROUTE, "pad": "x" * 5000}
-        check_error(c.post("/rasters/corridor/route", json=big), 413, "request_too_large",
-                    "2048")
+        check_error(c.post("/rasters/corridor/route", json=big), 413, "request_too_large", "2048")
 
         def chunks():
             for _ in range(10):
                 yield b" " * 1000
 
-        resp = c.post("/rasters/corridor/route", content=chunks(),
-                      headers={"content-type": "application/json"})
+        resp = c.post(
+            "/rasters/corridor/route",
+            content=chunks(),
+            headers={"content-type": "application/json"},
+        )
         check_error(resp, 413, "request_too_large")
     # A body under the limit still works after a refusal (new connection).
     with serve(folder, max_body_bytes=2048) as s, httpx.Client(base_url=s.url) as c:
@@ -178,8 +205,10 @@ def test_abandoned_requests_still_count_until_their_work_ends():
 
 def test_overload_over_http(folder):
     release = threading.Event()
-    with serve(folder, workers=1, queue_limit=0) as s, \
-            httpx.Client(base_url=s.url, timeout=10) as c:
+    with (
+        serve(folder, workers=1, queue_limit=0) as s,
+        httpx.Client(base_url=s.url, timeout=10) as c,
+    ):
         busy = s.call_soon(s.app.state.pool.run(release.wait, 30))
         try:
             resp = c.post("/rasters/corridor/route", json=ROUTE)
@@ -194,8 +223,10 @@ def test_overload_over_http(folder):
 
 def test_timeout_over_http(folder):
     release = threading.Event()
-    with serve(folder, workers=1, queue_limit=1, request_timeout_s=0.3) as s, \
-            httpx.Client(base_url=s.url, timeout=10) as c:
+    with (
+        serve(folder, workers=1, queue_limit=1, request_timeout_s=0.3) as s,
+        httpx.Client(base_url=s.url, timeout=10) as c,
+    ):
         busy = s.call_soon(s.app.state.pool.run(release.wait, 30))
         try:
             # The only worker is held, so this request waits in the queue past its limit.
@@ -224,8 +255,7 @@ def test_readyz_and_reload_swap(folder):
         assert c.get("/rasters/second").status_code == 200
         # A corrupt file: the reload fails, the old rasters keep serving.
         (folder / "second.tif").write_bytes(b"II*\x00garbage")
-        check_error(c.post("/admin/reload"), 409, "reload_failed", "second.tif",
-                    "still serving")
+        check_error(c.post("/admin/reload"), 409, "reload_failed", "second.tif", "still serving")
         assert c.get("/rasters/second").status_code == 200
         assert c.post("/rasters/corridor/route", json=ROUTE).status_code == 200
         last = c.get("/readyz").json()["last_reload"]
@@ -255,8 +285,10 @@ def test_refuse_policy_fails_startup(folder):
 
 def test_request_ids_are_echoed_or_made(folder):
     with serve(folder) as s, httpx.Client(base_url=s.url) as c:
-        assert c.get("/healthz", headers={"X-Request-ID": "sim-42"}).headers[
-            "x-request-id"] == "sim-42"
+        assert (
+            c.get("/healthz", headers={"X-Request-ID": "sim-42"}).headers["x-request-id"]
+            == "sim-42"
+        )
         made = c.get("/healthz").headers["x-request-id"]
         assert len(made) == 32
         for odd in ("has spaces in it", "x" * 129, "semi;colon"):
@@ -269,8 +301,10 @@ def test_metrics_count_requests_and_show_the_pool(folder):
         c.post("/rasters/corridor/route", json=ROUTE)
         c.get("/rasters/nope")
         text = c.get("/metrics").text
-    assert ('costrasterkit_requests_total{endpoint="/rasters/{name}/route",method="POST",'
-            'status="200"} 1.0') in text
+    assert (
+        'costrasterkit_requests_total{endpoint="/rasters/{name}/route",method="POST",'
+        'status="200"} 1.0'
+    ) in text
     assert 'endpoint="/rasters/{name}",method="GET",status="404"' in text
     assert "costrasterkit_request_seconds_bucket" in text
     assert "costrasterkit_pool_queue_depth 0.0" in text
@@ -279,12 +313,14 @@ def test_metrics_count_requests_and_show_the_pool(folder):
 
 
 def test_access_log_is_one_json_line_per_request(folder, caplog):
-    with caplog.at_level(logging.INFO, "costrasterkit.access"), serve(folder) as s, \
-            httpx.Client(base_url=s.url) as c:
+    with (
+        caplog.at_level(logging.INFO, "costrasterkit.access"),
+        serve(folder) as s,
+        httpx.Client(base_url=s.url) as c,
+    ):
         c.get("/rasters/nope", headers={"X-Request-ID": "abc"})
         c.post("/rasters/corridor/route", json=ROUTE)
-    lines = [json.loads(r.getMessage()) for r in caplog.records
-             if r.name == "costrasterkit.access"]
+    lines = [json.loads(r.getMessage()) for r in caplog.records if r.name == "costrasterkit.access"]
     miss = next(x for x in lines if x["request_id"] == "abc")
     assert miss["status"] == 404 and miss["code"] == "raster_not_found"
     assert miss["latency_ms"] >= 0 and miss["endpoint"] == "/rasters/{name}"
@@ -292,13 +328,19 @@ def test_access_log_is_one_json_line_per_request(folder, caplog):
 
 
 def test_search_cell_limit_stops_a_long_search(folder):
-    with serve(folder, max_search_cells=5, landmarks=0) as s, \
-            httpx.Client(base_url=s.url, timeout=30) as c:
-        check_error(c.post("/rasters/corridor/route", json=ROUTE), 422, "search_too_large",
-                    "COSTRASTERKIT_MAX_SEARCH_CELLS", "5")
+    with (
+        serve(folder, max_search_cells=5, landmarks=0) as s,
+        httpx.Client(base_url=s.url, timeout=30) as c,
+    ):
+        check_error(
+            c.post("/rasters/corridor/route", json=ROUTE),
+            422,
+            "search_too_large",
+            "COSTRASTERKIT_MAX_SEARCH_CELLS",
+            "5",
+        )
         short = {"start": [0, 5], "destination": [1, 5], "crs": "pixel"}
         assert c.post("/rasters/corridor/route", json=short).status_code == 200
         # The limit binds the time-step walk's search too, and nothing is cached from it.
         step = {**ROUTE, "time_step_s": 60, "max_speed_mps": 4}
-        check_error(c.post("/rasters/corridor/resistance", json=step), 422,
-                    "search_too_large")
+        check_error(c.post("/rasters/corridor/resistance", json=step), 422, "search_too_large")

@@ -1,4 +1,4 @@
-"""Hostile inputs to the engine through the operations (service.ops): every answer defined, none a crash.
+"""Hostile inputs to the operations (service.ops): every answer defined, none a crash.
 
 Points on edges and corners, 1 x 1 and 1 x N rasters, all NO-GO, huge and tiny cells,
 non-square pixels, south-up grids; rotated grids are refused at load.
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+import calls as queries
 import numpy as np
 import pytest
 from affine import Affine
@@ -15,10 +16,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rasterio.crs import CRS
 
-import calls as queries
 from service.engine.reference import reference_least_cost
-from service.errors import CostRasterKitError, EndpointNoGo, NoRoute, PointOutsideRaster
-from service.errors import RasterLoadError
+from service.errors import (
+    CostRasterKitError,
+    EndpointNoGo,
+    NoRoute,
+    PointOutsideRaster,
+    RasterLoadError,
+)
 from service.raster.files import load_raster
 from service.raster.memory import CostRaster
 from tests.conftest import write_raster
@@ -50,8 +55,9 @@ def ask_everything(r: CostRaster, a, b, crs=None) -> list:
         lambda: queries.route(r, a, b, crs=crs, corner_cutting=True, geojson=True),
         lambda: queries.waypoints(r, a, b, crs=crs, epsilon_m=0.0),
         lambda: queries.resistance(r, a, b, crs=crs, time_step_s=60, max_speed_mps=4),
-        lambda: queries.resistance(r, a, b, crs=crs, time_step_s=60, max_speed_mps=4,
-                                   path="straight"),
+        lambda: queries.resistance(
+            r, a, b, crs=crs, time_step_s=60, max_speed_mps=4, path="straight"
+        ),
     ]
     for call in calls:
         try:
@@ -87,8 +93,9 @@ def test_corners_of_small_rasters(res, shape):
 
 def test_one_by_one_raster():
     r = raster_of([[45]])
-    answer = queries.resistance(r, [500_005, 6_000_005], [500_005, 6_000_005],
-                                time_step_s=60, max_speed_mps=2)
+    answer = queries.resistance(
+        r, [500_005, 6_000_005], [500_005, 6_000_005], time_step_s=60, max_speed_mps=2
+    )
     assert answer["speed_factor"] == pytest.approx(0.5) and answer["reached_destination"]
     assert queries.route(r, [500_000, 6_000_000], [500_010, 6_000_010])["cost_m"] == 0.0
 
@@ -116,12 +123,14 @@ def test_south_up_grid_maps_points_the_same_way():
     south = raster_of([[10, 80], [0, 50]], south_up=True)  # same ground, rows flipped
     a, b = [500_005, 6_000_005], [500_015, 6_000_015]
     assert queries.route(north, a, b)["cost_m"] == pytest.approx(
-        queries.route(south, a, b)["cost_m"])
+        queries.route(south, a, b)["cost_m"]
+    )
 
 
 def test_rotated_grids_are_refused(tmp_path):
-    path = write_raster(tmp_path / "rot.tif", np.zeros((3, 3), np.uint8),
-                        transform=Affine(10, 1, 0, 1, -10, 0))
+    path = write_raster(
+        tmp_path / "rot.tif", np.zeros((3, 3), np.uint8), transform=Affine(10, 1, 0, 1, -10, 0)
+    )
     with pytest.raises(RasterLoadError, match="rotated"):
         load_raster(path)
 
@@ -152,8 +161,9 @@ def test_any_pair_gets_an_answer_or_a_domain_error(case):
     route = answers[1]
     if isinstance(route, dict):
         s, d = (route[k] for k in ("start_cell", "destination_cell"))
-        expected = reference_least_cost(r.slowness, (s["row"], s["col"]), (d["row"], d["col"]),
-                                        r.sampling)
+        expected = reference_least_cost(
+            r.slowness, (s["row"], s["col"]), (d["row"], d["col"]), r.sampling
+        )
         assert route["cost_m"] == pytest.approx(expected, rel=1e-9, abs=1e-12)
     elif isinstance(route, NoRoute):
         s = queries.locate(r, a, b, None)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import calls as queries
 import numpy as np
 import pytest
 import rasterio
@@ -9,19 +10,25 @@ from affine import Affine
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import calls as queries
 from service.errors import NoRoute, RasterLoadError, RequestTooLarge
-from service.raster.lazy import LazyCostRaster
 from service.raster.files import load_raster, open_raster
+from service.raster.lazy import LazyCostRaster
 from service.raster.registry import LoadOptions, Registry
 from tests.conftest import ORIGIN
 
 
 def write_tiled(path, values, res=(10.0, 10.0), tile=16, overviews=True):
     profile = {
-        "driver": "GTiff", "width": values.shape[1], "height": values.shape[0], "count": 1,
-        "dtype": values.dtype, "crs": "EPSG:3006", "tiled": True, "blockxsize": tile,
-        "blockysize": tile, "compress": "deflate",
+        "driver": "GTiff",
+        "width": values.shape[1],
+        "height": values.shape[0],
+        "count": 1,
+        "dtype": values.dtype,
+        "crs": "EPSG:3006",
+        "tiled": True,
+        "blockxsize": tile,
+        "blockysize": tile,
+        "compress": "deflate",
         "transform": Affine(res[0], 0, ORIGIN[0], 0, -res[1], ORIGIN[1]),
     }
     with rasterio.open(path, "w", **profile) as dst:
@@ -80,8 +87,11 @@ def points(raster, seed, count=2):
     return [raster.cell_centre(*cell) for cell in picks]
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-          HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=40,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 @given(st.integers(0, 2**32 - 1), st.booleans(), st.floats(1.0, 600.0))
 def test_lazy_answers_equal_in_memory_answers(pair, seed, corner_cutting, time_step):
     lazy, memory = pair
@@ -95,10 +105,12 @@ def test_lazy_answers_equal_in_memory_answers(pair, seed, corner_cutting, time_s
         return
     assert_same(queries.route(lazy, start, dest, **kw), expected)
     for path in ("least_cost", "straight"):
-        a = queries.resistance(lazy, start, dest, time_step_s=time_step, max_speed_mps=3.0,
-                               path=path, **kw)
-        b = queries.resistance(memory, start, dest, time_step_s=time_step, max_speed_mps=3.0,
-                               path=path, **kw)
+        a = queries.resistance(
+            lazy, start, dest, time_step_s=time_step, max_speed_mps=3.0, path=path, **kw
+        )
+        b = queries.resistance(
+            memory, start, dest, time_step_s=time_step, max_speed_mps=3.0, path=path, **kw
+        )
         assert_same(a, b)
     assert_same(queries.line(lazy, start, dest), queries.line(memory, start, dest))
     wa = queries.waypoints(lazy, start, dest, epsilon_m=25.0, **kw)["waypoints"]
@@ -130,12 +142,13 @@ def test_lazy_window_limit_has_a_code(pair):
 
 
 def test_lazy_rasters_must_be_small_unsigned_integers(tmp_path):
-    path = write_tiled(tmp_path / "wide.tif", np.zeros((20, 20), dtype=np.int32),
-                       overviews=False)
+    path = write_tiled(tmp_path / "wide.tif", np.zeros((20, 20), dtype=np.int32), overviews=False)
     assert open_raster(path, lazy_min_cells=10**6).storage == "memory"
     with pytest.raises(RasterLoadError, match="uint8 or uint16"):
         open_raster(path, lazy_min_cells=100)
     write_tiled(tmp_path / "ok.tif", np.zeros((20, 20), dtype=np.uint16))
     (tmp_path / "wide.tif").unlink()
-    kinds = {r.name: r.storage for r in Registry.from_folder(tmp_path, LoadOptions(lazy_min_cells=300))}
+    kinds = {
+        r.name: r.storage for r in Registry.from_folder(tmp_path, LoadOptions(lazy_min_cells=300))
+    }
     assert kinds == {"ok": "lazy"}

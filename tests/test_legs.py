@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from calls import resistance_along
 from conftest import ORIGIN, write_raster
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -11,7 +12,6 @@ from hypothesis import strategies as st
 from service.engine.line import straight_line_cells
 from service.engine.reference import reference_time_step
 from service.errors import EndpointNoGo, PointOutsideRaster
-from calls import resistance_along
 from service.raster.files import load_raster
 
 X0, Y0 = ORIGIN
@@ -26,8 +26,10 @@ def rasters(tmp_path_factory):
     values = rng.integers(0, 80, SHAPE).astype(np.uint8)
     walled = values.copy()
     walled[rng.random(SHAPE) < 0.15] = 90
-    return {name: load_raster(write_raster(folder / f"{name}.tif", a, res=(10.0, 20.0)))
-            for name, a in (("open", values), ("walled", walled))}
+    return {
+        name: load_raster(write_raster(folder / f"{name}.tif", a, res=(10.0, 20.0)))
+        for name, a in (("open", values), ("walled", walled))
+    }
 
 
 def centre(cell):
@@ -48,8 +50,9 @@ def reference(raster, cells, path, cut, vmax, step):
     joined = [cells[0]]
     for a, b in zip(cells[:-1], cells[1:]):
         joined.extend(leg_cells(raster, a, b, path, cut).tolist()[1:])
-    distance, used, blocked, reached = reference_time_step(joined, slowness, sampling, vmax,
-                                                           step, cut)
+    distance, used, blocked, reached = reference_time_step(
+        joined, slowness, sampling, vmax, step, cut
+    )
     passed, prefix = 0, [cells[0]]
     for a, b in zip(cells[:-1], cells[1:]):
         prefix = prefix + leg_cells(raster, a, b, path, cut).tolist()[1:]
@@ -62,17 +65,33 @@ def reference(raster, cells, path, cut, vmax, step):
 cell = st.tuples(st.integers(0, SHAPE[0] - 1), st.integers(0, SHAPE[1] - 1))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[
-    HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-@given(points=st.lists(cell, min_size=2, max_size=6), step=st.floats(0.0, 900.0),
-       vmax=st.sampled_from([0.7, 2.0, 5.0]), path=st.sampled_from(["least_cost", "straight"]),
-       cut=st.booleans())
-def test_multi_leg_step_equals_one_walk_along_the_joined_legs(rasters, points, step, vmax,
-                                                             path, cut):
+@settings(
+    max_examples=150,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+@given(
+    points=st.lists(cell, min_size=2, max_size=6),
+    step=st.floats(0.0, 900.0),
+    vmax=st.sampled_from([0.7, 2.0, 5.0]),
+    path=st.sampled_from(["least_cost", "straight"]),
+    cut=st.booleans(),
+)
+def test_multi_leg_step_equals_one_walk_along_the_joined_legs(
+    rasters, points, step, vmax, path, cut
+):
     raster = rasters["open" if path == "least_cost" else "walled"]
     xy = [centre(p) for p in points]
-    got = resistance_along(raster, xy[0], xy[1], then=xy[2:], time_step_s=step,
-                           max_speed_mps=vmax, path=path, corner_cutting=cut)
+    got = resistance_along(
+        raster,
+        xy[0],
+        xy[1],
+        then=xy[2:],
+        time_step_s=step,
+        max_speed_mps=vmax,
+        path=path,
+        corner_cutting=cut,
+    )
     distance, used, blocked, reached, passed = reference(raster, points, path, cut, vmax, step)
     assert got["distance_m"] == pytest.approx(distance, rel=1e-9, abs=1e-9)
     assert got["time_s"] == pytest.approx(used, rel=1e-9, abs=1e-9)
@@ -111,8 +130,14 @@ def test_bad_later_way_points_are_named(rasters):
     no_go = next(tuple(int(v) for v in c) for c in np.argwhere(raster.no_go))
     start = next(tuple(int(v) for v in c) for c in np.argwhere(~raster.no_go))
     with pytest.raises(EndpointNoGo, match=r"leg 2 \(to then\[0\]\)"):
-        resistance_along(raster, centre(start), centre(start), then=[centre(no_go)],
-                         time_step_s=1e6, max_speed_mps=1)
+        resistance_along(
+            raster,
+            centre(start),
+            centre(start),
+            then=[centre(no_go)],
+            time_step_s=1e6,
+            max_speed_mps=1,
+        )
 
 
 def test_way_points_in_the_same_cell_are_passed_even_with_no_time(rasters):

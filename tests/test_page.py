@@ -61,16 +61,20 @@ def test_page_legend_colours_are_the_service_ramp():
     assert colour("destination") == draw.DESTINATION_RGB
     layers = (STATIC / "js" / "layers.js").read_text()
     alternatives = re.search(r"alternatives: \[([^\]]*)\]", layers).group(1)
-    alt_rgbs = [tuple(int(v) for v in m) for m in re.findall(r"rgb\((\d+), (\d+), (\d+)\)",
-                                                             alternatives)]
+    alt_rgbs = [
+        tuple(int(v) for v in m) for m in re.findall(r"rgb\((\d+), (\d+), (\d+)\)", alternatives)
+    ]
     assert [colour(f"alt-{i}") for i in range(1, 5)] == alt_rgbs  # the legend shows all four
 
     def luminance(rgb):
         return 0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
 
     assert all(luminance(rgb) > luminance(draw.ROUTE_RGB) + 60 for rgb in alt_rgbs)  # lighter
-    for name, rgb in (("route", draw.ROUTE_RGB), ("start", draw.START_RGB),
-                      ("destination", draw.DESTINATION_RGB)):
+    for name, rgb in (
+        ("route", draw.ROUTE_RGB),
+        ("start", draw.START_RGB),
+        ("destination", draw.DESTINATION_RGB),
+    ):
         assert f"{name}: 'rgb({rgb[0]}, {rgb[1]}, {rgb[2]})'" in layers
 
 
@@ -107,8 +111,9 @@ def open_page(driver, url: str) -> None:
 def canvas_offset(driver, xy) -> tuple[int, int]:
     """Offset from the canvas centre (what Selenium's actions want) of a map point."""
     sx, sy = driver.execute_script("return costMap.mapToScreen(arguments[0], arguments[1])", *xy)
-    w, h = driver.execute_script("const c = document.getElementById('canvas');"
-                                 "return [c.clientWidth, c.clientHeight]")
+    w, h = driver.execute_script(
+        "const c = document.getElementById('canvas');return [c.clientWidth, c.clientHeight]"
+    )
     return int(round(sx - w / 2)), int(round(sy - h / 2))
 
 
@@ -117,8 +122,9 @@ def click_map(driver, xy) -> None:
     from selenium.webdriver.common.by import By
 
     canvas = driver.find_element(By.ID, "canvas")
-    ActionChains(driver).move_to_element_with_offset(canvas, *canvas_offset(driver, xy)) \
-        .click().perform()
+    ActionChains(driver).move_to_element_with_offset(
+        canvas, *canvas_offset(driver, xy)
+    ).click().perform()
 
 
 def plan(driver, start, destination) -> dict:
@@ -135,31 +141,41 @@ def text(driver, element_id: str) -> str:
 
 
 def canvas_rgb(driver, points) -> list[tuple[int, int, int]]:
-    return [tuple(p) for p in driver.execute_script("""
+    return [
+        tuple(p)
+        for p in driver.execute_script(
+            """
         const c = document.getElementById('canvas'), ctx = c.getContext('2d');
         const dpr = c.width / c.clientWidth;
         return arguments[0].map(([x, y]) => {
           const [sx, sy] = costMap.mapToScreen(x, y);
           const d = ctx.getImageData(Math.floor(sx * dpr), Math.floor(sy * dpr), 1, 1).data;
           return [d[0], d[1], d[2]];
-        });""", [list(p) for p in points])]
+        });""",
+            [list(p) for p in points],
+        )
+    ]
 
 
 def test_browser_plans_a_route_and_shows_the_api_figures(browser, default_server):
     open_page(browser, f"{default_server.url}/map#{VIEW}")
     state = plan(browser, START, DESTINATION)
     start, destination = state["start"], state["destination"]
-    assert np.hypot(*np.subtract(start, START)) < 16 and np.hypot(
-        *np.subtract(destination, DESTINATION)) < 16
+    assert (
+        np.hypot(*np.subtract(start, START)) < 16
+        and np.hypot(*np.subtract(destination, DESTINATION)) < 16
+    )
     assert text(browser, "error") == ""
 
     points = {"start": start, "destination": destination, "max_speed_mps": 4}
     with httpx.Client(base_url=default_server.url, timeout=60) as api:
         route = api.post("/rasters/goteborg/route", json=points).json()
-        waypoints = api.post("/rasters/goteborg/waypoints",
-                             json={**points, "epsilon_m": 12.5}).json()["waypoints"]
-        step = api.post("/rasters/goteborg/resistance",
-                        json={**points, "time_step_s": 60, "path": "least_cost"}).json()
+        waypoints = api.post(
+            "/rasters/goteborg/waypoints", json={**points, "epsilon_m": 12.5}
+        ).json()["waypoints"]
+        step = api.post(
+            "/rasters/goteborg/resistance", json={**points, "time_step_s": 60, "path": "least_cost"}
+        ).json()
     travel = route["travel_time_s"]
     assert text(browser, "travel-time") == f"{travel:.1f} s ({draw.format_duration(travel)})"
     assert text(browser, "length") == f"{route['length_m'] / 1000:.2f} km"
@@ -190,8 +206,9 @@ def _duration(seconds: float) -> str:
 
 def _away_from(points, lines, metres: float) -> list:
     """The points farther than ``metres`` from every one of ``lines`` (lists of points)."""
-    far = shapely.union_all([shapely.LineString(line) if len(line) > 1 else shapely.Point(line[0])
-                             for line in lines]).buffer(metres)
+    far = shapely.union_all(
+        [shapely.LineString(line) if len(line) > 1 else shapely.Point(line[0]) for line in lines]
+    ).buffer(metres)
     return [p for p in points if not far.contains(shapely.Point(p))]
 
 
@@ -210,19 +227,32 @@ def test_browser_shows_alternatives_and_the_reach_of_a_time_step(browser, defaul
     points = {"start": state["start"], "destination": state["destination"], "max_speed_mps": 4}
     with httpx.Client(base_url=default_server.url, timeout=60) as api:
         route = api.post("/rasters/goteborg/route", json={**points, "alternatives": 2}).json()
-        iso = api.post("/rasters/goteborg/isochrone", json={
-            "point": state["start"], "max_speed_mps": 4, "times_s": [300],
-            "coordinates": "map"}).json()
+        iso = api.post(
+            "/rasters/goteborg/isochrone",
+            json={
+                "point": state["start"],
+                "max_speed_mps": 4,
+                "times_s": [300],
+                "coordinates": "map",
+            },
+        ).json()
 
     # (a) both routes listed with the API's travel times, the second drawn in its colour
     assert len(route["alternatives"]) == 2
-    shown = browser.execute_script("return [...document.querySelectorAll("
-                                   "'#alternative-list .time')].map((e) => e.textContent)")
+    shown = browser.execute_script(
+        "return [...document.querySelectorAll('#alternative-list .time')].map((e) => e.textContent)"
+    )
     assert shown == [_duration(a["travel_time_s"]) for a in route["alternatives"]]
     assert text(browser, "alternatives-note") == (route["alternatives_note"] or "")
     second = route["alternatives"][1]["path"]
-    markers = [[p] for p in (points["start"], points["destination"], *state["results"][
-        "waypoints"]["waypoints"])]
+    markers = [
+        [p]
+        for p in (
+            points["start"],
+            points["destination"],
+            *state["results"]["waypoints"]["waypoints"],
+        )
+    ]
     far = _away_from(second[::3], [route["path"], *markers], 10 * 16)
     assert len(far) > 10
     colours = canvas_rgb(browser, far)
@@ -239,8 +269,12 @@ def test_browser_shows_alternatives_and_the_reach_of_a_time_step(browser, defaul
     assert text(browser, "reach-summary") == f"{area_km2:.3f} km²"  # its area is stated
     inner = polygon.buffer(-3 * 16)
     x0, y0, x1, y1 = inner.bounds
-    grid = [(x, y) for x in np.linspace(x0, x1, 25) for y in np.linspace(y0, y1, 25)
-            if inner.contains(shapely.Point(x, y))]
+    grid = [
+        (x, y)
+        for x in np.linspace(x0, x1, 25)
+        for y in np.linspace(y0, y1, 25)
+        if inner.contains(shapely.Point(x, y))
+    ]
     inside = _away_from(grid, [*(a["path"] for a in route["alternatives"]), *markers], 12 * 16)
     assert len(inside) > 5
     filled = canvas_rgb(browser, inside)
@@ -260,7 +294,7 @@ def _sea_point_in_view() -> tuple[float, float]:
     """A NO-GO cell whose 5 x 5 neighbourhood is NO-GO too, near the test view's centre."""
     raster = load_raster(DEFAULT_RASTERS / "goteborg.tif")
     col, row = (int(v) for v in raster.fractional_cell(317075, 6400775))
-    window = raster.no_go[row - 100: row + 100, col - 100: col + 100]
+    window = raster.no_go[row - 100 : row + 100, col - 100 : col + 100]
     solid = np.ones_like(window)
     for dr in range(-2, 3):
         for dc in range(-2, 3):
@@ -299,14 +333,16 @@ def test_browser_pans_and_zooms(browser, default_server):
 
     open_page(browser, f"{default_server.url}/map#{VIEW}")
     canvas = browser.find_element(By.ID, "canvas")
-    before = browser.execute_script("return [costMap.view.cx, costMap.view.cy, costMap.view.mpp,"
-                                    " costMap.state.previews]")
+    before = browser.execute_script(
+        "return [costMap.view.cx, costMap.view.cy, costMap.view.mpp, costMap.state.previews]"
+    )
     ActionChains(browser).scroll_from_origin(ScrollOrigin.from_element(canvas), 0, -120).perform()
     wait_for(browser, f"costMap.view.mpp < {before[2]} && costMap.state.previews > {before[3]}")
     zoomed = browser.execute_script("return [costMap.view.mpp, costMap.state.previews]")
     assert zoomed[0] == pytest.approx(before[2] / 1.25)
-    ActionChains(browser).move_to_element(canvas).click_and_hold().move_by_offset(100, 50) \
-        .move_by_offset(100, 50).release().perform()
+    ActionChains(browser).move_to_element(canvas).click_and_hold().move_by_offset(
+        100, 50
+    ).move_by_offset(100, 50).release().perform()
     wait_for(browser, f"costMap.state.previews > {zoomed[1]}")
     cx, cy = browser.execute_script("return [costMap.view.cx, costMap.view.cy]")
     assert cx == pytest.approx(before[0] - 200 * zoomed[0], abs=zoomed[0] * 5)
@@ -333,11 +369,13 @@ def test_browser_asks_for_the_token_when_the_service_needs_one(browser, tmp_path
         assert browser.execute_script(
             "const c = document.getElementById('canvas');"
             "return c.width === 0 || !c.getContext('2d').getImageData(0, 0, c.width, c.height)"
-            ".data.some((v) => v !== 0)")
+            ".data.some((v) => v !== 0)"
+        )
         field = browser.find_element(By.ID, "token")
         field.send_keys("page-token")
-        browser.execute_script("document.getElementById('token').dispatchEvent("
-                               "new Event('change', {bubbles: true}))")
+        browser.execute_script(
+            "document.getElementById('token').dispatchEvent(new Event('change', {bubbles: true}))"
+        )
         wait_for(browser, "costMap.state.ready && costMap.state.previews > 0")
         state = plan(browser, START, DESTINATION)
         assert state["results"]["route"]["cost_m"] > 0

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from calls import path_check
 from conftest import ORIGIN, write_raster
 
 from service.engine.line import straight_line_cells
 from service.engine.reference import reference_least_cost
-from calls import path_check
 from service.raster.files import load_raster
 
 X0, Y0 = ORIGIN
@@ -27,14 +27,17 @@ def rasters(tmp_path_factory):
     chain = np.zeros((6, 6), dtype=np.uint8)
     for i in range(6):
         chain[i, 5 - i] = 90  # passable only by corner cutting
-    return {name: load_raster(write_raster(folder / f"{name}.tif", a))
-            for name, a in (("wall", wall), ("half", half), ("chain", chain))}
+    return {
+        name: load_raster(write_raster(folder / f"{name}.tif", a))
+        for name, a in (("wall", wall), ("half", half), ("chain", chain))
+    }
 
 
 def test_open_leg_time_and_blocked_leg_with_detour(rasters):
     raster = rasters["wall"]
-    out = path_check(raster, [centre(2, 0), centre(2, 9), centre(7, 9), centre(7, 0)],
-                     max_speed_mps=2.0)
+    out = path_check(
+        raster, [centre(2, 0), centre(2, 9), centre(7, 9), centre(7, 0)], max_speed_mps=2.0
+    )
     blocked, down, along = out["legs"]
     assert not blocked["passable"] and blocked["straight_time_s"] is None
     hit = blocked["first_no_go"]
@@ -74,8 +77,9 @@ def test_straight_time_is_the_walk_time_of_the_straight_cells(rasters):
 
 @pytest.mark.parametrize("cut, passable", [(False, False), (True, True)])
 def test_diagonal_squeeze_blocks_unless_corner_cutting(rasters, cut, passable):
-    out = path_check(rasters["chain"], [centre(0, 0), centre(5, 5)], max_speed_mps=1.0,
-                     corner_cutting=cut)
+    out = path_check(
+        rasters["chain"], [centre(0, 0), centre(5, 5)], max_speed_mps=1.0, corner_cutting=cut
+    )
     leg = out["legs"][0]
     assert leg["passable"] is passable
     if not passable:
@@ -92,8 +96,9 @@ def test_a_way_point_on_no_go_has_no_detour(rasters):
 
 
 def test_geojson_has_a_feature_per_leg_and_detour(rasters):
-    out = path_check(rasters["wall"], [centre(2, 0), centre(2, 9), centre(7, 9)],
-                     max_speed_mps=1.0, geojson=True)
+    out = path_check(
+        rasters["wall"], [centre(2, 0), centre(2, 9), centre(7, 9)], max_speed_mps=1.0, geojson=True
+    )
     assert out["type"] == "FeatureCollection"
     roles = [(f["properties"]["role"], f["properties"]["leg"]) for f in out["features"]]
     assert roles == [("leg", 0), ("detour", 0), ("leg", 1)]

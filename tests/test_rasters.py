@@ -7,8 +7,8 @@ import pytest
 from affine import Affine
 from rasterio.warp import transform as warp_transform
 
-from service.raster.coords import normalise_crs, point_to_cell
 from service.errors import InvalidInput, PointOutsideRaster, RasterLoadError
+from service.raster.coords import normalise_crs, point_to_cell
 from service.raster.files import load_raster
 from service.raster.registry import Registry
 from tests.conftest import ORIGIN
@@ -42,14 +42,28 @@ def test_nodata_is_no_go_and_tag_sets_max_cost(make_raster):
     [
         ("bands", {"values": np.zeros((2, 3, 3), np.uint8)}, "2 bands"),
         ("nocrs", {"values": np.zeros((3, 3), np.uint8), "crs": None}, "no CRS"),
-        ("geo", {"values": np.zeros((3, 3), np.uint8), "crs": "EPSG:4326",
-                 "res": (0.001, 0.001), "origin": (11.0, 58.0)}, "geographic"),
+        (
+            "geo",
+            {
+                "values": np.zeros((3, 3), np.uint8),
+                "crs": "EPSG:4326",
+                "res": (0.001, 0.001),
+                "origin": (11.0, 58.0),
+            },
+            "geographic",
+        ),
         ("floats", {"values": np.zeros((3, 3), np.float32)}, "dtype float32"),
         ("negative", {"values": np.full((3, 3), -1, np.int16)}, "negative"),
-        ("rotated", {"values": np.zeros((3, 3), np.uint8),
-                     "transform": Affine(10, 2, 0, 1, -10, 0)}, "rotated"),
-        ("badtag", {"values": np.zeros((3, 3), np.uint8),
-                    "tags": {"COSTRASTERKIT_MAX_COST": "lots"}}, "not a positive integer"),
+        (
+            "rotated",
+            {"values": np.zeros((3, 3), np.uint8), "transform": Affine(10, 2, 0, 1, -10, 0)},
+            "rotated",
+        ),
+        (
+            "badtag",
+            {"values": np.zeros((3, 3), np.uint8), "tags": {"COSTRASTERKIT_MAX_COST": "lots"}},
+            "not a positive integer",
+        ),
     ],
 )
 def test_bad_rasters_are_refused_by_name(make_raster, name, kwargs, reason):
@@ -118,8 +132,13 @@ def test_pixel_and_lonlat_points(field):
 
 @pytest.mark.parametrize(
     ("point", "crs"),
-    [((ORIGIN[0] - 1, ORIGIN[1]), None), ((ORIGIN[0], ORIGIN[1] + 0.5), None),
-     ((5, 0), "pixel"), ((-0.5, 0), "pixel"), ((0.0, 0.0), "EPSG:4326")],
+    [
+        ((ORIGIN[0] - 1, ORIGIN[1]), None),
+        ((ORIGIN[0], ORIGIN[1] + 0.5), None),
+        ((5, 0), "pixel"),
+        ((-0.5, 0), "pixel"),
+        ((0.0, 0.0), "EPSG:4326"),
+    ],
 )
 def test_points_outside_are_refused(field, point, crs):
     with pytest.raises(PointOutsideRaster, match="outside raster 'field'"):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import calls as reach
 import httpx
 import numpy as np
 import pytest
@@ -15,10 +16,9 @@ from hypothesis import strategies as st
 from rasterio.io import MemoryFile
 from rasterio.warp import transform as warp
 
-import calls as reach
-from service.ops.reach import reachable_polygon
 from service.config import Settings
 from service.engine.reference import reference_cost_distance
+from service.ops.reach import reachable_polygon
 from service.raster.files import load_raster
 
 X0, Y0 = ORIGIN
@@ -37,8 +37,9 @@ def tiff(resp: httpx.Response):
 
 def expected_costs(folder, name, sources, corner_cutting=False):
     raster = load_raster(folder / f"{name}.tif")
-    return np.array(reference_cost_distance(raster.slowness, sources, raster.sampling,
-                                            corner_cutting))
+    return np.array(
+        reference_cost_distance(raster.slowness, sources, raster.sampling, corner_cutting)
+    )
 
 
 @pytest.fixture(scope="module")
@@ -64,8 +65,15 @@ def test_cost_raster_equals_reference(api, folder):
 def test_several_sources_and_get_form(api, folder):
     body = {"sources": [centre(0, 5), centre(11, 0)], "corner_cutting": True}
     posted, _, _ = tiff(api.post("/rasters/corridor/cost-distance", json=body))
-    got, _, _ = tiff(api.get("/rasters/corridor/cost-distance", params={
-        "source": [",".join(map(str, p)) for p in body["sources"]], "corner_cutting": "true"}))
+    got, _, _ = tiff(
+        api.get(
+            "/rasters/corridor/cost-distance",
+            params={
+                "source": [",".join(map(str, p)) for p in body["sources"]],
+                "corner_cutting": "true",
+            },
+        )
+    )
     expected = expected_costs(folder, "corridor", [(5, 0), (0, 11)], corner_cutting=True)
     np.testing.assert_array_equal(posted, got)
     np.testing.assert_allclose(posted, np.where(np.isinf(expected), -1, expected), rtol=1e-6)
@@ -91,14 +99,17 @@ def test_max_cost_crops_and_cuts(api, folder):
     np.testing.assert_allclose(band[window <= 45.0], window[window <= 45.0], rtol=1e-6)
 
 
-@pytest.mark.parametrize(("body", "status", "code", "needle"), [
-    ({"sources": [centre(8, 0)]}, 422, "endpoint_no_go", "source"),
-    ({"sources": [centre(0, 5), centre(8, 0)]}, 422, "endpoint_no_go", "source 1"),
-    ({"sources": [[0.0, 0.0]]}, 422, "point_outside_raster", "source"),
-    ({"sources": []}, 422, "validation_error", "sources"),
-    ({"sources": [centre(0, 5)], "max_cost_m": -1}, 422, "validation_error", "max_cost_m"),
-    ({"sources": [centre(0, 5)], "output": "slope"}, 422, "validation_error", "output"),
-])
+@pytest.mark.parametrize(
+    ("body", "status", "code", "needle"),
+    [
+        ({"sources": [centre(8, 0)]}, 422, "endpoint_no_go", "source"),
+        ({"sources": [centre(0, 5), centre(8, 0)]}, 422, "endpoint_no_go", "source 1"),
+        ({"sources": [[0.0, 0.0]]}, 422, "point_outside_raster", "source"),
+        ({"sources": []}, 422, "validation_error", "sources"),
+        ({"sources": [centre(0, 5)], "max_cost_m": -1}, 422, "validation_error", "max_cost_m"),
+        ({"sources": [centre(0, 5)], "output": "slope"}, 422, "validation_error", "output"),
+    ],
+)
 def test_cost_distance_errors(api, body, status, code, needle):
     resp = api.post("/rasters/corridor/cost-distance", json=body)
     assert resp.status_code == status, resp.text
@@ -107,12 +118,15 @@ def test_cost_distance_errors(api, body, status, code, needle):
 
 def test_window_limit_is_413_with_its_own_code(folder):
     with Server(Settings(rasters=folder, cost_distance_max_cells=50, warm_kernels=False)) as s:
-        resp = httpx.post(f"{s.url}/rasters/corridor/cost-distance",
-                          json={"sources": [centre(0, 5)]})
+        resp = httpx.post(
+            f"{s.url}/rasters/corridor/cost-distance", json={"sources": [centre(0, 5)]}
+        )
         assert resp.status_code == 413 and resp.json()["code"] == "cost_distance_too_large"
         assert "120 cells" in resp.json()["detail"]
-        small = httpx.post(f"{s.url}/rasters/corridor/cost-distance",
-                           json={"sources": [centre(0, 5)], "max_cost_m": 5.0})
+        small = httpx.post(
+            f"{s.url}/rasters/corridor/cost-distance",
+            json={"sources": [centre(0, 5)], "max_cost_m": 5.0},
+        )
         assert small.status_code == 200  # a budget bounds the window
 
 
@@ -132,8 +146,7 @@ def test_isochrone_polygons_hold_exactly_the_reachable_cells(api, folder):
     assert answer["type"] == "FeatureCollection" and answer["origin_cell"]["row"] == 5
     expected = expected_costs(folder, "corridor", [(5, 0)])
     rows, cols = np.indices(expected.shape)
-    points = shapely.points(to_lonlat([centre(c, r) for r, c in zip(rows.ravel(),
-                                                                    cols.ravel())]))
+    points = shapely.points(to_lonlat([centre(c, r) for r, c in zip(rows.ravel(), cols.ravel())]))
     assert [f["properties"]["time_s"] for f in answer["features"]] == [10.0, 40.0]
     for feature in answer["features"]:
         t = feature["properties"]["time_s"]
@@ -183,19 +196,27 @@ def test_isochrone_geotiff_is_travel_time(api, folder):
 def test_generalize_simplifies(api):
     body = {"point": centre(0, 5), "max_speed_mps": 1.0, "times_s": [200]}
     exact = api.post("/rasters/corridor/isochrone", json=body).json()["features"][0]
-    simple = api.post("/rasters/corridor/isochrone",
-                      json={**body, "generalize_m": 15}).json()["features"][0]
+    simple = api.post("/rasters/corridor/isochrone", json={**body, "generalize_m": 15}).json()[
+        "features"
+    ][0]
     count = shapely.get_num_coordinates
     assert count(shapely.geometry.shape(simple["geometry"])) < count(
-        shapely.geometry.shape(exact["geometry"]))
+        shapely.geometry.shape(exact["geometry"])
+    )
     assert simple["properties"] == exact["properties"]
 
 
-@pytest.mark.parametrize(("change", "needle"), [
-    ({"times_s": []}, "times_s"), ({"times_s": [0]}, "times_s"),
-    ({"generalize_m": -1}, "generalize_m"), ({"max_speed_mps": 0}, "max_speed_mps"),
-    ({"format": "kml"}, "format"), ({"coordinates": "utm"}, "coordinates"),
-])
+@pytest.mark.parametrize(
+    ("change", "needle"),
+    [
+        ({"times_s": []}, "times_s"),
+        ({"times_s": [0]}, "times_s"),
+        ({"generalize_m": -1}, "generalize_m"),
+        ({"max_speed_mps": 0}, "max_speed_mps"),
+        ({"format": "kml"}, "format"),
+        ({"coordinates": "utm"}, "coordinates"),
+    ],
+)
 def test_isochrone_validation(api, change, needle):
     body = {"point": centre(0, 5), "max_speed_mps": 1.0, "times_s": [60], **change}
     resp = api.post("/rasters/corridor/isochrone", json=body)
@@ -205,10 +226,10 @@ def test_isochrone_validation(api, change, needle):
 
 def test_uniform_isochrone_is_the_octile_octagon(tmp_path):
     size, radius = 61, 25.0
-    raster = load_raster(write_raster(tmp_path / "flat.tif",
-                                      np.zeros((size, size), dtype=np.uint8), res=(1.0, 1.0)))
-    answer = reach.isochrone(raster, [X0 + 30.5, Y0 - 30.5], max_speed_mps=1.0,
-                             times_s=[radius])
+    raster = load_raster(
+        write_raster(tmp_path / "flat.tif", np.zeros((size, size), dtype=np.uint8), res=(1.0, 1.0))
+    )
+    answer = reach.isochrone(raster, [X0 + 30.5, Y0 - 30.5], max_speed_mps=1.0, times_s=[radius])
     cells = answer["features"][0]["properties"]["cells"]
     expected = np.array(reference_cost_distance(raster.slowness, [(30, 30)]))
     assert cells == int((expected <= radius).sum())
@@ -251,8 +272,7 @@ def test_lazy_raster_gives_the_in_memory_answer(tmp_path):
     rows, cols = np.nonzero(~memory.no_go)
     source = [X0 + (cols[0] + 0.5) * 10.0, Y0 - (rows[0] + 0.5) * 10.0]
     for max_cost in (None, 150.0):
-        a, b = (reach.cost_distance_tiff(r, [source], max_cost_m=max_cost)
-                for r in (lazy, memory))
+        a, b = (reach.cost_distance_tiff(r, [source], max_cost_m=max_cost) for r in (lazy, memory))
         with MemoryFile(a) as fa, fa.open() as sa, MemoryFile(b) as fb, fb.open() as sb:
             assert sa.transform == sb.transform and sa.shape == sb.shape
             np.testing.assert_array_equal(sa.read(1), sb.read(1))

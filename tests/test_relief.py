@@ -30,15 +30,16 @@ def reference_hillshade(z, dy, dx, azimuth_deg=315.0, altitude_deg=45.0):
             g, h, i = at(r + 1, c - 1), at(r + 1, c), at(r + 1, c + 1)
             dzdx = ((cc + 2 * f + i) - (a + 2 * d + g)) / (8 * dx)
             dzdy = ((g + 2 * h + i) - (a + 2 * b + cc)) / (8 * dy)
-            slope = math.atan(math.sqrt(dzdx ** 2 + dzdy ** 2))
+            slope = math.atan(math.sqrt(dzdx**2 + dzdy**2))
             if dzdx != 0:
                 aspect = math.atan2(dzdy, -dzdx)
                 if aspect < 0:
                     aspect += 2 * math.pi
             else:
                 aspect = math.pi / 2 if dzdy > 0 else (3 * math.pi / 2 if dzdy < 0 else 0)
-            value = (math.cos(zenith) * math.cos(slope)
-                     + math.sin(zenith) * math.sin(slope) * math.cos(azimuth - aspect))
+            value = math.cos(zenith) * math.cos(slope) + math.sin(zenith) * math.sin(
+                slope
+            ) * math.cos(azimuth - aspect)
             line.append(max(0.0, value))
         out.append(line)
     return np.array(out)

@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 from PIL import Image
 from rasterio.crs import CRS
 
-from service.ops.options import Limits, RouteOptions
 from service.errors import InvalidInput, PointOutsideRaster
+from service.ops.options import Limits, RouteOptions
 from service.raster.files import load_raster
 from service.raster.memory import CostRaster
 from service.render import draw, preview, ramp
@@ -28,8 +28,14 @@ SWEREF = CRS.from_epsg(3006)
 
 def raster_of(values, res=(10.0, 10.0), name="t", max_cost=90, nodata=None) -> CostRaster:
     transform = Affine(res[0], 0, ORIGIN[0], 0, -res[1], ORIGIN[1])
-    return CostRaster(name=name, values=np.asarray(values), transform=transform, crs=SWEREF,
-                      max_cost=max_cost, nodata=nodata)
+    return CostRaster(
+        name=name,
+        values=np.asarray(values),
+        transform=transform,
+        crs=SWEREF,
+        max_cost=max_cost,
+        nodata=nodata,
+    )
 
 
 def colours_of(image: Image.Image) -> set[tuple[int, ...]]:
@@ -71,22 +77,30 @@ def test_nodata_below_max_cost_is_no_go_in_a_block():
     values[1, 1] = 0
     raster = raster_of(values, nodata=0)
     shades = sample_shades(raster, fit_frame(raster.bounds, 2, 1024))
-    assert shades[0, 0] == ramp.NO_GO_INDEX and shades[1, 1] == ramp.shade_of(
-        np.array([30]), np.array([False]), 90)[0]
+    assert (
+        shades[0, 0] == ramp.NO_GO_INDEX
+        and shades[1, 1] == ramp.shade_of(np.array([30]), np.array([False]), 90)[0]
+    )
 
 
 @st.composite
 def frames(draw_):
     rows, cols = draw_(st.integers(1, 30)), draw_(st.integers(1, 30))
-    values = np.array(draw_(st.lists(st.integers(0, 95), min_size=rows * cols,
-                                     max_size=rows * cols)), dtype=np.uint8).reshape(rows, cols)
+    values = np.array(
+        draw_(st.lists(st.integers(0, 95), min_size=rows * cols, max_size=rows * cols)),
+        dtype=np.uint8,
+    ).reshape(rows, cols)
     raster = raster_of(values, res=(draw_(st.sampled_from([1.0, 10.0, 25.0])), 10.0))
     minx, miny, maxx, maxy = raster.bounds
     span_x, span_y = maxx - minx, maxy - miny
     x0 = minx + span_x * draw_(st.floats(-0.5, 0.9))
     y0 = miny + span_y * draw_(st.floats(-0.5, 0.9))
-    box = (x0, y0, x0 + span_x * draw_(st.floats(0.05, 1.6)),
-           y0 + span_y * draw_(st.floats(0.05, 1.6)))
+    box = (
+        x0,
+        y0,
+        x0 + span_x * draw_(st.floats(0.05, 1.6)),
+        y0 + span_y * draw_(st.floats(0.05, 1.6)),
+    )
     return raster, Frame(box, draw_(st.integers(1, 50)), draw_(st.integers(1, 50)))
 
 
@@ -110,12 +124,18 @@ def test_no_go_never_vanishes_when_scaling_down(rows, cols, data):
     assert (sample_shades(raster, frame) == ramp.NO_GO_INDEX).sum() >= 1
 
 
-@pytest.mark.parametrize(("text", "message"), [
-    ("1,2,3", "four finite numbers"), ("1,2,3,x", "four finite numbers"),
-    ("1,2,3,nan", "four finite numbers"), ("1,2,3,inf", "four finite numbers"),
-    ("3,2,1,4", "minx < maxx"), ("1,4,3,4", "miny < maxy"),
-    ("-1e308,0,1e308,1", "must be finite"),
-])
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("1,2,3", "four finite numbers"),
+        ("1,2,3,x", "four finite numbers"),
+        ("1,2,3,nan", "four finite numbers"),
+        ("1,2,3,inf", "four finite numbers"),
+        ("3,2,1,4", "minx < maxx"),
+        ("1,4,3,4", "miny < maxy"),
+        ("-1e308,0,1e308,1", "must be finite"),
+    ],
+)
 def test_bad_bbox_text(text, message):
     with pytest.raises(InvalidInput, match=message):
         parse_bbox(text)
@@ -126,8 +146,13 @@ def _near(lo: float, hi: float):
 
 
 @settings(max_examples=300, deadline=None)
-@given(_near(599_900, 600_200), _near(6_699_850, 6_700_050), _near(0, 500), _near(0, 500),
-       st.one_of(st.none(), st.integers(-5, 5000)))
+@given(
+    _near(599_900, 600_200),
+    _near(6_699_850, 6_700_050),
+    _near(0, 500),
+    _near(0, 500),
+    st.one_of(st.none(), st.integers(-5, 5000)),
+)
 def test_any_bbox_and_width_give_a_picture_or_a_domain_error(x, y, w, h, width):
     raster = raster_of(corridor())
     try:
@@ -197,10 +222,19 @@ def test_etag_follows_raster_content_and_request():
     assert preview.etag(a, frame, True) != preview.etag(a, preview.plan(a, 50), True)
 
 
-@pytest.mark.parametrize(("header", "matches"), [
-    (None, False), ("", False), ('"abc"', True), ('W/"abc"', True), ('"x", "abc"', True),
-    ("*", True), ('"abcd"', False), ("abc", False),
-])
+@pytest.mark.parametrize(
+    ("header", "matches"),
+    [
+        (None, False),
+        ("", False),
+        ('"abc"', True),
+        ('W/"abc"', True),
+        ('"x", "abc"', True),
+        ("*", True),
+        ('"abcd"', False),
+        ("abc", False),
+    ],
+)
 def test_if_none_match(header, matches):
     assert preview.etag_matches(header, '"abc"') is matches
 
@@ -225,9 +259,15 @@ def test_route_bbox_has_margin_and_stays_on_the_raster():
 
 def test_route_picture_draws_path_markers_and_scale_bar():
     raster = load_raster(DEFAULT_RASTERS / "goteborg.tif")
-    picture = route_png(raster, [314575, 6405775], [319575, 6395775], RouteOptions(), Limits(),
-                        max_speed_mps=4,
-                        epsilon_m=50)
+    picture = route_png(
+        raster,
+        [314575, 6405775],
+        [319575, 6395775],
+        RouteOptions(),
+        Limits(),
+        max_speed_mps=4,
+        epsilon_m=50,
+    )
     image = Image.open(io.BytesIO(picture.png)).convert("RGB")
     assert max(image.size) == 1024 and picture.crs == "EPSG:3006"
     colours = colours_of(image)
@@ -237,9 +277,15 @@ def test_route_picture_draws_path_markers_and_scale_bar():
     assert image.getpixel((int(sx), int(sy))) == draw.START_RGB
 
 
-@pytest.mark.parametrize(("m_per_px", "metres", "label"), [
-    (50.0, 5000.0, "5 km"), (7.0, 500.0, "500 m"), (1.0, 100.0, "100 m"), (16.0, 1000.0, "1 km"),
-])
+@pytest.mark.parametrize(
+    ("m_per_px", "metres", "label"),
+    [
+        (50.0, 5000.0, "5 km"),
+        (7.0, 500.0, "500 m"),
+        (1.0, 100.0, "100 m"),
+        (16.0, 1000.0, "1 km"),
+    ],
+)
 def test_scale_bar_lengths(m_per_px, metres, label):
     assert draw.scale_length_m(m_per_px) == metres
     assert draw.format_length(metres) == label

@@ -42,9 +42,11 @@ def test_sigterm_lets_the_request_in_flight_finish(tmp_path):
     with serving(["--rasters", str(folder), "--port", str(port)], env(), log) as proc:
         wait_healthy(proc, port, log)
         sock = socket.create_connection(("127.0.0.1", port), timeout=10)
-        sock.sendall(b"POST /rasters/alpha/route HTTP/1.1\r\nHost: t\r\n"
-                     b"Content-Type: application/json\r\n"
-                     b"Content-Length: " + str(len(body)).encode() + b"\r\n\r\n" + body[:10])
+        sock.sendall(
+            b"POST /rasters/alpha/route HTTP/1.1\r\nHost: t\r\n"
+            b"Content-Type: application/json\r\n"
+            b"Content-Length: " + str(len(body)).encode() + b"\r\n\r\n" + body[:10]
+        )
         time.sleep(0.3)
         proc.send_signal(signal.SIGTERM)  # mid-request: the body is half sent
         time.sleep(0.5)

@@ -30,8 +30,9 @@ def make_folder(root: Path) -> Path:
     dem = write_plane_dem(inputs / "dem.tif", 0.1, 0.0)
     wetland = write_geojson(inputs / "wetland.geojson", [box(20, 2, 25, 8)])
     road = write_geojson(inputs / "roads.geojson", [row_line(12)], [{"highway": "track"}])
-    build_layer_stack(folder / "area.layers", dem_path=dem, no_go_paths=(str(wetland),),
-                      go_paths=(str(road),))
+    build_layer_stack(
+        folder / "area.layers", dem_path=dem, no_go_paths=(str(wetland),), go_paths=(str(road),)
+    )
     (folder / "profiles" / "slow.toml").write_text(SLOW)
     (folder / "profiles" / "careful.toml").write_text(CAREFUL)
     (folder / "profiles" / "README.md").write_text("not a profile: ignored")
@@ -71,8 +72,10 @@ def test_service_lists_and_serves_composed_rasters(tmp_path):
             assert info["crs"] == "EPSG:3006" and info["shape"] == [20, 30]
             assert info["bounds"] == [WEST, NORTH - 20 * RES, WEST + 30 * RES, NORTH]
             y = NORTH - 12.5 * RES
-            route = client.post("/rasters/area-slow/route", json={
-                "start": [WEST + 0.5 * RES, y], "destination": [WEST + 29.5 * RES, y]})
+            route = client.post(
+                "/rasters/area-slow/route",
+                json={"start": [WEST + 0.5 * RES, y], "destination": [WEST + 29.5 * RES, y]},
+            )
             assert route.status_code == 200
             assert route.json()["cost_m"] == pytest.approx(29 * RES)  # along the road, r = 0
             missing = client.get("/rasters/area")
@@ -84,18 +87,23 @@ def test_profiles_folder_can_be_given(tmp_path):
     elsewhere = tmp_path / "unit-classes"
     shutil.move(folder / "profiles", elsewhere)
     (elsewhere / "careful.toml").unlink()
-    assert Registry.from_folder(folder, LoadOptions(profiles=elsewhere)).names() == ["area-slow", "plain"]
+    assert Registry.from_folder(folder, LoadOptions(profiles=elsewhere)).names() == [
+        "area-slow",
+        "plain",
+    ]
     with pytest.raises(RasterLoadError, match="profiles folder .* does not exist"):
         Registry.from_folder(folder)
 
 
 @pytest.mark.parametrize(
     ("damage", "message"),
-    [("bad_profile", "profile .*slow.toml: unknown keys"),
-     ("clash", "area-slow.tif and the stack-composed raster area-slow"),
-     ("no_manifest", "cannot read manifest.json"),
-     ("bad_layer", "features.tif: cannot be read"),
-     ("bad_name", "'Area' is not a valid raster name")],
+    [
+        ("bad_profile", "profile .*slow.toml: unknown keys"),
+        ("clash", "area-slow.tif and the stack-composed raster area-slow"),
+        ("no_manifest", "cannot read manifest.json"),
+        ("bad_layer", "features.tif: cannot be read"),
+        ("bad_name", "'Area' is not a valid raster name"),
+    ],
 )
 def test_bad_stacks_stop_the_load_naming_the_file(tmp_path, damage, message):
     folder = make_folder(tmp_path)

@@ -62,16 +62,18 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
         else:
             state = await asyncio.to_thread(ServiceState.load, settings)
         app.state.service = state
-        app.state.pool = WorkerPool(settings.workers, settings.queue_limit,
-                                    settings.request_timeout_s)
+        app.state.pool = WorkerPool(
+            settings.workers, settings.queue_limit, settings.request_timeout_s
+        )
         if settings.warm_kernels:
             from service.engine.warm import warm_up
 
             await asyncio.to_thread(warm_up)
         state.start_routing()  # landmark tables build in the background; plain A* until then
         # Searches inside one batch run side by side here (compiled, the GIL released).
-        app.state.search_pool = ThreadPoolExecutor(settings.search_workers,
-                                                   thread_name_prefix="costrasterkit-search")
+        app.state.search_pool = ThreadPoolExecutor(
+            settings.search_workers, thread_name_prefix="costrasterkit-search"
+        )
         _reload_on_sighup(state)
         log.info("serving rasters: %s", ", ".join(state.registry.names()))
         try:
@@ -81,12 +83,26 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
             app.state.search_pool.shutdown(wait=True, cancel_futures=True)
             state.stop_routing()
 
-    app = FastAPI(title="costrasterkit", version=__version__, description=DESCRIPTION,
-                  lifespan=lifespan)
+    app = FastAPI(
+        title="costrasterkit", version=__version__, description=DESCRIPTION, lifespan=lifespan
+    )
     app.state.settings = settings
     _install_middleware(app, settings)
-    for module in (health, admin, rasters, resistance, batch, route, line, pictures, relief,
-                   metrics, pathcheck, reach, sight):
+    for module in (
+        health,
+        admin,
+        rasters,
+        resistance,
+        batch,
+        route,
+        line,
+        pictures,
+        relief,
+        metrics,
+        pathcheck,
+        reach,
+        sight,
+    ):
         app.include_router(module.router)
     page.install(app)
     docs.install(app)  # /docs and /redoc with no CDN
@@ -101,11 +117,14 @@ def _install_middleware(app: FastAPI, settings: Settings) -> None:
     if settings.token is not None:
         app.add_middleware(BearerAuth, token=settings.token.get_secret_value())
     if settings.cors_origins:
-        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
-                           allow_methods=["GET", "POST"], allow_headers=["*"])
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST"],
+            allow_headers=["*"],
+        )
     app.state.metrics = metrics.Metrics(app)
-    app.add_middleware(RequestContext, metrics=app.state.metrics,
-                       log_requests=settings.access_log)
+    app.add_middleware(RequestContext, metrics=app.state.metrics, log_requests=settings.access_log)
 
 
 def _reload_on_sighup(state: ServiceState) -> None:
@@ -119,7 +138,6 @@ def _reload_on_sighup(state: ServiceState) -> None:
             log.error("SIGHUP reload: %s", exc.detail)
 
     try:
-        loop.add_signal_handler(signal.SIGHUP, lambda: loop.run_in_executor(None,
-                                                                            reload_quietly))
+        loop.add_signal_handler(signal.SIGHUP, lambda: loop.run_in_executor(None, reload_quietly))
     except (ValueError, RuntimeError, NotImplementedError, AttributeError):
         log.debug("SIGHUP reload not available in this thread or platform")

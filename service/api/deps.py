@@ -31,8 +31,9 @@ async def get_limits(request: Request) -> Limits:
 
 async def get_raster(
     request: Request,
-    name: Annotated[str, Path(description="raster name (file stem)", examples=["goteborg"],
-                              max_length=128)],
+    name: Annotated[
+        str, Path(description="raster name (file stem)", examples=["goteborg"], max_length=128)
+    ],
 ) -> AnyRaster:
     return request.app.state.service.registry.get(name)
 

@@ -32,9 +32,11 @@ SWAGGER_PARAMETERS = {"validatorUrl": None}
 #: from cdn.redoc.ly whatever its options, and this keeps that request from being made.
 #: Inline scripts and styles are the pages' own (FastAPI's HTML, Swagger UI's and ReDoc's
 #: styles); ReDoc's search runs in a worker made from a blob.
-CSP = ("default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' "
-       "'unsafe-inline'; img-src 'self' data:; font-src 'self' data:; worker-src 'self' blob:; "
-       "connect-src 'self'; frame-ancestors 'self'")
+CSP = (
+    "default-src 'self'; script-src 'self' 'unsafe-inline'; style-src 'self' "
+    "'unsafe-inline'; img-src 'self' data:; font-src 'self' data:; worker-src 'self' blob:; "
+    "connect-src 'self'; frame-ancestors 'self'"
+)
 
 
 def install(app: FastAPI) -> None:
@@ -43,13 +45,15 @@ def install(app: FastAPI) -> None:
     Works whether the app was built with ``docs_url=None, redoc_url=None`` or not.
     """
     cdn_pages = {app.docs_url, app.redoc_url, app.swagger_ui_oauth2_redirect_url} - {None}
-    app.router.routes[:] = [r for r in app.router.routes
-                            if getattr(r, "path", None) not in cdn_pages]
+    app.router.routes[:] = [
+        r for r in app.router.routes if getattr(r, "path", None) not in cdn_pages
+    ]
     app.docs_url = app.redoc_url = None
     # First, so that the page's own ``/static`` mount (wherever installed) does not
     # swallow ``/static/docs/...``.
-    app.router.routes.insert(0, Mount(ASSETS_URL, app=StaticFiles(directory=ASSETS),
-                                      name="docs-assets"))
+    app.router.routes.insert(
+        0, Mount(ASSETS_URL, app=StaticFiles(directory=ASSETS), name="docs-assets")
+    )
 
     def offline(page: HTMLResponse) -> HTMLResponse:
         page.headers["Content-Security-Policy"] = CSP
@@ -60,15 +64,17 @@ def install(app: FastAPI) -> None:
 
     @app.get(DOCS_URL, include_in_schema=False)
     def swagger_ui(request: Request) -> HTMLResponse:
-        return offline(get_swagger_ui_html(
-            openapi_url=url(request, app.openapi_url or "/openapi.json"),
-            title=f"{app.title} — API",
-            swagger_js_url=url(request, f"{ASSETS_URL}/swagger-ui-bundle.js"),
-            swagger_css_url=url(request, f"{ASSETS_URL}/swagger-ui.css"),
-            swagger_favicon_url=url(request, f"{ASSETS_URL}/favicon.png"),
-            oauth2_redirect_url=url(request, OAUTH2_REDIRECT_URL),
-            swagger_ui_parameters=SWAGGER_PARAMETERS,
-        ))
+        return offline(
+            get_swagger_ui_html(
+                openapi_url=url(request, app.openapi_url or "/openapi.json"),
+                title=f"{app.title} — API",
+                swagger_js_url=url(request, f"{ASSETS_URL}/swagger-ui-bundle.js"),
+                swagger_css_url=url(request, f"{ASSETS_URL}/swagger-ui.css"),
+                swagger_favicon_url=url(request, f"{ASSETS_URL}/favicon.png"),
+                oauth2_redirect_url=url(request, OAUTH2_REDIRECT_URL),
+                swagger_ui_parameters=SWAGGER_PARAMETERS,
+            )
+        )
 
     @app.get(OAUTH2_REDIRECT_URL, include_in_schema=False)
     def swagger_ui_redirect() -> HTMLResponse:
@@ -76,10 +82,12 @@ def install(app: FastAPI) -> None:
 
     @app.get(REDOC_URL, include_in_schema=False)
     def redoc(request: Request) -> HTMLResponse:
-        return offline(get_redoc_html(
-            openapi_url=url(request, app.openapi_url or "/openapi.json"),
-            title=f"{app.title} — API reference",
-            redoc_js_url=url(request, f"{ASSETS_URL}/redoc.standalone.js"),
-            redoc_favicon_url=url(request, f"{ASSETS_URL}/favicon.png"),
-            with_google_fonts=False,
-        ))
+        return offline(
+            get_redoc_html(
+                openapi_url=url(request, app.openapi_url or "/openapi.json"),
+                title=f"{app.title} — API reference",
+                redoc_js_url=url(request, f"{ASSETS_URL}/redoc.standalone.js"),
+                redoc_favicon_url=url(request, f"{ASSETS_URL}/favicon.png"),
+                with_google_fonts=False,
+            )
+        )

@@ -102,12 +102,14 @@ def status_of(error: type[CostRasterKitError] | CostRasterKitError) -> int:
 
 def error_response(error: CostRasterKitError, headers: dict | None = None) -> JSONResponse:
     """The one error body with the table's status."""
-    return JSONResponse({"detail": error.detail, "code": error.code},
-                        status_code=status_of(error), headers=headers)
+    return JSONResponse(
+        {"detail": error.detail, "code": error.code}, status_code=status_of(error), headers=headers
+    )
 
 
-def error_responses(*errors: type[CostRasterKitError], pool: bool = True,
-                    raster: bool = True) -> dict[int | str, dict]:
+def error_responses(
+    *errors: type[CostRasterKitError], pool: bool = True, raster: bool = True
+) -> dict[int | str, dict]:
     """OpenAPI ``responses`` for the errors an endpoint may raise, grouped by the table's
     status, each described by its codes; the worker pool's and raster_not_found unless
     ``pool`` / ``raster`` is false."""
@@ -117,8 +119,10 @@ def error_responses(*errors: type[CostRasterKitError], pool: bool = True,
         note = _NOTES.get(cls, cls.code)
         if note not in codes[status_of(cls)]:
             codes[status_of(cls)].append(note)
-    return {status: {"model": ErrorBody, "description": ", ".join(notes)}
-            for status, notes in sorted(codes.items())}
+    return {
+        status: {"model": ErrorBody, "description": ", ".join(notes)}
+        for status, notes in sorted(codes.items())
+    }
 
 
 def describe_validation(errors) -> str:
@@ -143,16 +147,27 @@ def describe_validation(errors) -> str:
 
 
 #: What follows ``/rasters/{name}`` in an endpoint's path (longest first).
-_ENDPOINTS = ("/resistance/batch", "/route/concealed", "/path/check", "/cost-distance",
-              "/viewshed.tif", "/preview.png", "/resistance", "/waypoints", "/isochrone",
-              "/viewshed", "/route", "/line")
+_ENDPOINTS = (
+    "/resistance/batch",
+    "/route/concealed",
+    "/path/check",
+    "/cost-distance",
+    "/viewshed.tif",
+    "/preview.png",
+    "/resistance",
+    "/waypoints",
+    "/isochrone",
+    "/viewshed",
+    "/route",
+    "/line",
+)
 
 
 def _not_found(request: Request) -> CostRasterKitError:
     """404 under /rasters/ for a name that is not loaded says so; otherwise no endpoint."""
     path = request.url.path
     if path.startswith("/rasters/"):
-        name = path[len("/rasters/"):]
+        name = path[len("/rasters/") :]
         for suffix in _ENDPOINTS:
             name = name.removesuffix(suffix)
         state = getattr(request.app.state, "service", None)
@@ -191,8 +206,7 @@ class CatchUnexpected:
             log.exception("unhandled error on %s %s", scope.get("method"), scope.get("path"))
             if started:
                 raise
-            response = error_response(
-                InternalError("internal error; the server log has details"))
+            response = error_response(InternalError("internal error; the server log has details"))
             await response(scope, receive, send)
 
 
@@ -217,8 +231,10 @@ def install(app: FastAPI) -> None:
     async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         error: CostRasterKitError
         if exc.status_code == 400:  # FastAPI could not decode the body at all
-            error = InvalidInput("the request body could not be read as JSON; send UTF-8 "
-                                 "JSON with content-type application/json")
+            error = InvalidInput(
+                "the request body could not be read as JSON; send UTF-8 "
+                "JSON with content-type application/json"
+            )
         elif exc.status_code == 404:
             error = _not_found(request)
         elif exc.status_code == 405:
@@ -226,12 +242,16 @@ def install(app: FastAPI) -> None:
             detail = f"method {request.method} is not allowed on {request.url.path}"
             error = MethodNotAllowed(detail + (f"; allowed: {allowed}" if allowed else ""))
         elif exc.status_code == 413:
-            error = RequestTooLarge(exc.detail if isinstance(exc.detail, str)
-                                    else "request too large")
+            error = RequestTooLarge(
+                exc.detail if isinstance(exc.detail, str) else "request too large"
+            )
         else:
             detail = exc.detail if isinstance(exc.detail, str) else "request refused"
-            return JSONResponse({"detail": detail, "code": "http_error"},
-                                status_code=exc.status_code, headers=exc.headers)
+            return JSONResponse(
+                {"detail": detail, "code": "http_error"},
+                status_code=exc.status_code,
+                headers=exc.headers,
+            )
         response = error_response(error)
         for key, value in (exc.headers or {}).items():
             response.headers[key] = value

@@ -9,17 +9,23 @@ RASTER = "goteborg"
 
 EXAMPLE = {
     "resistance": {
-        "start": START, "destination": DESTINATION, "time_step_s": 60, "max_speed_mps": 4,
+        "start": START,
+        "destination": DESTINATION,
+        "time_step_s": 60,
+        "max_speed_mps": 4,
         "path": "least_cost",
     },
     "route": {"start": START, "destination": DESTINATION, "max_speed_mps": 4},
     "waypoints": {"start": START, "destination": DESTINATION, "epsilon_m": 12.5},
     "line": {"start": START, "destination": DESTINATION},
-    "path_check": {"waypoints": [START, [317000.0, 6400000.0], DESTINATION],
-                   "max_speed_mps": 4},
+    "path_check": {"waypoints": [START, [317000.0, 6400000.0], DESTINATION], "max_speed_mps": 4},
     "viewshed": {"observers": [{"point": [316575.0, 6400775.0], "range_m": 3000}]},
-    "concealed": {"start": START, "destination": DESTINATION, "max_speed_mps": 4,
-                  "observers": [{"point": [316575.0, 6400775.0], "range_m": 3000}]},
+    "concealed": {
+        "start": START,
+        "destination": DESTINATION,
+        "max_speed_mps": 4,
+        "observers": [{"point": [316575.0, 6400775.0], "range_m": 3000}],
+    },
 }
 
 #: Query-string forms of the same, for the GET endpoints.

@@ -22,8 +22,9 @@ access_log = logging.getLogger("costrasterkit.access")
 _REQUEST_ID = re.compile(r"^[A-Za-z0-9._:-]{1,128}$")
 #: Paths that need no token even when one is set: liveness, and pages and documents that
 #: hold no data (the map page and the API docs ask for the token themselves).
-OPEN_PATHS = frozenset({"/healthz", "/", "/map", "/docs", "/docs/oauth2-redirect", "/redoc",
-                        "/openapi.json"})
+OPEN_PATHS = frozenset(
+    {"/healthz", "/", "/map", "/docs", "/docs/oauth2-redirect", "/redoc", "/openapi.json"}
+)
 OPEN_PREFIXES = ("/static/",)
 
 
@@ -55,8 +56,10 @@ class RequestContext:
         async def send_with_id(message) -> None:
             if message["type"] == "http.response.start":
                 seen["status"] = message["status"]
-                message["headers"] = [*message.get("headers", ()),
-                                      (b"x-request-id", request_id.encode())]
+                message["headers"] = [
+                    *message.get("headers", ()),
+                    (b"x-request-id", request_id.encode()),
+                ]
             elif message["type"] == "http.response.body" and seen["status"] >= 400:
                 seen["code"] = seen["code"] or _error_code(message.get("body", b""))
             await send(message)
@@ -73,11 +76,21 @@ class RequestContext:
             self.metrics.observe(scope["method"], endpoint, seen["status"], seconds)
         if self.log_requests:
             client = scope.get("client") or ("", 0)
-            access_log.info(json.dumps({
-                "request_id": request_id, "method": scope["method"], "path": scope["path"],
-                "endpoint": endpoint, "status": seen["status"], "code": seen["code"],
-                "latency_ms": round(seconds * 1000, 3), "client": client[0],
-            }, separators=(",", ":")))
+            access_log.info(
+                json.dumps(
+                    {
+                        "request_id": request_id,
+                        "method": scope["method"],
+                        "path": scope["path"],
+                        "endpoint": endpoint,
+                        "status": seen["status"],
+                        "code": seen["code"],
+                        "latency_ms": round(seconds * 1000, 3),
+                        "client": client[0],
+                    },
+                    separators=(",", ":"),
+                )
+            )
 
 
 def _error_code(body: bytes) -> str | None:
@@ -128,9 +141,12 @@ class BodyLimit:
 
     async def _refuse(self, scope, receive, send, size: int) -> None:
         response = error_response(
-            RequestTooLarge(f"request body of {size} bytes or more exceeds the limit of "
-                            f"{self.max_bytes} bytes (COSTRASTERKIT_MAX_BODY_BYTES)"),
-            headers={"connection": "close"})
+            RequestTooLarge(
+                f"request body of {size} bytes or more exceeds the limit of "
+                f"{self.max_bytes} bytes (COSTRASTERKIT_MAX_BODY_BYTES)"
+            ),
+            headers={"connection": "close"},
+        )
         await response(scope, receive, send)
 
 
@@ -143,13 +159,20 @@ class BearerAuth:
 
     async def __call__(self, scope, receive, send) -> None:
         path = scope.get("path", "")
-        if (scope["type"] != "http" or path in OPEN_PATHS or path.startswith(OPEN_PREFIXES)
-                or self.allowed(scope)):
+        if (
+            scope["type"] != "http"
+            or path in OPEN_PATHS
+            or path.startswith(OPEN_PREFIXES)
+            or self.allowed(scope)
+        ):
             await self.app(scope, receive, send)
             return
         given = _header(scope, b"authorization")
-        detail = ("this service needs a bearer token: send 'Authorization: Bearer <token>'"
-                  if not given else "the bearer token is not valid")
+        detail = (
+            "this service needs a bearer token: send 'Authorization: Bearer <token>'"
+            if not given
+            else "the bearer token is not valid"
+        )
         response = error_response(Unauthorized(detail), headers={"www-authenticate": "Bearer"})
         await response(scope, receive, send)
 

@@ -15,10 +15,16 @@ ERROR_SCHEMA = {
     "type": "object",
     "required": ["detail", "code"],
     "properties": {
-        "detail": {"type": "string", "title": "Detail",
-                   "description": "what was wrong, with the offending value"},
-        "code": {"type": "string", "title": "Code",
-                 "description": "stable machine-readable error code"},
+        "detail": {
+            "type": "string",
+            "title": "Detail",
+            "description": "what was wrong, with the offending value",
+        },
+        "code": {
+            "type": "string",
+            "title": "Code",
+            "description": "stable machine-readable error code",
+        },
     },
 }
 
@@ -33,22 +39,28 @@ def install(app: FastAPI, token_required: bool) -> None:
     def openapi() -> dict:
         if app.openapi_schema:
             return app.openapi_schema
-        doc = get_openapi(title=app.title, version=app.version, description=app.description,
-                          routes=app.routes)
+        doc = get_openapi(
+            title=app.title, version=app.version, description=app.description, routes=app.routes
+        )
         schemas = doc.setdefault("components", {}).setdefault("schemas", {})
         schemas.pop("HTTPValidationError", None)
         schemas.pop("ValidationError", None)
         schemas["ErrorBody"] = ERROR_SCHEMA
         if token_required:  # lets the /docs page's "Authorize" button send the token
             doc["components"]["securitySchemes"] = {
-                "bearer": {"type": "http", "scheme": "bearer",
-                           "description": "the service's COSTRASTERKIT_TOKEN"}}
+                "bearer": {
+                    "type": "http",
+                    "scheme": "bearer",
+                    "description": "the service's COSTRASTERKIT_TOKEN",
+                }
+            }
         for path, item in doc.get("paths", {}).items():
             for operation in item.values():
                 responses = operation.setdefault("responses", {})
                 if "422" in responses:
                     responses["422"] = _error_response(
-                        responses["422"].get("description", "validation_error"))
+                        responses["422"].get("description", "validation_error")
+                    )
                 if token_required and path != "/healthz":
                     responses.setdefault("401", _error_response("unauthorized"))
                     operation["security"] = [{"bearer": []}]

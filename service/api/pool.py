@@ -43,7 +43,9 @@ class WorkerPool:
                 self.rejected += 1
                 raise Overloaded(
                     f"all {self.workers} workers are busy and {self.capacity - self.workers} "
-                    "requests are already waiting; retry shortly", retry_after_s=1)
+                    "requests are already waiting; retry shortly",
+                    retry_after_s=1,
+                )
             self._admitted += 1
 
     def _release(self, _: Future) -> None:
@@ -76,7 +78,8 @@ class WorkerPool:
             self.timed_out += 1
             raise RequestTimeout(
                 f"the request took longer than {self.timeout_s:g} s and was abandoned; "
-                "ask for a shorter route or raise COSTRASTERKIT_REQUEST_TIMEOUT_S") from None
+                "ask for a shorter route or raise COSTRASTERKIT_REQUEST_TIMEOUT_S"
+            ) from None
         except asyncio.CancelledError:
             future.cancel()
             raise

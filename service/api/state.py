@@ -53,7 +53,8 @@ class ServiceState:
     def _prepare(self, registry: Registry) -> Preprocessor:
         """Build each in-memory raster's landmark tables in the background."""
         return Preprocessor(
-            (r.name, r.router) for r in registry if isinstance(r, CostRaster)).start()
+            (r.name, r.router) for r in registry if isinstance(r, CostRaster)
+        ).start()
 
     def start_routing(self) -> None:
         self.preprocessor = self._prepare(self.registry)
@@ -78,8 +79,11 @@ class ServiceState:
                 fresh = read_rasters(self.settings)
             except RasterLoadError as exc:
                 self.last_reload = ReloadStatus(time.time(), False, exc.detail)
-                log.error("reload failed, still serving %s: %s",
-                          ", ".join(self.registry.names()), exc.detail)
+                log.error(
+                    "reload failed, still serving %s: %s",
+                    ", ".join(self.registry.names()),
+                    exc.detail,
+                )
                 raise ReloadFailed(
                     f"reload failed, still serving the previous rasters: {exc.detail}"
                 ) from None

@@ -47,34 +47,80 @@ def add_build_arguments(parser: argparse.ArgumentParser) -> None:
     add("--out", required=True, help=f"output GeoTIFF, or AREA{STACK_SUFFIX} for a layer stack")
     add("--dem", help="DEM, any GDAL raster (e.g. rasters/source/N57E011.hgt.zip)")
     add("--forest", help="forest density raster, any GDAL raster")
-    add("--forest-units", choices=sorted(FOREST_UNITS), default="fraction",
-        help="forest raster values: fraction 0..1 (default) or percent 0..100")
-    add("--vegetation", nargs="+", action="extend", default=[], metavar="VECTORS",
-        help="vegetation polygons, a density per class (natural/landuse/landcover)")
-    add("--vegetation-density", type=_pair("DENSITY"), action="append", default=[],
-        metavar="CLASS=DENSITY", help="density 0..1 of a vegetation class (repeatable)")
-    add("--no-go", nargs="+", action="extend", default=[], metavar="[CLASS=]VECTORS",
-        help="NO-GO areas (buildings, water, wetland); class = file stem unless given")
-    add("--go", nargs="+", action="extend", default=[], metavar="VECTORS",
-        help="roads (GO), lines with a class attribute (see --road-attribute)")
+    add(
+        "--forest-units",
+        choices=sorted(FOREST_UNITS),
+        default="fraction",
+        help="forest raster values: fraction 0..1 (default) or percent 0..100",
+    )
+    add(
+        "--vegetation",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="VECTORS",
+        help="vegetation polygons, a density per class (natural/landuse/landcover)",
+    )
+    add(
+        "--vegetation-density",
+        type=_pair("DENSITY"),
+        action="append",
+        default=[],
+        metavar="CLASS=DENSITY",
+        help="density 0..1 of a vegetation class (repeatable)",
+    )
+    add(
+        "--no-go",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="[CLASS=]VECTORS",
+        help="NO-GO areas (buildings, water, wetland); class = file stem unless given",
+    )
+    add(
+        "--go",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="VECTORS",
+        help="roads (GO), lines with a class attribute (see --road-attribute)",
+    )
     add("--road-attribute", default="highway", help="attribute naming a road's class")
-    add("--road-width", type=_pair("METRES"), action="append", default=[],
-        metavar="CLASS=METRES", help="full width of a road class, '*' for unknown ones")
+    add(
+        "--road-width",
+        type=_pair("METRES"),
+        action="append",
+        default=[],
+        metavar="CLASS=METRES",
+        help="full width of a road class, '*' for unknown ones",
+    )
     add("--crs", help="projected target CRS in metres (default: the DEM's if projected)")
     add("--resolution", type=float, help="cell size in metres (default: the DEM's)")
-    add("--bounds", type=float, nargs=4, metavar=("MINX", "MINY", "MAXX", "MAXY"),
-        help="extent in the target CRS (default: the raster inputs' overlap)")
+    add(
+        "--bounds",
+        type=float,
+        nargs=4,
+        metavar=("MINX", "MINY", "MAXX", "MAXY"),
+        help="extent in the target CRS (default: the raster inputs' overlap)",
+    )
     add("--sea-level", type=float, help="heights at or below are NO-GO, m (default 0 with --dem)")
-    add("--profile", action="append", default=[], metavar="FILE",
-        help="unit-class profile, TOML or JSON (repeatable; default: the thesis recipe)")
+    add(
+        "--profile",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="unit-class profile, TOML or JSON (repeatable; default: the thesis recipe)",
+    )
     add("--max-cost", type=int, help="NO-GO value of the thesis recipe, 1..255 (default 90)")
     add("--quiet", action="store_true", help="no progress bars")
 
 
 def _outputs(out: str, names: list[str]) -> list[str]:
     if len(names) > 1 and "{profile}" not in out:
-        raise BuildError(f"incompatible options: {len(names)} --profile files need an --out "
-                         "holding {profile}, e.g. --out area-{profile}.tif")
+        raise BuildError(
+            f"incompatible options: {len(names)} --profile files need an --out "
+            "holding {profile}, e.g. --out area-{profile}.tif"
+        )
     if len(set(names)) != len(names):
         raise BuildError(f"two --profile files share a name ({', '.join(names)}); rename one")
     return [out.replace("{profile}", name) for name in names]
@@ -97,8 +143,10 @@ def build_from_args(args: argparse.Namespace) -> list[BuildReport]:
     progress = Progress.for_terminal(args.quiet)
     if Path(args.out).suffix == STACK_SUFFIX:
         if args.profile or args.max_cost is not None:
-            raise BuildError(f"incompatible options: --out {args.out} writes a layer stack, to "
-                             "which profiles apply when served; drop --profile/--max-cost")
+            raise BuildError(
+                f"incompatible options: --out {args.out} writes a layer stack, to "
+                "which profiles apply when served; drop --profile/--max-cost"
+            )
         return [build_layer_stack(args.out, progress=progress, **_inputs(args))]
     profiles = [load_profile(p) for p in args.profile] or [None]
     chosen = [resolve_profile(p, args.max_cost) for p in profiles]
@@ -124,8 +172,10 @@ def run_build(args: argparse.Namespace) -> int:
     for report in reports:
         rows, cols = report.shape
         minx, miny, maxx, maxy = report.bounds
-        line = (f"wrote {report.out_path}: {rows} x {cols} cells of {report.resolution_m:g} m, "
-                f"{report.crs}, bounds {minx:.0f} {miny:.0f} {maxx:.0f} {maxy:.0f}")
+        line = (
+            f"wrote {report.out_path}: {rows} x {cols} cells of {report.resolution_m:g} m, "
+            f"{report.crs}, bounds {minx:.0f} {miny:.0f} {maxx:.0f} {maxy:.0f}"
+        )
         if report.profile:
             line += f", NO-GO {report.share_no_go:.1%} (value {report.max_cost})"
             if report.share_road:

@@ -50,8 +50,11 @@ def compose(layers: Layers, profile: Profile = THESIS) -> Composed:
     slope = layers.slope_deg()
     unknown = np.isnan(slope) if slope is not None else np.zeros(shape, dtype=bool)
     slope_deg = np.zeros(shape) if slope is None else np.nan_to_num(slope)
-    density = (np.zeros(shape) if layers.forest_pct is None
-               else layers.forest_pct.astype(np.float64) / 100.0)
+    density = (
+        np.zeros(shape)
+        if layers.forest_pct is None
+        else layers.forest_pct.astype(np.float64) / 100.0
+    )
     from_slope, from_forest = profile.slope(slope_deg), profile.forest(density)
     if profile.additive:
         value = from_slope + from_forest

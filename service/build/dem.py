@@ -194,6 +194,7 @@ def reproject_dem(
     """
     target = projected_crs(crs)
     dem = open_raster_input(src_path)
-    grid = snapped_grid(target, bounds if bounds is not None else dem.bounds_in(target),
-                        resolution_m)
+    grid = snapped_grid(
+        target, bounds if bounds is not None else dem.bounds_in(target), resolution_m
+    )
     return read_onto_grid(dem, grid), grid.transform, target

@@ -76,8 +76,9 @@ def projected_crs(crs: str | CRS, what: str = "target CRS") -> CRS:
 
 
 def check_resolution(resolution_m: float) -> float:
-    if not (isinstance(resolution_m, int | float) and resolution_m > 0
-            and math.isfinite(resolution_m)):
+    if not (
+        isinstance(resolution_m, int | float) and resolution_m > 0 and math.isfinite(resolution_m)
+    ):
         raise BuildError(f"resolution must be positive metres, got {resolution_m!r}")
     return float(resolution_m)
 
@@ -119,8 +120,12 @@ def overlap(boxes: list[tuple[str, Bounds]]) -> Bounds:
 
 
 def union(boxes: list[Bounds]) -> Bounds:
-    return (min(b[0] for b in boxes), min(b[1] for b in boxes),
-            max(b[2] for b in boxes), max(b[3] for b in boxes))
+    return (
+        min(b[0] for b in boxes),
+        min(b[1] for b in boxes),
+        max(b[2] for b in boxes),
+        max(b[3] for b in boxes),
+    )
 
 
 def intersects(a: Bounds, b: Bounds) -> bool:
@@ -140,24 +145,32 @@ def target_crs(crs: str | CRS | None, rasters: list[RasterInput]) -> CRS:
             f"{first.what} {first.source} is in {first.crs.to_string()}, not a projected CRS "
             f"in metres (slope on degrees is wrong); {CRS_HINT}"
         )
-    raise BuildError(f"vector inputs alone give no projected grid; {CRS_HINT} (EPSG:3067 for "
-                     "Finland)")
+    raise BuildError(
+        f"vector inputs alone give no projected grid; {CRS_HINT} (EPSG:3067 for Finland)"
+    )
 
 
 def target_grid(
-    crs: CRS, resolution_m: float | None, bounds: Bounds | None,
-    rasters: list[RasterInput], layers: list[VectorLayer],
+    crs: CRS,
+    resolution_m: float | None,
+    bounds: Bounds | None,
+    rasters: list[RasterInput],
+    layers: list[VectorLayer],
 ) -> Grid:
     """The grid of a build: cell size and extent from the options, else from the inputs."""
     if resolution_m is None:
         same = [r for r in rasters if r.crs == crs]
         if not same:
-            raise BuildError(f"no raster input is in {crs.to_string()} to take the cell size "
-                             "from; pass --resolution METRES")
+            raise BuildError(
+                f"no raster input is in {crs.to_string()} to take the cell size "
+                "from; pass --resolution METRES"
+            )
         res_x, res_y = same[0].resolution
         if not np.isclose(res_x, res_y, rtol=1e-9):
-            raise BuildError(f"{same[0].what} {same[0].source} has {res_x:g} x {res_y:g} cells; "
-                             "pass --resolution METRES for square ones")
+            raise BuildError(
+                f"{same[0].what} {same[0].source} has {res_x:g} x {res_y:g} cells; "
+                "pass --resolution METRES for square ones"
+            )
         resolution_m = float(res_x)
     if bounds is None:
         if rasters:
@@ -165,7 +178,8 @@ def target_grid(
         else:
             boxes = [layer.bounds() for layer in layers if len(layer.geometries)]
             if not boxes:
-                raise BuildError("the vector inputs hold no features to take the extent from; "
-                                 "pass --bounds")
+                raise BuildError(
+                    "the vector inputs hold no features to take the extent from; pass --bounds"
+                )
             bounds = union(boxes)
     return snapped_grid(crs, tuple(bounds), resolution_m)

@@ -92,8 +92,11 @@ class Layers:
         return self.elevation <= self.sea_level_m
 
     def manifest(self) -> dict:
-        present = {name: spec[0] for name, spec in LAYER_FILES.items()
-                   if getattr(self, _ATTRS[name]) is not None}
+        present = {
+            name: spec[0]
+            for name, spec in LAYER_FILES.items()
+            if getattr(self, _ATTRS[name]) is not None
+        }
         return {
             "format": FORMAT, "version": FORMAT_VERSION,
             "created_by": f"costrasterkit {__version__}",
@@ -120,8 +123,13 @@ def write_stack(out: Path, layers: Layers) -> None:
         for name, (file, dtype, nodata, predictor) in LAYER_FILES.items():
             array = getattr(layers, _ATTRS[name])
             if array is not None:
-                write_geotiff(folder / file, array.astype(dtype, copy=False), layers.grid,
-                              nodata=nodata, predictor=predictor)
+                write_geotiff(
+                    folder / file,
+                    array.astype(dtype, copy=False),
+                    layers.grid,
+                    nodata=nodata,
+                    predictor=predictor,
+                )
         (folder / MANIFEST).write_text(json.dumps(layers.manifest(), indent=2) + "\n")
 
     write_folder_atomically(out, write, MANIFEST)
@@ -138,19 +146,25 @@ def read_stack(folder: Path) -> Layers:
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise BuildError(f"layer stack {folder}: {MANIFEST} is not a {FORMAT} manifest")
     if manifest.get("version") != FORMAT_VERSION:
-        raise BuildError(f"layer stack {folder}: manifest version {manifest.get('version')!r} "
-                         f"is not {FORMAT_VERSION}; rebuild it with this costrasterkit")
+        raise BuildError(
+            f"layer stack {folder}: manifest version {manifest.get('version')!r} "
+            f"is not {FORMAT_VERSION}; rebuild it with this costrasterkit"
+        )
     files = manifest.get("layers") or {}
     unknown = sorted(set(files) - set(LAYER_FILES))
     if unknown or not files:
-        raise BuildError(f"layer stack {folder}: layers {unknown or 'none'} in {MANIFEST}; "
-                         f"expected some of {sorted(LAYER_FILES)}")
+        raise BuildError(
+            f"layer stack {folder}: layers {unknown or 'none'} in {MANIFEST}; "
+            f"expected some of {sorted(LAYER_FILES)}"
+        )
     arrays, grid = {}, None
     for name, file in files.items():
         array, file_grid = _read_layer(folder / file, LAYER_FILES[name][1])
         if grid is not None and file_grid != grid:
-            raise BuildError(f"layer stack {folder}: {file} is not on the grid of the other "
-                             "layers; rebuild the stack")
+            raise BuildError(
+                f"layer stack {folder}: {file} is not on the grid of the other "
+                "layers; rebuild the stack"
+            )
         grid, arrays[_ATTRS[name]] = file_grid, array
     try:
         classes = tuple(FeatureClass(**c) for c in manifest.get("feature_classes", []))
@@ -164,16 +178,23 @@ def read_stack(folder: Path) -> Layers:
     sea = manifest.get("sea_level_m")
     if sea is not None and not (isinstance(sea, int | float) and math.isfinite(sea)):
         raise BuildError(f"layer stack {folder}: sea_level_m {sea!r} is not a number")
-    return Layers(grid=grid, classes=classes, sea_level_m=sea,
-                  sources=tuple(manifest.get("sources", [])), **arrays)
+    return Layers(
+        grid=grid,
+        classes=classes,
+        sea_level_m=sea,
+        sources=tuple(manifest.get("sources", [])),
+        **arrays,
+    )
 
 
 def _read_layer(path: Path, dtype: str) -> tuple[np.ndarray, Grid]:
     try:
         with rasterio.open(path) as src:
             if src.count != 1 or src.dtypes[0] != dtype or src.crs is None:
-                raise BuildError(f"layer {path}: expected one {dtype} band with a CRS, got "
-                                 f"{src.count} band(s) of {src.dtypes[0]}, CRS {src.crs}")
+                raise BuildError(
+                    f"layer {path}: expected one {dtype} band with a CRS, got "
+                    f"{src.count} band(s) of {src.dtypes[0]}, CRS {src.crs}"
+                )
             t = src.transform
             if t.b or t.d or t.a != -t.e:
                 raise BuildError(f"layer {path}: not a north-up grid of square cells")

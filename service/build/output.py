@@ -17,16 +17,28 @@ GTIFF_OPTIONS = {"tiled": True, "blockxsize": 256, "blockysize": 256, "compress"
 
 
 def write_geotiff(
-    path: Path, array: np.ndarray, grid: Grid, tags: dict[str, str] | None = None,
-    nodata: float | None = None, predictor: int | None = None,
+    path: Path,
+    array: np.ndarray,
+    grid: Grid,
+    tags: dict[str, str] | None = None,
+    nodata: float | None = None,
+    predictor: int | None = None,
 ) -> None:
     """Write one band, tiled and DEFLATE-compressed."""
     options = dict(GTIFF_OPTIONS)
     if predictor:
         options["predictor"] = predictor
     with rasterio.open(
-        path, "w", driver="GTiff", width=grid.width, height=grid.height, count=1,
-        dtype=array.dtype.name, crs=grid.crs, transform=grid.transform, nodata=nodata,
+        path,
+        "w",
+        driver="GTiff",
+        width=grid.width,
+        height=grid.height,
+        count=1,
+        dtype=array.dtype.name,
+        crs=grid.crs,
+        transform=grid.transform,
+        nodata=nodata,
         **options,
     ) as dst:
         dst.write(array, 1)

@@ -73,13 +73,16 @@ def build_layers(
         miss the grid, a geographic grid, options that do not go together.
     """
     if not (dem_path or forest_path or vegetation_paths or no_go_paths or go_paths):
-        raise BuildError("nothing to build from; pass --dem, --forest, --vegetation, --no-go "
-                         "or --go")
+        raise BuildError(
+            "nothing to build from; pass --dem, --forest, --vegetation, --no-go or --go"
+        )
     if sea_level_m is not None and not dem_path:
         raise BuildError("incompatible options: --sea-level needs --dem (heights to compare)")
     if forest_path and vegetation_paths:
-        raise BuildError("incompatible options: --forest and --vegetation both give the forest "
-                         "density; pass one of them")
+        raise BuildError(
+            "incompatible options: --forest and --vegetation both give the forest "
+            "density; pass one of them"
+        )
     if forest_units not in FOREST_UNITS:
         raise BuildError(f"forest units {forest_units!r} must be one of {', '.join(FOREST_UNITS)}")
     if sea_level_m is not None and not np.isfinite(sea_level_m):
@@ -88,10 +91,12 @@ def build_layers(
     if forest_path:
         rasters.append(open_raster_input(forest_path, "forest raster", FOREST_HINT))
     target = target_crs(crs, rasters)
-    with progress.stage("reading vectors", len(vegetation_paths) + len(no_go_paths)
-                        + len(go_paths)) as bar:
-        veg = _read_all(vegetation_paths, target, vectors.VEGETATION_ATTRIBUTES, "--vegetation",
-                        bar)
+    with progress.stage(
+        "reading vectors", len(vegetation_paths) + len(no_go_paths) + len(go_paths)
+    ) as bar:
+        veg = _read_all(
+            vegetation_paths, target, vectors.VEGETATION_ATTRIBUTES, "--vegetation", bar
+        )
         areas = [_read_area(spec, target) for spec in no_go_paths]
         bar.update(len(areas))
         roads = _read_all(go_paths, target, (road_attribute,), "--go", bar)
@@ -197,15 +202,19 @@ def _forest_density(raster: RasterInput, grid: Grid, units: str) -> np.ndarray:
 
 def resolve_profile(profile: Profile | None, max_cost: int | None) -> Profile:
     """The profile to compose with; ``max_cost`` only retunes the built-in thesis recipe."""
-    if max_cost is not None and (isinstance(max_cost, bool) or not isinstance(max_cost, int)
-                                 or not 1 <= max_cost <= 255):
-        raise BuildError(f"max_cost must be an integer in 1..255 (stored as bytes), got "
-                         f"{max_cost!r}")
+    if max_cost is not None and (
+        isinstance(max_cost, bool) or not isinstance(max_cost, int) or not 1 <= max_cost <= 255
+    ):
+        raise BuildError(
+            f"max_cost must be an integer in 1..255 (stored as bytes), got {max_cost!r}"
+        )
     if profile is None:
         return THESIS if max_cost is None else dataclasses.replace(THESIS, max_cost=max_cost)
     if max_cost is not None and max_cost != profile.max_cost:
-        raise BuildError(f"incompatible options: --max-cost {max_cost} with --profile "
-                         f"{profile.source or profile.name}; set max_cost in the profile")
+        raise BuildError(
+            f"incompatible options: --max-cost {max_cost} with --profile "
+            f"{profile.source or profile.name}; set max_cost in the profile"
+        )
     return profile
 
 
@@ -226,22 +235,33 @@ def write_cost_raster(out: str | os.PathLike[str], layers: Layers, profile: Prof
         tags["COSTRASTERKIT_PROFILE"] = profile.name
     out = Path(out)
     write_file_atomically(out, lambda tmp: write_geotiff(tmp, composed.cost, layers.grid, tags))
-    return _report(out, layers, profile.max_cost, profile.name, composed.share_no_go,
-                   composed.share_road)
+    return _report(
+        out, layers, profile.max_cost, profile.name, composed.share_no_go, composed.share_road
+    )
 
 
 def _report(out, layers, max_cost, profile, share_no_go, share_road) -> BuildReport:
     return BuildReport(
-        out_path=os.fspath(out), shape=layers.grid.shape, crs=layers.grid.crs_name,
-        resolution_m=layers.grid.resolution_m, bounds=layers.grid.bounds,
-        share_no_go=share_no_go, max_cost=max_cost, profile=profile, share_road=share_road,
+        out_path=os.fspath(out),
+        shape=layers.grid.shape,
+        crs=layers.grid.crs_name,
+        resolution_m=layers.grid.resolution_m,
+        bounds=layers.grid.bounds,
+        share_no_go=share_no_go,
+        max_cost=max_cost,
+        profile=profile,
+        share_road=share_road,
         notes=layers.notes,
     )
 
 
 def build_cost_raster(
-    out_path: str | os.PathLike[str], *, profile: Profile | None = None,
-    max_cost: int | None = None, progress: Progress = QUIET, **inputs,
+    out_path: str | os.PathLike[str],
+    *,
+    profile: Profile | None = None,
+    max_cost: int | None = None,
+    progress: Progress = QUIET,
+    **inputs,
 ) -> BuildReport:
     """Build the layers from ``inputs`` (see :func:`build_layers`) and write one cost raster.
 

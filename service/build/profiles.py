@@ -44,8 +44,17 @@ RESPONSE_KEYS = {
 }
 AREA_EFFECTS = ("no_go", "terrain")
 ROAD_EFFECTS = ("go", "terrain")
-TOP_KEYS = {"name", "description", "combine", "max_cost", "slope", "forest", "areas", "roads",
-            "roads_cross"}
+TOP_KEYS = {
+    "name",
+    "description",
+    "combine",
+    "max_cost",
+    "slope",
+    "forest",
+    "areas",
+    "roads",
+    "roads_cross",
+}
 DEFAULT_ROADS_CROSS = ("water", "wetland", "sea")
 
 Effect = str | float
@@ -168,8 +177,11 @@ def parse_profile(data: object, default_name: str, where: str, source: str = "")
     if isinstance(max_cost, bool) or not isinstance(max_cost, int) or not 1 <= max_cost <= 255:
         raise BuildError(f"{where}: max_cost {max_cost!r} must be an integer in 1..255")
     multiplicative = combine == "multiplicative"
-    defaults = _MULTIPLICATIVE_DEFAULTS if multiplicative else {"slope": Response(),
-                                                                 "forest": Response(gain=30.0)}
+    defaults = (
+        _MULTIPLICATIVE_DEFAULTS
+        if multiplicative
+        else {"slope": Response(), "forest": Response(gain=30.0)}
+    )
     responses = {
         layer: _response(data[layer], f"{where} [{layer}]") if layer in data else defaults[layer]
         for layer in ("slope", "forest")
@@ -183,10 +195,16 @@ def parse_profile(data: object, default_name: str, where: str, source: str = "")
     if not isinstance(description, str):
         raise BuildError(f"{where}: description must be a string")
     return Profile(
-        name=name, combine=combine, max_cost=max_cost, description=description,
-        slope=responses["slope"], forest=responses["forest"],
-        areas={"*": "no_go", **areas}, roads={"*": "go", **roads},
-        roads_cross=tuple(cross), source=source,
+        name=name,
+        combine=combine,
+        max_cost=max_cost,
+        description=description,
+        slope=responses["slope"],
+        forest=responses["forest"],
+        areas={"*": "no_go", **areas},
+        roads={"*": "go", **roads},
+        roads_cross=tuple(cross),
+        source=source,
     )
 
 
@@ -209,14 +227,19 @@ def _response(table: object, where: str) -> Response:
     if kind not in RESPONSE_KEYS:
         raise BuildError(f"{where}: response {kind!r} must be one of {', '.join(RESPONSE_KEYS)}")
     _no_unknown(table, RESPONSE_KEYS[kind] | {"response", "no_go_at"}, where)
-    values = {k: _number(table[k], f"{where} {k}") for k in ("intercept", "gain", "scale", "rate",
-                                                             "no_go_at") if k in table}
+    values = {
+        k: _number(table[k], f"{where} {k}")
+        for k in ("intercept", "gain", "scale", "rate", "no_go_at")
+        if k in table
+    }
     if kind == "linear":
         values.setdefault("gain", 1.0)
     if kind == "threshold":
         steps = table.get("steps")
-        if not isinstance(steps, list) or not steps or not all(
-            isinstance(s, list) and len(s) == 2 for s in steps
+        if (
+            not isinstance(steps, list)
+            or not steps
+            or not all(isinstance(s, list) and len(s) == 2 for s in steps)
         ):
             raise BuildError(f"{where}: steps must be a non-empty list of [x, value] pairs")
         pairs = tuple(
@@ -235,8 +258,9 @@ def _effects(table: object, words: tuple[str, ...], multiplicative: bool, where:
     for name, value in table.items():
         if isinstance(value, str):
             if value not in words:
-                raise BuildError(f"{where} {name}: {value!r} must be one of {', '.join(words)} "
-                                 "or a number")
+                raise BuildError(
+                    f"{where} {name}: {value!r} must be one of {', '.join(words)} or a number"
+                )
             effects[name] = value
             continue
         number = _number(value, f"{where} {name}")

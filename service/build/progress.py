@@ -21,8 +21,15 @@ class Progress:
 
     @contextmanager
     def stage(self, name: str, total: int = 1) -> Iterator[tqdm]:
-        bar = tqdm(total=total, desc=f"{name:<28}", disable=not (self.enabled and total),
-                   file=sys.stderr, unit="step", leave=True, dynamic_ncols=True)
+        bar = tqdm(
+            total=total,
+            desc=f"{name:<28}",
+            disable=not (self.enabled and total),
+            file=sys.stderr,
+            unit="step",
+            leave=True,
+            dynamic_ncols=True,
+        )
         try:
             yield bar
         finally:

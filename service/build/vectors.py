@@ -59,8 +59,10 @@ class VectorLayer:
     def note(self) -> str | None:
         if not self.dropped:
             return None
-        return (f"{self.flag} {self.name}: left out {self.dropped} features without a usable "
-                "geometry (empty, or a polygon of no area)")
+        return (
+            f"{self.flag} {self.name}: left out {self.dropped} features without a usable "
+            "geometry (empty, or a polygon of no area)"
+        )
 
     @property
     def name(self) -> str:
@@ -71,7 +73,10 @@ class VectorLayer:
 
 
 def read_vectors(
-    path: str | os.PathLike[str], crs: CRS, attributes: tuple[str, ...], fallback: str,
+    path: str | os.PathLike[str],
+    crs: CRS,
+    attributes: tuple[str, ...],
+    fallback: str,
     flag: str,
 ) -> VectorLayer:
     """Read every feature of the first layer of ``path`` and reproject it to ``crs``.
@@ -99,16 +104,16 @@ def read_vectors(
     except CRSError as exc:
         raise BuildError(f"{flag} {text} has a CRS GDAL cannot use ({exc})") from exc
     # OSM extracts hold rings cut to two points: repaired where GEOS can, else dropped.
-    geometries = (shapely.from_wkb(wkb, on_invalid="fix") if len(wkb)
-                  else np.empty(0, dtype=object))
+    geometries = shapely.from_wkb(wkb, on_invalid="fix") if len(wkb) else np.empty(0, dtype=object)
     classes = np.full(len(geometries), fallback, dtype=object)
     for values in reversed(fields):  # the first attribute wins: set it last
         values = np.asarray(values, dtype=object)
         present = np.array([v is not None and str(v).strip() != "" for v in values], dtype=bool)
         classes[present] = [str(v).strip() for v in values[present]]
     keep = ~(shapely.is_missing(geometries) | shapely.is_empty(geometries))
-    keep[keep] = ~((shapely.get_dimensions(geometries[keep]) == 2)
-                   & (shapely.area(geometries[keep]) == 0))  # rings of two points: no area
+    keep[keep] = ~(
+        (shapely.get_dimensions(geometries[keep]) == 2) & (shapely.area(geometries[keep]) == 0)
+    )  # rings of two points: no area
     dropped = int((~keep).sum())
     geometries, classes = geometries[keep], classes[keep]
     if len(geometries) and source_crs != crs:
@@ -129,9 +134,10 @@ def check_on_grid(layer: VectorLayer, grid: Grid) -> None:
     if not len(layer.geometries):
         return
     box = shapely.box(*grid.bounds)
-    if not intersects(layer.bounds(), grid.bounds) or not shapely.intersects(
-        layer.geometries, box
-    ).any():
+    if (
+        not intersects(layer.bounds(), grid.bounds)
+        or not shapely.intersects(layer.geometries, box).any()
+    ):
         minx, miny, maxx, maxy = layer.bounds()
         raise BuildError(
             f"{layer.flag} {layer.path}: none of its {len(layer.geometries)} features lies on "
@@ -146,8 +152,11 @@ def burn(geometries: np.ndarray, grid: Grid) -> np.ndarray:
     if not len(geometries):
         return np.zeros(grid.shape, dtype=bool)
     burnt = rasterize(
-        ((g, 1) for g in geometries), out_shape=grid.shape, transform=grid.transform,
-        fill=0, dtype="uint8",
+        ((g, 1) for g in geometries),
+        out_shape=grid.shape,
+        transform=grid.transform,
+        fill=0,
+        dtype="uint8",
     )
     return burnt.astype(bool)
 
@@ -184,8 +193,11 @@ def density_raster(
     if shapes:
         shapes.sort(key=lambda s: s[0])  # burnt in order: the last (densest) wins
         density = rasterize(
-            ((g, d) for d, g in shapes), out_shape=grid.shape, transform=grid.transform,
-            fill=0.0, dtype="float64",
+            ((g, d) for d, g in shapes),
+            out_shape=grid.shape,
+            transform=grid.transform,
+            fill=0.0,
+            dtype="float64",
         )
     notes = [
         f"vegetation class {name} has no density, left out of {count} features; "

@@ -62,8 +62,13 @@ def corridor(cells: np.ndarray, width: int, shape: tuple[int, int]):
     return box, mask
 
 
-def shared_share(cells: np.ndarray, other: np.ndarray, width: int, shape: tuple[int, int],
-                 sampling: tuple[float, float]) -> float:
+def shared_share(
+    cells: np.ndarray,
+    other: np.ndarray,
+    width: int,
+    shape: tuple[int, int],
+    sampling: tuple[float, float],
+) -> float:
     """Share of the length of ``cells`` whose steps lie within ``width`` cells of ``other``.
 
     Examples
@@ -87,8 +92,11 @@ def shared_share(cells: np.ndarray, other: np.ndarray, width: int, shape: tuple[
 def _pairwise(cells, accepted, width, shape, sampling) -> float:
     worst = 0.0
     for route in accepted:
-        worst = max(worst, shared_share(cells, route.cells, width, shape, sampling),
-                    shared_share(route.cells, cells, width, shape, sampling))
+        worst = max(
+            worst,
+            shared_share(cells, route.cells, width, shape, sampling),
+            shared_share(route.cells, cells, width, shape, sampling),
+        )
     return worst
 
 
@@ -113,16 +121,29 @@ def _polish(grid: Grid, cells: np.ndarray, sampling, graph: Graph, width) -> np.
     codes[~mask] = size
     sub = Grid(np.ascontiguousarray(codes), np.append(grid.lut, np.inf))
     offset = np.array([r0, c0])
-    found = shortest_path(sub, tuple(cells[0] - offset), tuple(cells[-1] - offset), sampling,
-                          graph.window(r0, r1, c0, c1))
+    found = shortest_path(
+        sub,
+        tuple(cells[0] - offset),
+        tuple(cells[-1] - offset),
+        sampling,
+        graph.window(r0, r1, c0, c1),
+    )
     return found.cells + offset
 
 
 def alternative_paths(
-    grid: Grid, start: tuple[int, int], dest: tuple[int, int],
-    sampling: tuple[float, float], graph: Graph, k: int, *,
-    max_stretch: float = 1.3, max_shared: float = 0.5, corridor_cells: int = 3,
-    penalty: float = 2.0, max_searches: int | None = None,
+    grid: Grid,
+    start: tuple[int, int],
+    dest: tuple[int, int],
+    sampling: tuple[float, float],
+    graph: Graph,
+    k: int,
+    *,
+    max_stretch: float = 1.3,
+    max_shared: float = 0.5,
+    corridor_cells: int = 3,
+    penalty: float = 2.0,
+    max_searches: int | None = None,
     optimum: tuple[np.ndarray, float] | None = None,
 ) -> Alternatives:
     """Up to ``k`` routes from ``start`` to ``dest``, cheapest first, the optimum first.
@@ -169,8 +190,7 @@ def alternative_paths(
     budget = 3 * k + 2 if max_searches is None else max_searches
     rejected = {"stretch": 0, "similar": 0}
     if len(routes[0].cells) < 2:
-        return Alternatives(routes, 1, "start and destination share a cell: one route",
-                            rejected)
+        return Alternatives(routes, 1, "start and destination share a cell: one route", rejected)
     level = np.zeros(shape, dtype=np.uint8)
     _raise_level(level, routes[0].cells, corridor_cells)
     searches, note = 1, None
@@ -178,8 +198,9 @@ def alternative_paths(
         if searches > budget:
             note = "searches"
             break
-        found = shortest_path(_penalised(grid, level, penalty), start, dest, sampling, graph,
-                              workspace=workspace)
+        found = shortest_path(
+            _penalised(grid, level, penalty), start, dest, sampling, graph, workspace=workspace
+        )
         searches += 1
         cells = _polish(grid, found.cells, sampling, graph, corridor_cells)
         cost = path_cost(cells, grid, sampling, graph)
@@ -216,9 +237,9 @@ def _raise_level(level: np.ndarray, cells: np.ndarray, width: int) -> None:
 
 
 def _why(found, k, reason, max_stretch, max_shared, corridor_cells, searches) -> str:
-    differ = (f"differ enough (at most {max_shared:.0%} of length shared within "
-              f"{corridor_cells} cells)")
+    differ = (
+        f"differ enough (at most {max_shared:.0%} of length shared within {corridor_cells} cells)"
+    )
     if reason == "stretch":
-        return (f"only {found} of {k} routes within {max_stretch:g}x the optimum "
-                f"{differ}")
+        return f"only {found} of {k} routes within {max_stretch:g}x the optimum {differ}"
     return f"only {found} of {k} routes found that {differ} after {searches} searches"

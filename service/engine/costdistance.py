@@ -24,8 +24,16 @@ from service.engine.heap import pop, push, room
 
 SOURCE, UNREACHED = 0, 255
 #: ``code -> (d_row, d_col)`` of the back-link step (row grows southward).
-DIRECTION_CODES = {1: (0, 1), 2: (1, 1), 3: (1, 0), 4: (1, -1), 5: (0, -1), 6: (-1, -1),
-                   7: (-1, 0), 8: (-1, 1)}
+DIRECTION_CODES = {
+    1: (0, 1),
+    2: (1, 1),
+    3: (1, 0),
+    4: (1, -1),
+    5: (0, -1),
+    6: (-1, -1),
+    7: (-1, 0),
+    8: (-1, 1),
+}
 
 # Forward moves, and for each the back-link code of the cell it reaches (the step back
 # is the opposite move).
@@ -82,20 +90,31 @@ def cost_distance(
         raise ValueError("cost_distance needs at least one source cell")
     inside = ((cells >= 0) & (cells < np.array([rows, cols]))).all(axis=1)
     if not inside.all():
-        raise ValueError(f"source cell {cells[~inside][0].tolist()} is outside the "
-                         f"{rows} x {cols} grid")
+        raise ValueError(
+            f"source cell {cells[~inside][0].tolist()} is outside the {rows} x {cols} grid"
+        )
     if not max_cost >= 0:
         raise ValueError(f"max_cost must be >= 0, got {max_cost}")
     cost = np.full((rows, cols), np.inf)
     back = np.full((rows, cols), UNREACHED, dtype=np.uint8)
-    _dijkstra(grid.codes, grid.lut, cells, float(sampling[0]), float(sampling[1]),
-              bool(corner_cutting), float(max_cost), cost, back)
+    _dijkstra(
+        grid.codes,
+        grid.lut,
+        cells,
+        float(sampling[0]),
+        float(sampling[1]),
+        bool(corner_cutting),
+        float(max_cost),
+        cost,
+        back,
+    )
     return cost, back
 
 
 @numba.njit(cache=True, nogil=True)
-def _dijkstra(codes, lut, sources, res_y, res_x, corner_cutting, max_cost, cost,
-              back):  # pragma: no cover - compiled
+def _dijkstra(
+    codes, lut, sources, res_y, res_x, corner_cutting, max_cost, cost, back
+):  # pragma: no cover - compiled
     rows, cols = codes.shape
     done = np.zeros((rows, cols), dtype=np.bool_)
     half = np.empty(8, dtype=np.float64)

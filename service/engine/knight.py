@@ -43,9 +43,14 @@ def crossed_cells(ra: int, ca: int, rb: int, cb: int) -> tuple[tuple[int, int], 
     return (ra + sr, ca), (ra + sr, cb)
 
 
-def find_path16(grid: Grid, start: tuple[int, int], dest: tuple[int, int],
-                sampling: tuple[float, float], corner_cutting: bool,
-                elevation: np.ndarray | None = None) -> PathResult:
+def find_path16(
+    grid: Grid,
+    start: tuple[int, int],
+    dest: tuple[int, int],
+    sampling: tuple[float, float],
+    corner_cutting: bool,
+    elevation: np.ndarray | None = None,
+) -> PathResult:
     """The least-cost 16-neighbour path from ``start`` to ``dest`` (both passable).
 
     Parameters
@@ -85,14 +90,24 @@ def find_path16(grid: Grid, start: tuple[int, int], dest: tuple[int, int],
     else:
         heights = elevation
     if np.isinf(lut[codes[start]]) or np.isinf(lut[codes[dest]]):
-        raise NoRoute(f"no route from cell {tuple(start)} to cell {tuple(dest)}: an "
-                      "endpoint is NO-GO")
-    cost, expanded, ids = _astar16(codes, lut, heights, int(start[0]) * cols + int(start[1]),
-                                   int(dest[0]) * cols + int(dest[1]), float(sampling[0]),
-                                   float(sampling[1]), bool(corner_cutting), grid.min_slowness)
+        raise NoRoute(
+            f"no route from cell {tuple(start)} to cell {tuple(dest)}: an endpoint is NO-GO"
+        )
+    cost, expanded, ids = _astar16(
+        codes,
+        lut,
+        heights,
+        int(start[0]) * cols + int(start[1]),
+        int(dest[0]) * cols + int(dest[1]),
+        float(sampling[0]),
+        float(sampling[1]),
+        bool(corner_cutting),
+        grid.min_slowness,
+    )
     if ids.size == 0:
-        raise NoRoute(f"no route from cell {tuple(start)} to cell {tuple(dest)}: it is "
-                      "closed off by NO-GO")
+        raise NoRoute(
+            f"no route from cell {tuple(start)} to cell {tuple(dest)}: it is closed off by NO-GO"
+        )
     return PathResult(np.column_stack((ids // cols, ids % cols)), float(cost), int(expanded))
 
 
@@ -104,8 +119,7 @@ def _step_cost(codes, lut, ur, uc, k, su, sv, length, corner_cutting):  # pragma
     if k < 4:
         return length * (su + sv) / 2.0
     if k < 8:
-        if not corner_cutting and lut[codes[ur, vc]] == np.inf \
-                and lut[codes[vr, uc]] == np.inf:
+        if not corner_cutting and lut[codes[ur, vc]] == np.inf and lut[codes[vr, uc]] == np.inf:
             return np.inf
         return length * (su + sv) / 2.0
     if DC[k] == 2 or DC[k] == -2:
@@ -122,8 +136,9 @@ def _step_cost(codes, lut, ur, uc, k, su, sv, length, corner_cutting):  # pragma
 
 
 @numba.njit(cache=True, nogil=True)
-def _astar16(codes, lut, elev, start, dest, res_y, res_x, corner_cutting,
-             hscale):  # pragma: no cover - compiled
+def _astar16(
+    codes, lut, elev, start, dest, res_y, res_x, corner_cutting, hscale
+):  # pragma: no cover - compiled
     rows, cols = codes.shape
     n = rows * cols
     g = np.full(n, np.inf)
@@ -138,8 +153,13 @@ def _astar16(codes, lut, elev, start, dest, res_y, res_x, corner_cutting,
     hnode = np.empty(1024, dtype=np.int32)
     g[start] = 0.0
     sr0 = start // cols
-    push(hkey, hnode, 0, np.hypot((sr0 - tr) * res_y, (start - sr0 * cols - tc) * res_x)
-          * hscale, start)
+    push(
+        hkey,
+        hnode,
+        0,
+        np.hypot((sr0 - tr) * res_y, (start - sr0 * cols - tc) * res_x) * hscale,
+        start,
+    )
     size = 1
     expanded = 0
     while size > 0:

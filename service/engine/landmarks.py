@@ -195,8 +195,7 @@ def build_landmarks(
     else:
         covered = None
         row_of = np.zeros(0, dtype=np.int32)
-    tables = np.empty((rows * cols if covered is None else covered.size, count),
-                      dtype=np.float32)
+    tables = np.empty((rows * cols if covered is None else covered.size, count), dtype=np.float32)
     dist = np.empty(rows * cols, dtype=np.float64)
     finite = grid.lut[np.isfinite(grid.lut)]
     smin = float(finite.min()) if finite.size else 1.0
@@ -206,10 +205,10 @@ def build_landmarks(
     for j in range(count):
         if should_stop is not None and should_stop():
             return None
-        top = _dial(grid.codes, grid.lut, roots[j], res_y, res_x, width,
-                    np.hypot(res_y, res_x) * smax, dist)
-        column, kappa_j = _lipschitz_column(dist, top, width, grid, res_y, res_x, covered,
-                                            row_of)
+        top = _dial(
+            grid.codes, grid.lut, roots[j], res_y, res_x, width, np.hypot(res_y, res_x) * smax, dist
+        )
+        column, kappa_j = _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of)
         tables[:, j] = column
         kappa = max(kappa, kappa_j)
         if progress is not None:
@@ -233,16 +232,18 @@ def _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of):
         kappa *= 4.0
 
 
-def lipschitz_violations(tables: np.ndarray, grid: Grid, sampling: tuple[float, float],
-                         row_of: np.ndarray | None = None) -> int:
+def lipschitz_violations(
+    tables: np.ndarray, grid: Grid, sampling: tuple[float, float], row_of: np.ndarray | None = None
+) -> int:
     """How many (edge, slot) pairs break ``|F(u) - F(v)| <= w(u, v)`` on the
     corner-cutting graph (0 means the tables are safe lower bounds in both modes).
 
     ``row_of`` as in :class:`Landmarks` (``None`` or empty: a row per cell).
     """
     rows = np.zeros(0, dtype=np.int32) if row_of is None else row_of
-    return int(_violations(grid.codes, grid.lut, tables, rows, float(sampling[0]),
-                           float(sampling[1])))
+    return int(
+        _violations(grid.codes, grid.lut, tables, rows, float(sampling[0]), float(sampling[1]))
+    )
 
 
 @numba.njit(cache=True, nogil=True)

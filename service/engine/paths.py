@@ -45,9 +45,14 @@ class Graph:
         return Graph(self.corner_cutting, self.neighbours, heights)
 
 
-def shortest_path(grid: Grid, start: tuple[int, int], dest: tuple[int, int],
-                  sampling: tuple[float, float], graph: Graph,
-                  workspace: astar.Workspace | None = None) -> PathResult:
+def shortest_path(
+    grid: Grid,
+    start: tuple[int, int],
+    dest: tuple[int, int],
+    sampling: tuple[float, float],
+    graph: Graph,
+    workspace: astar.Workspace | None = None,
+) -> PathResult:
     """The least-cost path from ``start`` to ``dest`` on ``graph`` (plain A*, exact).
 
     Raises
@@ -58,8 +63,9 @@ def shortest_path(grid: Grid, start: tuple[int, int], dest: tuple[int, int],
     if graph.neighbours == 16:
         return find_path16(grid, start, dest, sampling, graph.corner_cutting, graph.elevation)
     if graph.elevation is not None:
-        return slope_engine.find_path_3d(grid, graph.elevation, start, dest, sampling,
-                                         graph.corner_cutting)
+        return slope_engine.find_path_3d(
+            grid, graph.elevation, start, dest, sampling, graph.corner_cutting
+        )
     return find_path(grid, start, dest, sampling, graph.corner_cutting, workspace=workspace)
 
 
@@ -87,18 +93,23 @@ def step_means(cells: np.ndarray, value_at) -> np.ndarray:
         ka, kb, kd = a[knight], b[knight], d[knight]
         along_cols = np.abs(kd[:, 1]) == 2
         # The two crossed cells: beside ``a`` and beside ``b`` along the long axis.
-        c1 = np.where(along_cols[:, None], np.column_stack((ka[:, 0], ka[:, 1] + kd[:, 1] // 2)),
-                      np.column_stack((ka[:, 0] + kd[:, 0] // 2, ka[:, 1])))
-        c2 = np.where(along_cols[:, None], np.column_stack((kb[:, 0], ka[:, 1] + kd[:, 1] // 2)),
-                      np.column_stack((ka[:, 0] + kd[:, 0] // 2, kb[:, 1])))
+        c1 = np.where(
+            along_cols[:, None],
+            np.column_stack((ka[:, 0], ka[:, 1] + kd[:, 1] // 2)),
+            np.column_stack((ka[:, 0] + kd[:, 0] // 2, ka[:, 1])),
+        )
+        c2 = np.where(
+            along_cols[:, None],
+            np.column_stack((kb[:, 0], ka[:, 1] + kd[:, 1] // 2)),
+            np.column_stack((ka[:, 0] + kd[:, 0] // 2, kb[:, 1])),
+        )
         s1 = value_at(c1[:, 0], c1[:, 1])
         s2 = value_at(c2[:, 0], c2[:, 1])
         mean[knight] = (s[:-1][knight] + s1 + s2 + s[1:][knight]) / 4.0
     return mean
 
 
-def path_cost(cells: np.ndarray, grid: Grid, sampling: tuple[float, float],
-              graph: Graph) -> float:
+def path_cost(cells: np.ndarray, grid: Grid, sampling: tuple[float, float], graph: Graph) -> float:
     """Summed step costs of ``cells`` on ``grid`` and ``graph`` (``inf`` across NO-GO)."""
     if len(cells) < 2:
         return 0.0

@@ -60,8 +60,11 @@ def reference_time_step(cells, slowness, sampling, vmax, time_step, corner_cutti
     for (ra, ca), (rb, cb) in zip(cells[:-1], cells[1:]):
         half = math.hypot((rb - ra) * sampling[0], (cb - ca) * sampling[1]) / 2.0
         squeeze = (
-            ra != rb and ca != cb and not corner_cutting
-            and math.isinf(slowness[rb, ca]) and math.isinf(slowness[ra, cb])
+            ra != rb
+            and ca != cb
+            and not corner_cutting
+            and math.isinf(slowness[rb, ca])
+            and math.isinf(slowness[ra, cb])
         )
         into_no_go = math.isinf(slowness[rb, cb]) or squeeze
         for speed in (vmax / slowness[ra, ca], None if into_no_go else vmax / slowness[rb, cb]):
@@ -85,8 +88,7 @@ def reference_rdp(points, epsilon):
         (px, py), (ax, ay), (bx, by) = p, a, b
         dx, dy = bx - ax, by - ay
         length2 = dx * dx + dy * dy
-        t = 0.0 if length2 == 0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy)
-                                                  / length2))
+        t = 0.0 if length2 == 0 else max(0.0, min(1.0, ((px - ax) * dx + (py - ay) * dy) / length2))
         return math.hypot(px - (ax + t * dx), py - (ay + t * dy))
 
     def keep(i, j):
@@ -162,16 +164,18 @@ def _dijkstra(slowness, sources, sampling, corner_cutting, moves, dest=None, ele
     return done
 
 
-def reference_route_cost(slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False,
-                         neighbours=8, elevation=None):
+def reference_route_cost(
+    slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False, neighbours=8, elevation=None
+):
     """Cost of the cheapest path in any graph the service offers (``inf`` if none).
 
     ``neighbours`` 8 (king's moves) or 16 (also knight's moves); ``elevation`` makes step
     lengths 3-D. The one plain reference every route-like answer is held to.
     """
     moves = _MOVES + (_KNIGHT_MOVES if neighbours == 16 else [])
-    done = _dijkstra(slowness, [tuple(start)], sampling, corner_cutting, moves, tuple(dest),
-                     elevation)
+    done = _dijkstra(
+        slowness, [tuple(start)], sampling, corner_cutting, moves, tuple(dest), elevation
+    )
     return done.get(tuple(dest), math.inf)
 
 
@@ -186,8 +190,9 @@ def reference_path_cost(cells, slowness, sampling=(1.0, 1.0), elevation=None):
     return total
 
 
-def reference_cost_distance(slowness, sources, sampling=(1.0, 1.0), corner_cutting=False,
-                            neighbours=8, elevation=None):
+def reference_cost_distance(
+    slowness, sources, sampling=(1.0, 1.0), corner_cutting=False, neighbours=8, elevation=None
+):
     """Accumulated cost from the nearest source to every cell (``inf`` if unreachable),
     as nested lists."""
     moves = _MOVES + (_KNIGHT_MOVES if neighbours == 16 else [])
@@ -196,8 +201,9 @@ def reference_cost_distance(slowness, sources, sampling=(1.0, 1.0), corner_cutti
     return [[done.get((r, c), math.inf) for c in range(cols)] for r in range(rows)]
 
 
-def reference_least_cost16(slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False,
-                           elevation=None):
+def reference_least_cost16(
+    slowness, start, dest, sampling=(1.0, 1.0), corner_cutting=False, elevation=None
+):
     """Cost of the cheapest 16-neighbour path (king's and knight's moves), by Dijkstra.
 
     A knight's move costs its length times the mean slowness of the four cells its
@@ -206,14 +212,16 @@ def reference_least_cost16(slowness, start, dest, sampling=(1.0, 1.0), corner_cu
     return reference_route_cost(slowness, start, dest, sampling, corner_cutting, 16, elevation)
 
 
-def reference_least_cost_3d(slowness, elevation, start, dest, sampling=(1.0, 1.0),
-                            corner_cutting=False):
+def reference_least_cost_3d(
+    slowness, elevation, start, dest, sampling=(1.0, 1.0), corner_cutting=False
+):
     """Cost of the cheapest 8-neighbour path with 3-D step lengths (``inf`` if none)."""
     return reference_route_cost(slowness, start, dest, sampling, corner_cutting, 8, elevation)
 
 
-def reference_time_step16(cells, slowness, sampling, vmax, time_step, corner_cutting=False,
-                          elevation=None):
+def reference_time_step16(
+    cells, slowness, sampling, vmax, time_step, corner_cutting=False, elevation=None
+):
     """:func:`reference_time_step` for paths that may hold knight's moves: each step is
     walked in equal pieces through the cells its segment crosses (two, or four), its
     length 3-D with ``elevation``."""
@@ -225,8 +233,12 @@ def reference_time_step16(cells, slowness, sampling, vmax, time_step, corner_cut
         pieces = _pieces(ra, ca, rb, cb)
         part = _length(ra, ca, rb, cb, sampling, elevation) / len(pieces)
         squeeze = (
-            len(pieces) == 2 and ra != rb and ca != cb and not corner_cutting
-            and math.isinf(slowness[rb, ca]) and math.isinf(slowness[ra, cb])
+            len(pieces) == 2
+            and ra != rb
+            and ca != cb
+            and not corner_cutting
+            and math.isinf(slowness[rb, ca])
+            and math.isinf(slowness[ra, cb])
         )
         for i, cell in enumerate(pieces):
             if math.isinf(slowness[cell]) or (squeeze and i == 1):

@@ -92,25 +92,44 @@ def time_step_walk(
     vmax, limit = float(max_speed_mps), float(time_step_s)
     lengths = step_lengths(cells, sampling, elevation)
     if len(cells) > 1 and np.abs(np.diff(cells, axis=0)).max() > 1:
-        return _walk_with_knight_steps(cells, grid, lengths, vmax, limit, corner_cutting,
-                                       start_slowness)
+        return _walk_with_knight_steps(
+            cells, grid, lengths, vmax, limit, corner_cutting, start_slowness
+        )
     kind, distance, time_used, half, fraction = _walk(
-        cells, grid.codes, grid.lut, lengths, vmax, limit, bool(corner_cutting))
+        cells, grid.codes, grid.lut, lengths, vmax, limit, bool(corner_cutting)
+    )
     if kind == _PARTIAL:
         # Inside the first half-step the unit moved at its start cell's speed throughout:
         # say so exactly (distance / time loses all precision for a tiny time step).
-        return _result(distance, limit, start_slowness, vmax, _position(cells, half, fraction),
-                       reached=False, cells_passed=(half + 1) // 2, constant=half == 0)
+        return _result(
+            distance,
+            limit,
+            start_slowness,
+            vmax,
+            _position(cells, half, fraction),
+            reached=False,
+            cells_passed=(half + 1) // 2,
+            constant=half == 0,
+        )
     if kind == _BLOCKED:
         step = half // 2
         rb, cb = (int(v) for v in cells[step + 1])
         reason = NO_GO_CELL if np.isinf(grid.lut[grid.codes[rb, cb]]) else DIAGONAL_SQUEEZE
-        return _result(distance, limit, start_slowness, vmax, _position(cells, half, 1.0),
-                       reached=False, blocked_cell=(rb, cb), reason=reason,
-                       cells_passed=step)
+        return _result(
+            distance,
+            limit,
+            start_slowness,
+            vmax,
+            _position(cells, half, 1.0),
+            reached=False,
+            blocked_cell=(rb, cb),
+            reason=reason,
+            cells_passed=step,
+        )
     end = (float(cells[-1, 0]), float(cells[-1, 1]))
-    return _result(distance, time_used, start_slowness, vmax, end, reached=True,
-                   cells_passed=len(cells) - 1)
+    return _result(
+        distance, time_used, start_slowness, vmax, end, reached=True, cells_passed=len(cells) - 1
+    )
 
 
 _PARTIAL, _BLOCKED, _REACHED = 0, 1, 2
@@ -151,29 +170,53 @@ def _walk(cells, codes, lut, lengths, vmax, limit, corner_cutting):  # pragma: n
     return _REACHED, distance, clock, 0, 0.0
 
 
-def _walk_with_knight_steps(cells, grid, lengths, vmax, limit, corner_cutting,
-                            start_slowness) -> TimeStep:
+def _walk_with_knight_steps(
+    cells, grid, lengths, vmax, limit, corner_cutting, start_slowness
+) -> TimeStep:
     """The walk of a 16-neighbour path: a knight's move is walked a quarter in each of
     the four cells its segment crosses (:mod:`.knight`), a king's move half in each."""
     kind, distance, time_used, step, piece, pieces, fraction = _walk_pieces(
-        cells, grid.codes, grid.lut, lengths, vmax, limit, bool(corner_cutting))
+        cells, grid.codes, grid.lut, lengths, vmax, limit, bool(corner_cutting)
+    )
     if kind == _REACHED:
         end = (float(cells[-1, 0]), float(cells[-1, 1]))
-        return _result(distance, time_used, start_slowness, vmax, end, reached=True,
-                       cells_passed=len(cells) - 1)
+        return _result(
+            distance,
+            time_used,
+            start_slowness,
+            vmax,
+            end,
+            reached=True,
+            cells_passed=len(cells) - 1,
+        )
     a = cells[step].astype(np.float64)
     b = cells[step + 1].astype(np.float64)
     t = (piece + fraction) / pieces
     position = (float(a[0] + t * (b[0] - a[0])), float(a[1] + t * (b[1] - a[1])))
     if kind == _PARTIAL:
-        return _result(distance, limit, start_slowness, vmax, position, reached=False,
-                       cells_passed=step + int(piece == pieces - 1),
-                       constant=step == 0 and piece == 0)
+        return _result(
+            distance,
+            limit,
+            start_slowness,
+            vmax,
+            position,
+            reached=False,
+            cells_passed=step + int(piece == pieces - 1),
+            constant=step == 0 and piece == 0,
+        )
     cell = _piece_cell(cells[step], cells[step + 1], piece, pieces)
     squeeze = np.isfinite(grid.lut[grid.codes[cell]])
-    return _result(distance, limit, start_slowness, vmax, position, reached=False,
-                   blocked_cell=cell, reason=DIAGONAL_SQUEEZE if squeeze else NO_GO_CELL,
-                   cells_passed=step)
+    return _result(
+        distance,
+        limit,
+        start_slowness,
+        vmax,
+        position,
+        reached=False,
+        blocked_cell=cell,
+        reason=DIAGONAL_SQUEEZE if squeeze else NO_GO_CELL,
+        cells_passed=step,
+    )
 
 
 def _piece_cell(a, b, piece: int, pieces: int) -> tuple[int, int]:
@@ -188,13 +231,14 @@ def _piece_cell(a, b, piece: int, pieces: int) -> tuple[int, int]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _walk_pieces(cells, codes, lut, lengths, vmax, limit,
-                 corner_cutting):  # pragma: no cover - compiled
+def _walk_pieces(
+    cells, codes, lut, lengths, vmax, limit, corner_cutting
+):  # pragma: no cover - compiled
     """``(kind, distance, time used, step, piece, pieces, fraction through the piece)``.
 
     Each step is walked in equal pieces through the cells its segment crosses: two for
-    a king's move, four for a knight's (``lengths`` per step, planar or 3-D); a piece in NO-GO (or the second half of a
-    diagonal squeeze) stops the unit where it would begin.
+    a king's move, four for a knight's (``lengths`` per step, planar or 3-D); a piece in
+    NO-GO (or the second half of a diagonal squeeze) stops the unit where it would begin.
     """
     clock = 0.0
     distance = 0.0
@@ -215,8 +259,14 @@ def _walk_pieces(cells, codes, lut, lengths, vmax, limit,
             piece_r[1], piece_c[1] = ra + dr // 2, ca
             piece_r[2], piece_c[2] = ra + dr // 2, cb
         piece_r[n - 1], piece_c[n - 1] = rb, cb
-        squeeze = (n == 2 and not corner_cutting and ra != rb and ca != cb
-                   and lut[codes[rb, ca]] == np.inf and lut[codes[ra, cb]] == np.inf)
+        squeeze = (
+            n == 2
+            and not corner_cutting
+            and ra != rb
+            and ca != cb
+            and lut[codes[rb, ca]] == np.inf
+            and lut[codes[ra, cb]] == np.inf
+        )
         part = lengths[i] / n
         for j in range(n):
             sj = lut[codes[piece_r[j], piece_c[j]]]
@@ -240,8 +290,19 @@ def _position(cells: np.ndarray, half: int, fraction: float) -> tuple[float, flo
     return (ra + t * (rb - ra), ca + t * (cb - ca))
 
 
-def _result(distance, time_used, start_slowness, vmax, position, *, reached,
-            blocked_cell=None, reason=None, cells_passed=0, constant=False) -> TimeStep:
+def _result(
+    distance,
+    time_used,
+    start_slowness,
+    vmax,
+    position,
+    *,
+    reached,
+    blocked_cell=None,
+    reason=None,
+    cells_passed=0,
+    constant=False,
+) -> TimeStep:
     if time_used > 0 and not constant:
         mean_speed = distance / time_used
     else:
@@ -264,8 +325,15 @@ def _result(distance, time_used, start_slowness, vmax, position, *, reached,
 
 def _stuck_at_start(start: tuple[int, int], time_step_s: float) -> TimeStep:
     return TimeStep(
-        resistance=1.0, speed_factor=0.0, mean_speed_mps=0.0, distance_m=0.0,
-        time_s=float(time_step_s), position=(float(start[0]), float(start[1])),
-        reached_destination=False, blocked=True, blocked_cell=start,
-        blocked_reason=NO_GO_CELL, cells_passed=0,
+        resistance=1.0,
+        speed_factor=0.0,
+        mean_speed_mps=0.0,
+        distance_m=0.0,
+        time_s=float(time_step_s),
+        position=(float(start[0]), float(start[1])),
+        reached_destination=False,
+        blocked=True,
+        blocked_cell=start,
+        blocked_reason=NO_GO_CELL,
+        cells_passed=0,
     )

@@ -64,7 +64,7 @@ class SearchTree:
     def _on_path(self, cell_id: int) -> int:
         """Where ``cell_id`` is on the saved path (``-1`` if it is not): looked for just
         after the last hit first, where a unit walking the path will be."""
-        near = self.path_ids[self._hint: self._hint + 256]
+        near = self.path_ids[self._hint : self._hint + 256]
         found = np.flatnonzero(near == cell_id)
         if found.size:
             k = self._hint + int(found[0])
@@ -92,8 +92,16 @@ class SearchTree:
     def path_only(self) -> SearchTree:
         """The same tree cut down to the cells of its path (not resumable)."""
         keep = np.searchsorted(self.ids, np.sort(self.path_ids))
-        return SearchTree(self.root, self.ids[keep], self.g[keep], self.flag[keep],
-                          self.path_ids, self.path_cells, self.path_cost, resumable=False)
+        return SearchTree(
+            self.root,
+            self.ids[keep],
+            self.g[keep],
+            self.flag[keep],
+            self.path_ids,
+            self.path_cells,
+            self.path_cost,
+            resumable=False,
+        )
 
 
 @numba.njit(cache=True, nogil=True)
@@ -188,8 +196,12 @@ class TreeCache:
     def stats(self) -> dict:
         with self._lock:
             return {
-                "entries": len(self._trees), "bytes": self.bytes,
-                "max_bytes": self.max_bytes, "hits": self.hits, "misses": self.misses,
-                "resumed": self.resumed, "demotions": self.demotions,
+                "entries": len(self._trees),
+                "bytes": self.bytes,
+                "max_bytes": self.max_bytes,
+                "hits": self.hits,
+                "misses": self.misses,
+                "resumed": self.resumed,
+                "demotions": self.demotions,
                 "evictions": self.evictions,
             }

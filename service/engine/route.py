@@ -111,14 +111,22 @@ def find_path(
     dest_id = int(dest[0]) * cols + int(dest[1])
     hscale = grid.min_slowness if heuristic else 0.0
     bounds = landmarks.bounds if landmarks is not None and heuristic else astar.NO_BOUNDS
-    cost, expanded = search(grid, ws, start_id, dest_id, sampling, corner_cutting, hscale,
-                            bounds)
+    cost, expanded = search(grid, ws, start_id, dest_id, sampling, corner_cutting, hscale, bounds)
     return PathResult(astar.trace(ws, start_id, cols), cost, expanded)
 
 
-def search(grid: Grid, ws: astar.Workspace, start_id: int, dest_id: int,
-           sampling: tuple[float, float], corner_cutting: bool, hscale: float,
-           bounds: tuple = astar.NO_BOUNDS, tree=None, budget: int = 0) -> tuple[float, int]:
+def search(
+    grid: Grid,
+    ws: astar.Workspace,
+    start_id: int,
+    dest_id: int,
+    sampling: tuple[float, float],
+    corner_cutting: bool,
+    hscale: float,
+    bounds: tuple = astar.NO_BOUNDS,
+    tree=None,
+    budget: int = 0,
+) -> tuple[float, int]:
     """Search from ``dest_id`` (or resume ``tree``) until ``start_id`` settles in ``ws``.
 
     Returns ``(cost, cells expanded)``; the path is ``astar.trace(ws, start_id, cols)``.
@@ -133,24 +141,40 @@ def search(grid: Grid, ws: astar.Workspace, start_id: int, dest_id: int,
     codes, lut = grid.codes, grid.lut
     flat = codes.ravel()
     if not (np.isfinite(lut[flat[start_id]]) and np.isfinite(lut[flat[dest_id]])):
-        raise NoRoute(f"no route from cell {divmod(start_id, cols)} to cell "
-                      f"{divmod(dest_id, cols)}: an endpoint is NO-GO")
+        raise NoRoute(
+            f"no route from cell {divmod(start_id, cols)} to cell "
+            f"{divmod(dest_id, cols)}: an endpoint is NO-GO"
+        )
     if tree is not None:
-        astar.resume(ws, tree.ids, tree.g, tree.flag, start_id, cols, res_y, res_x, hscale,
-                     bounds)
+        astar.resume(ws, tree.ids, tree.g, tree.flag, start_id, cols, res_y, res_x, hscale, bounds)
     else:
-        astar.seed_roots(ws, np.array([dest_id], dtype=np.int64), start_id, cols, res_y,
-                         res_x, hscale, bounds)
-    status, cost, expanded = astar.run(ws, codes, lut, start_id, (0, rows, 0, cols),
-                                       (False, False, False, False), res_y, res_x,
-                                       bool(corner_cutting), hscale, bounds, budget)
+        astar.seed_roots(
+            ws, np.array([dest_id], dtype=np.int64), start_id, cols, res_y, res_x, hscale, bounds
+        )
+    status, cost, expanded = astar.run(
+        ws,
+        codes,
+        lut,
+        start_id,
+        (0, rows, 0, cols),
+        (False, False, False, False),
+        res_y,
+        res_x,
+        bool(corner_cutting),
+        hscale,
+        bounds,
+        budget,
+    )
     if status == astar.BUDGET:
         raise SearchTooLarge(
             f"the route search touched more than {budget} cells and was stopped "
-            "(COSTRASTERKIT_MAX_SEARCH_CELLS); ask for a shorter route")
+            "(COSTRASTERKIT_MAX_SEARCH_CELLS); ask for a shorter route"
+        )
     if status != astar.FOUND:
-        raise NoRoute(f"no route from cell {divmod(start_id, cols)} to cell "
-                      f"{divmod(dest_id, cols)}: it is closed off by NO-GO")
+        raise NoRoute(
+            f"no route from cell {divmod(start_id, cols)} to cell "
+            f"{divmod(dest_id, cols)}: it is closed off by NO-GO"
+        )
     return cost, expanded
 
 
@@ -158,4 +182,3 @@ def path_length(cells: np.ndarray, sampling: tuple[float, float]) -> float:
     """Centre-to-centre length of a cell path in map units."""
     d = np.diff(cells, axis=0).astype(np.float64)
     return float(np.hypot(d[:, 0] * sampling[0], d[:, 1] * sampling[1]).sum())
-

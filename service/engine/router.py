@@ -69,9 +69,13 @@ class Route:
 class Router:
     """Exact least-cost paths on one grid, with its caches and preprocessing state."""
 
-    def __init__(self, grid: Grid, sampling: tuple[float, float],
-                 labels: Callable[[bool], np.ndarray],
-                 config: RouterConfig | None = None) -> None:
+    def __init__(
+        self,
+        grid: Grid,
+        sampling: tuple[float, float],
+        labels: Callable[[bool], np.ndarray],
+        config: RouterConfig | None = None,
+    ) -> None:
         self.grid = grid
         self.sampling = (float(sampling[0]), float(sampling[1]))
         self._labels = labels
@@ -87,8 +91,14 @@ class Router:
 
     # -- queries ------------------------------------------------------------------------
 
-    def path(self, start: tuple[int, int], dest: tuple[int, int],
-             corner_cutting: bool, search: bool = True, budget: int = 0) -> Route:
+    def path(
+        self,
+        start: tuple[int, int],
+        dest: tuple[int, int],
+        corner_cutting: bool,
+        search: bool = True,
+        budget: int = 0,
+    ) -> Route:
         """The least-cost path from ``start`` to ``dest`` (both passable).
 
         With ``search=False`` only a cached tree may answer (in microseconds);
@@ -120,8 +130,17 @@ class Router:
         resume = tree if tree is not None and tree.resumable else None
         with self._workspace() as ws:
             cost, expanded = engine_route.search(
-                self.grid, ws, start_id, dest_id, self.sampling, corner_cutting,
-                self.grid.min_slowness, bounds, resume, budget)
+                self.grid,
+                ws,
+                start_id,
+                dest_id,
+                self.sampling,
+                corner_cutting,
+                self.grid.min_slowness,
+                bounds,
+                resume,
+                budget,
+            )
             ids = astar.trace_ids(ws, start_id, cols)
             cells = np.column_stack((ids // cols, ids % cols))
             if self.cache.max_bytes > 0:
@@ -170,26 +189,37 @@ class Router:
         began = time.perf_counter()
         labels = self._labels(True)  # tables on the corner-cutting graph serve both modes
         opts = self.config
-        count, compact = plan(labels, opts.landmarks, opts.landmark_min_region,
-                              opts.landmark_max_bytes)
+        count, compact = plan(
+            labels, opts.landmarks, opts.landmark_min_region, opts.landmark_max_bytes
+        )
         if count < 1:
             self.preprocessing_state = "off"
             self._preprocessing_info = {"reason": "landmark_max_bytes is below one table"}
             return
-        landmarks = build_landmarks(self.grid, self.sampling, labels, count,
-                                    opts.landmark_min_region, should_stop,
-                                    self._set_progress, compact)
+        landmarks = build_landmarks(
+            self.grid,
+            self.sampling,
+            labels,
+            count,
+            opts.landmark_min_region,
+            should_stop,
+            self._set_progress,
+            compact,
+        )
         if landmarks is None:
             self.preprocessing_state = "queued" if should_stop() else "off"
             if not should_stop():
                 self._preprocessing_info = {
                     "reason": f"no region of {self.config.landmark_min_region} passable "
-                              "cells or more (smaller ones are searched with the octile bound)"}
+                    "cells or more (smaller ones are searched with the octile bound)"
+                }
             return
         self.landmarks = landmarks
-        self._preprocessing_info = {"seconds": round(time.perf_counter() - began, 3),
-                                    "kappa": landmarks.kappa,
-                                    "compact": landmarks.row_of.size > 0}
+        self._preprocessing_info = {
+            "seconds": round(time.perf_counter() - began, 3),
+            "kappa": landmarks.kappa,
+            "compact": landmarks.row_of.size > 0,
+        }
         self.preprocessing_state = "ready"
 
     def _set_progress(self, done: int) -> None:
@@ -219,8 +249,9 @@ class Preprocessor:
     def __init__(self, routers: Iterable[tuple[str, Router]]) -> None:
         self._routers = list(routers)
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="costrasterkit-preprocess",
-                                        daemon=True)
+        self._thread = threading.Thread(
+            target=self._run, name="costrasterkit-preprocess", daemon=True
+        )
 
     def start(self) -> Preprocessor:
         self._thread.start()
@@ -245,5 +276,6 @@ class Preprocessor:
                 router.preprocessing_state = "failed"
             else:
                 if router.preprocessing_state == "ready":
-                    log.info("landmarks ready for raster %r: %s", name,
-                             router.stats()["preprocessing"])
+                    log.info(
+                        "landmarks ready for raster %r: %s", name, router.stats()["preprocessing"]
+                    )

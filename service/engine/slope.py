@@ -26,8 +26,9 @@ _DR = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
 _DC = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
 
 
-def step_lengths(cells: np.ndarray, sampling: tuple[float, float],
-                 elevation: np.ndarray | None = None) -> np.ndarray:
+def step_lengths(
+    cells: np.ndarray, sampling: tuple[float, float], elevation: np.ndarray | None = None
+) -> np.ndarray:
     """Length of each step of a cell path: planar, or 3-D with ``elevation``."""
     d = np.diff(np.asarray(cells, dtype=np.int64), axis=0).astype(np.float64)
     planar = np.hypot(d[:, 0] * sampling[0], d[:, 1] * sampling[1])
@@ -38,9 +39,14 @@ def step_lengths(cells: np.ndarray, sampling: tuple[float, float],
     return np.sqrt(planar * planar + dz * dz)
 
 
-def find_path_3d(grid: Grid, elevation: np.ndarray, start: tuple[int, int],
-                 dest: tuple[int, int], sampling: tuple[float, float],
-                 corner_cutting: bool) -> PathResult:
+def find_path_3d(
+    grid: Grid,
+    elevation: np.ndarray,
+    start: tuple[int, int],
+    dest: tuple[int, int],
+    sampling: tuple[float, float],
+    corner_cutting: bool,
+) -> PathResult:
     """The least-cost path from ``start`` to ``dest`` with 3-D step lengths.
 
     Parameters
@@ -67,14 +73,24 @@ def find_path_3d(grid: Grid, elevation: np.ndarray, start: tuple[int, int],
     s, d = int(start[0]) * cols + int(start[1]), int(dest[0]) * cols + int(dest[1])
     flat = grid.codes.ravel()
     if not (np.isfinite(grid.lut[flat[s]]) and np.isfinite(grid.lut[flat[d]])):
-        raise NoRoute(f"no route from cell {tuple(start)} to cell {tuple(dest)}: "
-                      "an endpoint is NO-GO")
-    cost, parent, expanded = _search(grid.codes, grid.lut, elevation, s, d,
-                                     float(sampling[0]), float(sampling[1]),
-                                     bool(corner_cutting), grid.min_slowness)
+        raise NoRoute(
+            f"no route from cell {tuple(start)} to cell {tuple(dest)}: an endpoint is NO-GO"
+        )
+    cost, parent, expanded = _search(
+        grid.codes,
+        grid.lut,
+        elevation,
+        s,
+        d,
+        float(sampling[0]),
+        float(sampling[1]),
+        bool(corner_cutting),
+        grid.min_slowness,
+    )
     if not math.isfinite(cost):
-        raise NoRoute(f"no route from cell {tuple(start)} to cell {tuple(dest)}: "
-                      "it is closed off by NO-GO")
+        raise NoRoute(
+            f"no route from cell {tuple(start)} to cell {tuple(dest)}: it is closed off by NO-GO"
+        )
     ids = [d]
     while ids[-1] != s:
         ids.append(int(parent[ids[-1]]))
@@ -133,4 +149,3 @@ def _octile(a, b, hy, hx, hd):  # pragma: no cover
     if a < b:
         return a * hd + (b - a) * hx
     return b * hd + (a - b) * hy
-

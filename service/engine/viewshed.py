@@ -22,14 +22,19 @@ import numba
 import numpy as np
 
 
-def window_of(observer: tuple[int, int], sampling: tuple[float, float], range_m: float,
-              shape: tuple[int, int]) -> tuple[int, int, int, int]:
+def window_of(
+    observer: tuple[int, int], sampling: tuple[float, float], range_m: float, shape: tuple[int, int]
+) -> tuple[int, int, int, int]:
     """``(row0, row1, col0, col1)``: the cells within ``range_m`` of ``observer``'s box."""
     reach_r = int(range_m // sampling[0])
     reach_c = int(range_m // sampling[1])
     r, c = observer
-    return (max(0, r - reach_r), min(shape[0], r + reach_r + 1),
-            max(0, c - reach_c), min(shape[1], c + reach_c + 1))
+    return (
+        max(0, r - reach_r),
+        min(shape[0], r + reach_r + 1),
+        max(0, c - reach_c),
+        min(shape[1], c + reach_c + 1),
+    )
 
 
 def add_viewshed(
@@ -73,14 +78,25 @@ def add_viewshed(
         if not (math.isfinite(value) and value >= 0):
             raise ValueError("heights and range must be finite and >= 0")
     window = window_of((r, c), sampling, range_m, elevation.shape)
-    _sweep(elevation, r, c, float(eye_height_m), float(target_height_m),
-           float(sampling[0]), float(sampling[1]), float(range_m), *window, visible)
+    _sweep(
+        elevation,
+        r,
+        c,
+        float(eye_height_m),
+        float(target_height_m),
+        float(sampling[0]),
+        float(sampling[1]),
+        float(range_m),
+        *window,
+        visible,
+    )
     return window
 
 
 @numba.njit(cache=True, nogil=True)
-def _sweep(elev, r0, c0, eye, target, res_y, res_x, range_m,
-           row0, row1, col0, col1, out):  # pragma: no cover
+def _sweep(
+    elev, r0, c0, eye, target, res_y, res_x, range_m, row0, row1, col0, col1, out
+):  # pragma: no cover
     z0 = elev[r0, c0] + eye
     for r in range(row0, row1):
         for c in range(col0, col1):
@@ -118,8 +134,9 @@ def _above(line, at, height):  # pragma: no cover
     return z > height  # NaN never blocks
 
 
-def reference_visible(elevation, observer, target, sampling, eye_height_m,
-                      target_height_m, range_m):
+def reference_visible(
+    elevation, observer, target, sampling, eye_height_m, target_height_m, range_m
+):
     """``(visible, margin)`` for one target, in plain Python with exact fractions.
 
     Every point where the sight line crosses a row or column of cell centres is found
@@ -158,8 +175,7 @@ def _bilinear(elevation, r: Fraction, c: Fraction) -> float:
     return total
 
 
-def exposed_grid(codes: np.ndarray, lut: np.ndarray, visible: np.ndarray,
-                 exposure_weight: float):
+def exposed_grid(codes: np.ndarray, lut: np.ndarray, visible: np.ndarray, exposure_weight: float):
     """``(codes, lut)`` of ``slowness * (1 + exposure_weight * visible)``.
 
     Visible cells get codes shifted past the table, whose second half holds the

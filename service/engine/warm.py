@@ -30,8 +30,9 @@ def warm_up() -> None:
         compact = build_landmarks(grid, (1.0, 1.0), labels, 2, 1, compact=True)
         for landmarks in (None, marks, compact):
             ws = astar.Workspace(codes.size)
-            found = find_path(grid, (0, 0), (3, 3), (1.0, 1.0), False, landmarks=landmarks,
-                              workspace=ws)
+            found = find_path(
+                grid, (0, 0), (3, 3), (1.0, 1.0), False, landmarks=landmarks, workspace=ws
+            )
             ids = astar.trace_ids(ws, 0, 4)
             tree = SearchTree(15, *ws.saved(), ids, found.cells, ws.g[ids])
             tree.path_from(tree.settled_index(0), 4)
@@ -43,8 +44,7 @@ def warm_up() -> None:
         heights = np.zeros((4, 4), dtype=np.float32)
         find_path_3d(grid, heights, (0, 0), (3, 3), (1.0, 1.0), False)
         find_path16(grid, (0, 0), (3, 2), (1.0, 1.0), False, heights)
-        time_step_walk(np.array([[0, 0], [1, 2]]), grid, (1.0, 1.0), 1.0, 2.0,
-                       elevation=heights)
+        time_step_walk(np.array([[0, 0], [1, 2]]), grid, (1.0, 1.0), 1.0, 2.0, elevation=heights)
     add_viewshed(np.zeros((4, 4), dtype=bool), heights, (0, 0), (1.0, 1.0), 1.0, 1.0, 9.0)
     xy = found.cells[:, ::-1].astype(np.float64)
     safe_waypoints(found.cells, xy, 0.5, np.isinf(lut)[codes])

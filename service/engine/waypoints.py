@@ -32,7 +32,10 @@ def simplify(xy: np.ndarray, epsilon: float) -> np.ndarray:
 
 
 def safe_waypoints(
-    cells: np.ndarray, xy: np.ndarray, epsilon: float, no_go: np.ndarray,
+    cells: np.ndarray,
+    xy: np.ndarray,
+    epsilon: float,
+    no_go: np.ndarray,
     corner_cutting: bool = False,
 ) -> np.ndarray:
     """Indices of way points along a path: RDP, then split legs that would cross NO-GO.
@@ -45,9 +48,13 @@ def safe_waypoints(
     keep = simplify(xy, epsilon)
     if len(keep) < 2:
         return keep.astype(np.int64)
-    return _split_unsafe(np.ascontiguousarray(cells, dtype=np.int64),
-                         np.ascontiguousarray(xy, dtype=np.float64), keep.astype(np.int64),
-                         np.ascontiguousarray(no_go, dtype=np.bool_), bool(corner_cutting))
+    return _split_unsafe(
+        np.ascontiguousarray(cells, dtype=np.int64),
+        np.ascontiguousarray(xy, dtype=np.float64),
+        keep.astype(np.int64),
+        np.ascontiguousarray(no_go, dtype=np.bool_),
+        bool(corner_cutting),
+    )
 
 
 @numba.njit(cache=True, nogil=True)
@@ -122,8 +129,9 @@ def _split_unsafe(cells, xy, keep, no_go, corner_cutting):  # pragma: no cover
         n_pending += 1
     while n_pending > 0:
         i, j = out[n_out - 1], pending[n_pending - 1]
-        if j - i < 2 or _leg_is_safe(cells[i, 0], cells[i, 1], cells[j, 0], cells[j, 1],
-                                     no_go, corner_cutting):
+        if j - i < 2 or _leg_is_safe(
+            cells[i, 0], cells[i, 1], cells[j, 0], cells[j, 1], no_go, corner_cutting
+        ):
             out[n_out] = j
             n_out += 1
             n_pending -= 1

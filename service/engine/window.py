@@ -41,8 +41,9 @@ class WindowedPath:
     cells_read: int
 
 
-def window_around(start: tuple[int, int], dest: tuple[int, int], margin: int,
-                  shape: tuple[int, int]) -> Window:
+def window_around(
+    start: tuple[int, int], dest: tuple[int, int], margin: int, shape: tuple[int, int]
+) -> Window:
     """The endpoints' bounding box grown by ``margin`` cells, clipped to the raster."""
     rows, cols = shape
     r0 = max(min(start[0], dest[0]) - margin, 0)
@@ -100,7 +101,8 @@ def windowed_path(
             raise RequestTooLarge(
                 f"the least-cost path from cell {tuple(start)} to {tuple(dest)} could not be "
                 f"proven optimal within {max_cells} cells around them (the search window "
-                "limit, COSTRASTERKIT_WINDOW_MAX_CELLS); choose closer points")
+                "limit, COSTRASTERKIT_WINDOW_MAX_CELLS); choose closer points"
+            )
         grid = read(window)
         attempts += 1
         cells_read += size
@@ -109,18 +111,37 @@ def windowed_path(
         d_id = (dest[0] - r0) * cols + (dest[1] - c0)
         open_sides = (r0 > 0, r1 < shape[0], c0 > 0, c1 < shape[1])
         ws = astar.Workspace(size)
-        astar.seed_roots(ws, np.array([d_id], dtype=np.int64), s_id, cols, res_y, res_x,
-                         min_slowness)
-        status, cost, expanded = astar.run(ws, grid.codes, grid.lut, s_id,
-                                           (0, r1 - r0, 0, cols), open_sides, res_y, res_x,
-                                           bool(corner_cutting), min_slowness)
+        astar.seed_roots(
+            ws, np.array([d_id], dtype=np.int64), s_id, cols, res_y, res_x, min_slowness
+        )
+        status, cost, expanded = astar.run(
+            ws,
+            grid.codes,
+            grid.lut,
+            s_id,
+            (0, r1 - r0, 0, cols),
+            open_sides,
+            res_y,
+            res_x,
+            bool(corner_cutting),
+            min_slowness,
+        )
         expanded_total += expanded
         if status == astar.FOUND:
-            return WindowedPath(astar.trace(ws, s_id, cols), cost, expanded_total,
-                                window, grid, attempts, cells_read)
+            return WindowedPath(
+                astar.trace(ws, s_id, cols),
+                cost,
+                expanded_total,
+                window,
+                grid,
+                attempts,
+                cells_read,
+            )
         if status == astar.EXHAUSTED:
-            raise NoRoute(f"no route from cell {tuple(start)} to cell {tuple(dest)}: "
-                          "they lie in regions separated by NO-GO cells")
+            raise NoRoute(
+                f"no route from cell {tuple(start)} to cell {tuple(dest)}: "
+                "they lie in regions separated by NO-GO cells"
+            )
         if not any(open_sides):  # pragma: no cover - a whole raster has no open side
             raise AssertionError("a border was reached in a window without open sides")
         margin *= 2

@@ -26,8 +26,9 @@ class Endpoints:
     def within(self, view) -> Endpoints:
         """The same cells in the coordinates of a window ``view``."""
         r, c = view.offset
-        return Endpoints((self.start[0] - r, self.start[1] - c),
-                         (self.dest[0] - r, self.dest[1] - c))
+        return Endpoints(
+            (self.start[0] - r, self.start[1] - c), (self.dest[0] - r, self.dest[1] - c)
+        )
 
 
 def locate(raster, start: Point, dest: Point, crs: str | None) -> Endpoints:
@@ -39,8 +40,9 @@ def locate(raster, start: Point, dest: Point, crs: str | None) -> Endpoints:
     )
 
 
-def locate_all(raster, points: Sequence[Point], crs: str | None, what: str
-               ) -> list[tuple[int, int]]:
+def locate_all(
+    raster, points: Sequence[Point], crs: str | None, what: str
+) -> list[tuple[int, int]]:
     """Cells of several points, each named ``what[i]`` in an error."""
     crs = normalise_crs(crs)
     return [point_to_cell(raster, p, crs, f"{what}[{i}]") for i, p in enumerate(points)]
@@ -60,8 +62,13 @@ def cell_echo(view, cell: tuple[int, int]) -> dict:
     row, col = int(cell[0]), int(cell[1])
     x, y = view.cell_centre(row, col)
     whole_row, whole_col = view.global_cell(row, col)
-    return {"col": whole_col, "row": whole_row, "x": x, "y": y,
-            "resistance": view.resistance_of(row, col)}
+    return {
+        "col": whole_col,
+        "row": whole_row,
+        "x": x,
+        "y": y,
+        "resistance": view.resistance_of(row, col),
+    }
 
 
 def require_passable(view, cell: tuple[int, int], what: str) -> None:

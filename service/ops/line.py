@@ -16,8 +16,7 @@ def line(raster, start, dest, limits: Limits, *, crs=None) -> dict:
     ends = locate(raster, start, dest, crs)
     cells = straight_line_cells(ends.start, ends.dest)
     if len(cells) > limits.max_path_cells:
-        raise RequestTooLarge(f"the line has {len(cells)} cells, more than "
-                              f"{limits.max_path_cells}")
+        raise RequestTooLarge(f"the line has {len(cells)} cells, more than {limits.max_path_cells}")
     view, local = view_around(raster, ends)
     cells = cells - view.offset
     r = view.resistance_at(cells[:, 0], cells[:, 1])

@@ -23,8 +23,12 @@ class Alternatives:
     corridor_cells: int = 3
 
     def echo(self) -> dict:
-        return {"alternatives_requested": self.count, "max_stretch": self.max_stretch,
-                "max_shared": self.max_shared, "corridor_cells": self.corridor_cells}
+        return {
+            "alternatives_requested": self.count,
+            "max_stretch": self.max_stretch,
+            "max_shared": self.max_shared,
+            "corridor_cells": self.corridor_cells,
+        }
 
 
 @dataclass(frozen=True)
@@ -63,8 +67,11 @@ class RouteOptions:
 
     def echo(self) -> dict:
         """The options every answer repeats, as they were applied."""
-        return {"corner_cutting": self.corner_cutting, "neighbours": self.neighbours,
-                "slope_distance": self.slope_distance}
+        return {
+            "corner_cutting": self.corner_cutting,
+            "neighbours": self.neighbours,
+            "slope_distance": self.slope_distance,
+        }
 
 
 @dataclass(frozen=True)

@@ -25,28 +25,47 @@ from service.ops.options import Limits, RouteOptions
 from service.ops.paths import graph_of, least_cost, real_cost, route_fields
 
 
-def path_check(raster, waypoints, options: RouteOptions, limits: Limits, *, max_speed_mps,
-               crs=None, epsilon_m=12.5, geojson=False) -> dict:
+def path_check(
+    raster,
+    waypoints,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    max_speed_mps,
+    crs=None,
+    epsilon_m=12.5,
+    geojson=False,
+) -> dict:
     """Each leg's straight passability and time, and detours for the blocked ones."""
     cells = locate_all(raster, waypoints, crs, "waypoints")
-    legs = [_leg(raster, i, Endpoints(a, b), options, limits, max_speed_mps, epsilon_m)
-            for i, (a, b) in enumerate(zip(cells[:-1], cells[1:]))]
+    legs = [
+        _leg(raster, i, Endpoints(a, b), options, limits, max_speed_mps, epsilon_m)
+        for i, (a, b) in enumerate(zip(cells[:-1], cells[1:]))
+    ]
     passable = [leg for leg, _ in legs if leg["passable"]]
     blocked = [leg for leg, _ in legs if not leg["passable"]]
     straight = sum((leg["straight_time_s"] for leg in passable), 0.0)
     detoured = all(leg["detour"] is not None for leg in blocked)
     summary = {
-        "raster": raster.name, "crs": raster.crs_name, **options.echo(),
-        "max_speed_mps": max_speed_mps, "epsilon_m": epsilon_m, "leg_count": len(legs),
+        "raster": raster.name,
+        "crs": raster.crs_name,
+        **options.echo(),
+        "max_speed_mps": max_speed_mps,
+        "epsilon_m": epsilon_m,
+        "leg_count": len(legs),
         "all_passable": not blocked,
         "blocked_legs": [leg["leg"] for leg in blocked],
         "straight_time_s": straight,
-        "total_time_s": (straight + sum(leg["detour"]["travel_time_s"] for leg in blocked)
-                         if detoured else None),
+        "total_time_s": (
+            straight + sum(leg["detour"]["travel_time_s"] for leg in blocked) if detoured else None
+        ),
     }
     if geojson:
-        return {"type": "FeatureCollection", "properties": summary,
-                "features": [f for _, features in legs for f in features]}
+        return {
+            "type": "FeatureCollection",
+            "properties": summary,
+            "features": [f for _, features in legs for f in features],
+        }
     return {**summary, "legs": [leg for leg, _ in legs]}
 
 
@@ -55,14 +74,25 @@ def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsil
     view, local = view_around(raster, ends)
     graph = graph_of(view, options)
     cells = straight_line_cells(local.start, local.dest)
-    step = time_step_walk(cells, view.grid, view.sampling, vmax, math.inf,
-                          options.corner_cutting, elevation=graph.elevation)
+    step = time_step_walk(
+        cells,
+        view.grid,
+        view.sampling,
+        vmax,
+        math.inf,
+        options.corner_cutting,
+        elevation=graph.elevation,
+    )
     passable = step.reached_destination
     first_no_go = None
     if not passable:
         x, y = view.cell_centre(*step.position)
-        first_no_go = {"point": [x, y], "cell": cell_echo(view, step.blocked_cell),
-                       "reason": step.blocked_reason, "distance_m": step.distance_m}
+        first_no_go = {
+            "point": [x, y],
+            "cell": cell_echo(view, step.blocked_cell),
+            "reason": step.blocked_reason,
+            "distance_m": step.distance_m,
+        }
     leg = {
         "leg": index,
         "start_cell": cell_echo(view, local.start),
@@ -83,13 +113,14 @@ def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsil
         else:
             path, detour_view = found.cells, found.view
             xy = detour_view.cell_centres(path[:, 0], path[:, 1])
-            xy = xy[safe_waypoints(path, xy, epsilon_m, detour_view.no_go,
-                                   options.corner_cutting)]
-            leg["detour"] = {**route_fields(detour_view, path, real_cost(found), vmax,
-                                            found.graph),
-                             "waypoints": xy.tolist()}
-            features.append(line_feature(detour_view, xy, {"role": "detour", "leg": index,
-                                                           **leg["detour"]}))
+            xy = xy[safe_waypoints(path, xy, epsilon_m, detour_view.no_go, options.corner_cutting)]
+            leg["detour"] = {
+                **route_fields(detour_view, path, real_cost(found), vmax, found.graph),
+                "waypoints": xy.tolist(),
+            }
+            features.append(
+                line_feature(detour_view, xy, {"role": "detour", "leg": index, **leg["detour"]})
+            )
     ends_xy = view.cell_centres(cells[[0, -1], 0], cells[[0, -1], 1])
     features.insert(0, line_feature(view, ends_xy, {"role": "leg", **leg}))
     return leg, features

@@ -24,8 +24,16 @@ from service.ops.options import Limits, RouteOptions
 from service.ops.visibility import Visibility, visibility
 from service.raster.files import require_elevation
 
-__all__ = ["Found", "SearchNeeded", "graph_of", "least_cost", "path_xy", "real_cost",
-           "route_fields", "summary"]
+__all__ = [
+    "Found",
+    "SearchNeeded",
+    "graph_of",
+    "least_cost",
+    "path_xy",
+    "real_cost",
+    "route_fields",
+    "summary",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,8 +59,15 @@ def graph_of(view, options: RouteOptions) -> Graph:
     return Graph(options.corner_cutting, options.neighbours, heights)
 
 
-def least_cost(raster, ends: Endpoints, options: RouteOptions, limits: Limits, *,
-               crs: str | None = None, search: bool = True) -> Found:
+def least_cost(
+    raster,
+    ends: Endpoints,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    crs: str | None = None,
+    search: bool = True,
+) -> Found:
     """The least-cost path between the two cells, as ``options`` ask.
 
     ``search=False`` answers only from the reuse cache (raises ``SearchNeeded``
@@ -70,14 +85,20 @@ def least_cost(raster, ends: Endpoints, options: RouteOptions, limits: Limits, *
     if lazy and options.neighbours == 16:
         raise UnsupportedCombination(
             f"neighbours 16 is not offered on raster {raster.name!r}, which is read window "
-            "by window; use neighbours 8")
+            "by window; use neighbours 8"
+        )
     graph = graph_of(raster, options)
     view, local = view_around(raster, ends)
     require_passable(view, local.start, "start")
     require_passable(view, local.dest, "destination")
     if plain:
-        view, route = raster.fast_path(ends.start, ends.dest, options.corner_cutting,
-                                       search=search, budget=limits.max_search_cells)
+        view, route = raster.fast_path(
+            ends.start,
+            ends.dest,
+            options.corner_cutting,
+            search=search,
+            budget=limits.max_search_cells,
+        )
         return Found(view, ends.within(view), route.cells, route.cost, view.grid, graph)
     # A memory raster from here on. Knight's moves only join cells that are 4-connected
     # through passable ones, so the 8-neighbour regions hold for 16 neighbours too.
@@ -85,8 +106,7 @@ def least_cost(raster, ends: Endpoints, options: RouteOptions, limits: Limits, *
     grid, seen = raster.grid, None
     if options.exposure is not None:
         seen = visibility(raster, options.exposure.observers, crs, limits)
-        codes, lut = exposed_grid(raster.codes, raster.lut, seen.visible,
-                                  options.exposure.weight)
+        codes, lut = exposed_grid(raster.codes, raster.lut, seen.visible, options.exposure.weight)
         grid = Grid(codes, lut)
     found = shortest_path(grid, ends.start, ends.dest, raster.sampling, graph)
     return Found(raster, ends, found.cells, found.cost, grid, graph, seen)
@@ -98,7 +118,8 @@ def _require_connected(raster, ends: Endpoints, corner_cutting: bool) -> None:
         raise NoRoute(
             f"no route in raster {raster.name!r}: start and destination lie in regions "
             "separated by NO-GO cells"
-            + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)"))
+            + ("" if corner_cutting else " (diagonal gaps between NO-GO cells are closed)")
+        )
 
 
 def real_cost(found: Found) -> float:
@@ -113,12 +134,14 @@ def path_xy(view, cells: np.ndarray, limits: Limits) -> np.ndarray:
     if len(cells) > limits.max_path_cells:
         raise RequestTooLarge(
             f"the path has {len(cells)} cells, more than the limit of {limits.max_path_cells}"
-            " a response may list; ask for way points instead")
+            " a response may list; ask for way points instead"
+        )
     return view.cell_centres(cells[:, 0], cells[:, 1])
 
 
-def route_fields(view, cells: np.ndarray, cost: float, max_speed_mps: float | None,
-                 graph: Graph) -> dict:
+def route_fields(
+    view, cells: np.ndarray, cost: float, max_speed_mps: float | None, graph: Graph
+) -> dict:
     """Cost, travel time, length, mean resistance and cell count of a cell path."""
     length = float(step_lengths(cells, view.sampling, graph).sum())
     if cost > 0:

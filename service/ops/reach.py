@@ -25,6 +25,7 @@ from service.engine.costdistance import UNREACHED, cost_distance
 from service.errors import CostDistanceTooLarge, EndpointNoGo, UnsupportedCombination
 from service.ops.options import Limits, RouteOptions
 from service.raster.coords import map_to_lonlat, normalise_crs, point_to_cell
+
 #: ``nodata`` of the float32 rasters (costs and times are never negative).
 FLOAT_NODATA = -1.0
 DIRECTION_TAGS = {
@@ -52,22 +53,22 @@ class _Field:
             raise CostDistanceTooLarge(
                 f"the cost-distance window of raster {raster.name!r} would hold {size} cells "
                 f"({r1 - r0} x {c1 - c0}), more than the limit of {max_cells}; "
-                "give a smaller max cost (or shorter times) to bound it")
+                "give a smaller max cost (or shorter times) to bound it"
+            )
         self.grid = raster.grid_window((r0, r1, c0, c1))
         self.raster = raster
         self.offset = (r0, c0)
         self.sources = cells - np.array([r0, c0])
         t = raster.transform  # the window's own: its origin moved to cell (r0, c0)
-        self.transform = Affine(t.a, t.b, t.c + c0 * t.a + r0 * t.b,
-                                t.d, t.e, t.f + c0 * t.d + r0 * t.e)
+        self.transform = Affine(
+            t.a, t.b, t.c + c0 * t.a + r0 * t.b, t.d, t.e, t.f + c0 * t.d + r0 * t.e
+        )
 
     def cost(self, corner_cutting: bool, budget: float) -> tuple[np.ndarray, np.ndarray]:
-        return cost_distance(self.grid, self.sources, self.raster.sampling, corner_cutting,
-                             budget)
+        return cost_distance(self.grid, self.sources, self.raster.sampling, corner_cutting, budget)
 
 
-def _locate(raster, points: Sequence[Sequence[float]], crs: str | None,
-            what: str) -> np.ndarray:
+def _locate(raster, points: Sequence[Sequence[float]], crs: str | None, what: str) -> np.ndarray:
     crs = normalise_crs(crs)
     cells = []
     for i, point in enumerate(points):
@@ -79,12 +80,18 @@ def _locate(raster, points: Sequence[Sequence[float]], crs: str | None,
 def _offered(options: RouteOptions, raster) -> None:
     """Cost distance runs on the 8-neighbour planar graph only: say so for anything else."""
     if options.neighbours != 8 or options.slope_distance:
-        asked = ", ".join(part for part, on in (("neighbours 16", options.neighbours != 8),
-                                                 ("slope_distance", options.slope_distance))
-                          if on)
+        asked = ", ".join(
+            part
+            for part, on in (
+                ("neighbours 16", options.neighbours != 8),
+                ("slope_distance", options.slope_distance),
+            )
+            if on
+        )
         raise UnsupportedCombination(
             f"cost distance and isochrones on raster {raster.name!r} are computed on the "
-            f"8-neighbour planar graph; {asked} is not offered for them")
+            f"8-neighbour planar graph; {asked} is not offered for them"
+        )
 
 
 def _require_passable(field: _Field, what: str, count: int) -> None:
@@ -93,8 +100,10 @@ def _require_passable(field: _Field, what: str, count: int) -> None:
         if math.isinf(lut[codes[r, c]]):
             label = what if count == 1 else f"{what} {i}"
             row, col = r + field.offset[0], c + field.offset[1]
-            raise EndpointNoGo(f"{label} lies in NO-GO cell [col {col}, row {row}] of raster "
-                               f"{field.raster.name!r}; move it onto passable ground")
+            raise EndpointNoGo(
+                f"{label} lies in NO-GO cell [col {col}, row {row}] of raster "
+                f"{field.raster.name!r}; move it onto passable ground"
+            )
 
 
 def _float_band(values: np.ndarray) -> np.ndarray:
@@ -105,9 +114,16 @@ def _float_band(values: np.ndarray) -> np.ndarray:
 
 
 def _geotiff(field: _Field, band: np.ndarray, nodata: float, tags: dict) -> bytes:
-    profile = {"driver": "GTiff", "width": band.shape[1], "height": band.shape[0],
-               "count": 1, "dtype": band.dtype.name, "nodata": nodata,
-               "transform": field.transform, "compress": "deflate"}
+    profile = {
+        "driver": "GTiff",
+        "width": band.shape[1],
+        "height": band.shape[0],
+        "count": 1,
+        "dtype": band.dtype.name,
+        "nodata": nodata,
+        "transform": field.transform,
+        "compress": "deflate",
+    }
     if field.raster.crs is not None:
         profile["crs"] = field.raster.crs
     with MemoryFile() as memory:
@@ -117,8 +133,16 @@ def _geotiff(field: _Field, band: np.ndarray, nodata: float, tags: dict) -> byte
         return memory.read()
 
 
-def cost_distance_tiff(raster, sources, options: RouteOptions, limits: Limits, *, crs=None,
-                       max_cost_m=None, output="cost") -> bytes:
+def cost_distance_tiff(
+    raster,
+    sources,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    crs=None,
+    max_cost_m=None,
+    output="cost",
+) -> bytes:
     """A GeoTIFF of accumulated cost (float32, GO-equivalent metres) or back-links (uint8).
 
     Raises ``PointOutsideRaster``, ``EndpointNoGo``, ``CostDistanceTooLarge`` and
@@ -131,17 +155,30 @@ def cost_distance_tiff(raster, sources, options: RouteOptions, limits: Limits, *
     field = _Field(raster, cells, budget, limits.cost_distance_max_cells)
     _require_passable(field, "source", len(cells))
     cost, back = field.cost(corner_cutting, budget)
-    tags = {"corner_cutting": str(bool(corner_cutting)).lower(),
-            "max_cost_m": "none" if max_cost_m is None else repr(budget)}
+    tags = {
+        "corner_cutting": str(bool(corner_cutting)).lower(),
+        "max_cost_m": "none" if max_cost_m is None else repr(budget),
+    }
     if output == "direction":
         return _geotiff(field, back, UNREACHED, {**tags, **DIRECTION_TAGS})
-    return _geotiff(field, _float_band(cost), FLOAT_NODATA,
-                    {**tags, "units": "GO-equivalent metres"})
+    return _geotiff(
+        field, _float_band(cost), FLOAT_NODATA, {**tags, "units": "GO-equivalent metres"}
+    )
 
 
-def isochrone(raster, point, options: RouteOptions, limits: Limits, *, max_speed_mps,
-              times_s, crs=None, generalize_m=0.0, format="geojson",
-              coordinates="lonlat"):
+def isochrone(
+    raster,
+    point,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    max_speed_mps,
+    times_s,
+    crs=None,
+    generalize_m=0.0,
+    format="geojson",
+    coordinates="lonlat",
+):
     """Where a unit from ``point`` can be within each time budget: GeoJSON or a GeoTIFF.
 
     The reachable set for ``T`` is the cells of accumulated cost ``<= T * max_speed_mps``.
@@ -160,32 +197,50 @@ def isochrone(raster, point, options: RouteOptions, limits: Limits, *, max_speed
     cost, _ = field.cost(corner_cutting, times[-1] * vmax)
     if format == "geotiff":
         cost /= vmax
-        return _geotiff(field, _float_band(cost), FLOAT_NODATA,
-                        {"units": "seconds", "max_speed_mps": repr(vmax),
-                         "corner_cutting": str(bool(corner_cutting)).lower()})
+        return _geotiff(
+            field,
+            _float_band(cost),
+            FLOAT_NODATA,
+            {
+                "units": "seconds",
+                "max_speed_mps": repr(vmax),
+                "corner_cutting": str(bool(corner_cutting)).lower(),
+            },
+        )
     cell_area = raster.res_x * raster.res_y
     features = []
     for t in times:
         inside = cost <= t * vmax
         count = int(inside.sum())
-        features.append({
-            "type": "Feature",
-            "geometry": _polygon(field, inside, generalize_m, coordinates == "map"),
-            "properties": {"time_s": t, "area_m2": count * cell_area, "cells": count},
-        })
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": _polygon(field, inside, generalize_m, coordinates == "map"),
+                "properties": {"time_s": t, "area_m2": count * cell_area, "cells": count},
+            }
+        )
     row, col = (int(v) for v in cells[0])
     x, y = raster.cell_centre(row, col)
-    return {"type": "FeatureCollection", "features": features, "raster": raster.name,
-            "max_speed_mps": vmax, "generalize_m": float(generalize_m),
-            **options.echo(), "coordinates": coordinates,
-            "origin_cell": {"col": col, "row": row, "x": x, "y": y}}
+    return {
+        "type": "FeatureCollection",
+        "features": features,
+        "raster": raster.name,
+        "max_speed_mps": vmax,
+        "generalize_m": float(generalize_m),
+        **options.echo(),
+        "coordinates": coordinates,
+        "origin_cell": {"col": col, "row": row, "x": x, "y": y},
+    }
 
 
 def reachable_polygon(mask: np.ndarray, transform, generalize_m: float = 0.0):
     """The union of the ``True`` cells as a shapely (Multi)Polygon in map coordinates,
     simplified by ``generalize_m`` (never to nothing)."""
-    pieces = [shapely.geometry.shape(geom) for geom, value in
-              shapes(mask.astype(np.uint8), mask=mask, transform=transform) if value]
+    pieces = [
+        shapely.geometry.shape(geom)
+        for geom, value in shapes(mask.astype(np.uint8), mask=mask, transform=transform)
+        if value
+    ]
     exact = shapely.union_all(pieces)
     if generalize_m <= 0:
         return exact

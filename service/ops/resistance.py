@@ -26,8 +26,17 @@ from service.ops.paths import graph_of, least_cost
 __all__ = ["SearchNeeded", "resistance", "resistance_along", "walk_leg"]
 
 
-def walk_leg(raster, ends: Endpoints, options: RouteOptions, limits: Limits, *,
-             time_step_s, max_speed_mps, path, search=True):
+def walk_leg(
+    raster,
+    ends: Endpoints,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    time_step_s,
+    max_speed_mps,
+    path,
+    search=True,
+):
     """``(view, ends in it, cells, TimeStep)``: one time step along one leg.
 
     ``search=False`` walks only what needs no search and no disk read (a straight line,
@@ -45,26 +54,60 @@ def walk_leg(raster, ends: Endpoints, options: RouteOptions, limits: Limits, *,
         found = least_cost(raster, ends, options, limits, search=search)
         view, local, cells = found.view, found.local, found.cells
         graph = found.graph
-    step = time_step_walk(cells, view.grid, view.sampling, max_speed_mps, time_step_s,
-                          options.corner_cutting, elevation=graph.elevation)
+    step = time_step_walk(
+        cells,
+        view.grid,
+        view.sampling,
+        max_speed_mps,
+        time_step_s,
+        options.corner_cutting,
+        elevation=graph.elevation,
+    )
     return view, local, cells, step
 
 
-def resistance(raster, start, dest, options: RouteOptions, limits: Limits, *, time_step_s,
-               max_speed_mps, path="least_cost", crs=None, search=True) -> dict:
+def resistance(
+    raster,
+    start,
+    dest,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    time_step_s,
+    max_speed_mps,
+    path="least_cost",
+    crs=None,
+    search=True,
+) -> dict:
     """The time-step walk along the straight line or the least-cost path (see
     :func:`walk_leg` for ``search``)."""
     ends = locate(raster, start, dest, crs)
-    view, local, cells, step = walk_leg(raster, ends, options, limits,
-                                        time_step_s=time_step_s,
-                                        max_speed_mps=max_speed_mps, path=path,
-                                        search=search)
+    view, local, cells, step = walk_leg(
+        raster,
+        ends,
+        options,
+        limits,
+        time_step_s=time_step_s,
+        max_speed_mps=max_speed_mps,
+        path=path,
+        search=search,
+    )
     return _answer(raster, view, local, cells, step, path, options)
 
 
-def resistance_along(raster, start, dest, options: RouteOptions, limits: Limits, *,
-                     time_step_s, max_speed_mps, then=(), path="least_cost",
-                     crs=None) -> dict:
+def resistance_along(
+    raster,
+    start,
+    dest,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    time_step_s,
+    max_speed_mps,
+    then=(),
+    path="least_cost",
+    crs=None,
+) -> dict:
     """The time-step walk from ``start`` through ``dest`` and the way points ``then``."""
     ends = locate(raster, start, dest, crs)
     later = locate_all(raster, then, crs, "then")
@@ -78,23 +121,34 @@ def resistance_along(raster, start, dest, options: RouteOptions, limits: Limits,
         if passed == len(legs):
             break
         try:  # with no time left, a leg of zero length is still passed
-            view, local, cells, step = walk_leg(raster, legs[passed], options, limits,
-                                                time_step_s=max(time_step_s - used, 0.0),
-                                                **walk)
+            view, local, cells, step = walk_leg(
+                raster,
+                legs[passed],
+                options,
+                limits,
+                time_step_s=max(time_step_s - used, 0.0),
+                **walk,
+            )
         except (EndpointNoGo, NoRoute) as exc:
             raise type(exc)(f"leg {passed + 1} (to then[{passed - 1}]): {exc.detail}") from None
         distance, used = distance + step.distance_m, used + step.time_s
         path_cells += len(cells)
     whole = _whole(first[3], step, distance, used, max_speed_mps)
     answer = _answer(raster, view, local, cells, whole, path, options)
-    return {**answer, "reached_destination": passed == len(legs), "waypoints_passed": passed,
-            "waypoints_total": len(legs), "path_cells": path_cells,
-            "start_cell": cell_echo(first[0], first[1].start),
-            "destination_cell": cell_echo(first[0], first[1].dest)}
+    return {
+        **answer,
+        "reached_destination": passed == len(legs),
+        "waypoints_passed": passed,
+        "waypoints_total": len(legs),
+        "path_cells": path_cells,
+        "start_cell": cell_echo(first[0], first[1].start),
+        "destination_cell": cell_echo(first[0], first[1].dest),
+    }
 
 
-def _answer(raster, view, local: Endpoints, cells, step: TimeStep, path,
-            options: RouteOptions) -> dict:
+def _answer(
+    raster, view, local: Endpoints, cells, step: TimeStep, path, options: RouteOptions
+) -> dict:
     """The resistance response for a time step walked along ``cells`` in ``view``."""
     pos = view.cell_centre(*step.position)
     blocked_at = None
@@ -129,5 +183,11 @@ def _whole(first: TimeStep, last: TimeStep, distance, used, vmax) -> TimeStep:
         return first
     mean = distance / used if used > 0 else first.mean_speed_mps
     factor = min(max(mean / vmax, 0.0), 1.0)
-    return replace(last, distance_m=distance, time_s=used, mean_speed_mps=mean,
-                   speed_factor=factor, resistance=1.0 - factor)
+    return replace(
+        last,
+        distance_m=distance,
+        time_s=used,
+        mean_speed_mps=mean,
+        speed_factor=factor,
+        resistance=1.0 - factor,
+    )

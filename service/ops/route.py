@@ -22,16 +22,36 @@ from service.ops.options import Limits, RouteOptions
 from service.ops.paths import Found, least_cost, path_xy, route_fields, summary
 
 
-def route(raster, start, dest, options: RouteOptions, limits: Limits, *, crs=None,
-          max_speed_mps=None, epsilon_m=None, geojson=False) -> dict:
+def route(
+    raster,
+    start,
+    dest,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    crs=None,
+    max_speed_mps=None,
+    epsilon_m=None,
+    geojson=False,
+) -> dict:
     """The least-cost route: summary plus the cell-centre path, or (with ``epsilon_m``)
     its way points; a GeoJSON Feature, or with alternatives a FeatureCollection."""
     found = least_cost(raster, locate(raster, start, dest, crs), options, limits, crs=crs)
     return _answer(found, options, limits, max_speed_mps, epsilon_m, geojson)
 
 
-def concealed_route(raster, start, dest, options: RouteOptions, limits: Limits, *,
-                    crs=None, max_speed_mps=None, epsilon_m=None, geojson=False) -> dict:
+def concealed_route(
+    raster,
+    start,
+    dest,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    crs=None,
+    max_speed_mps=None,
+    epsilon_m=None,
+    geojson=False,
+) -> dict:
     """A route with ``options.exposure``: always the full path, and with ``epsilon_m``
     its way points as well (as ``/route/concealed`` answers)."""
     found = least_cost(raster, locate(raster, start, dest, crs), options, limits, crs=crs)
@@ -45,24 +65,25 @@ def concealed_route(raster, start, dest, options: RouteOptions, limits: Limits, 
     return {**answer, "epsilon_m": epsilon_m, "waypoints": waypoints}
 
 
-def _answer(found: Found, options: RouteOptions, limits: Limits, max_speed_mps, epsilon_m,
-            geojson) -> dict:
+def _answer(
+    found: Found, options: RouteOptions, limits: Limits, max_speed_mps, epsilon_m, geojson
+) -> dict:
     answer = summary(found, options, max_speed_mps)
     if options.exposure is not None:
         answer.update(exposure_fields(found, found.cells, found.cost, options, max_speed_mps))
     if epsilon_m is not None:
         answer["epsilon_m"] = epsilon_m
     if options.alternatives.count > 1:
-        return _with_alternatives(found, answer, options, limits, max_speed_mps, epsilon_m,
-                                  geojson)
+        return _with_alternatives(found, answer, options, limits, max_speed_mps, epsilon_m, geojson)
     xy = _points(found, found.cells, options, limits, epsilon_m)
     if geojson:
         return line_feature(found.view, xy, answer)
     return {**answer, ("path" if epsilon_m is None else "waypoints"): xy.tolist()}
 
 
-def _points(found: Found, cells: np.ndarray, options: RouteOptions, limits: Limits,
-            epsilon_m) -> np.ndarray:
+def _points(
+    found: Found, cells: np.ndarray, options: RouteOptions, limits: Limits, epsilon_m
+) -> np.ndarray:
     """The path's cell centres, or its way points (no straight leg crosses NO-GO)."""
     view = found.view
     if epsilon_m is None:
@@ -71,16 +92,16 @@ def _points(found: Found, cells: np.ndarray, options: RouteOptions, limits: Limi
     return xy[safe_waypoints(cells, xy, epsilon_m, view.no_go, options.corner_cutting)]
 
 
-def exposure_fields(found: Found, cells: np.ndarray, weighted: float,
-                    options: RouteOptions, max_speed_mps) -> dict:
+def exposure_fields(
+    found: Found, cells: np.ndarray, weighted: float, options: RouteOptions, max_speed_mps
+) -> dict:
     """How much of a path's time observers see, measured on the real raster."""
     assert found.seen is not None and options.exposure is not None
     view, visible = found.view, found.seen.visible
     lengths = step_lengths(cells, view.sampling, found.graph)
     cost = path_cost(cells, view.grid, view.sampling, found.graph)
     if len(cells) > 1:
-        seen_slowness = step_means(cells, lambda r, c: view.grid.slowness_at(r, c)
-                                   * visible[r, c])
+        seen_slowness = step_means(cells, lambda r, c: view.grid.slowness_at(r, c) * visible[r, c])
         exposed = float((lengths * seen_slowness).sum())
     else:
         exposed = 0.0
@@ -96,32 +117,52 @@ def exposure_fields(found: Found, cells: np.ndarray, weighted: float,
     }
 
 
-def _with_alternatives(found: Found, answer: dict, options: RouteOptions, limits: Limits,
-                       max_speed_mps, epsilon_m, geojson) -> dict:
+def _with_alternatives(
+    found: Found,
+    answer: dict,
+    options: RouteOptions,
+    limits: Limits,
+    max_speed_mps,
+    epsilon_m,
+    geojson,
+) -> dict:
     view, local, wanted = found.view, found.local, options.alternatives
-    routes = alternative_paths(found.grid, local.start, local.dest, view.sampling,
-                               found.graph, wanted.count, max_stretch=wanted.max_stretch,
-                               max_shared=wanted.max_shared,
-                               corridor_cells=wanted.corridor_cells,
-                               optimum=(found.cells, found.cost))
+    routes = alternative_paths(
+        found.grid,
+        local.start,
+        local.dest,
+        view.sampling,
+        found.graph,
+        wanted.count,
+        max_stretch=wanted.max_stretch,
+        max_shared=wanted.max_shared,
+        corridor_cells=wanted.corridor_cells,
+        optimum=(found.cells, found.cost),
+    )
     extra = {**wanted.echo(), "alternatives_note": routes.note, "searches": routes.searches}
     listed = []
     for rank, alternative in enumerate(routes.routes):
         cells = alternative.cells
-        real = (alternative.cost if found.grid is view.grid
-                else path_cost(cells, view.grid, view.sampling, found.graph))
-        fields = {**route_fields(view, cells, real, max_speed_mps, found.graph),
-                  "shared_share": alternative.shared_share}
+        real = (
+            alternative.cost
+            if found.grid is view.grid
+            else path_cost(cells, view.grid, view.sampling, found.graph)
+        )
+        fields = {
+            **route_fields(view, cells, real, max_speed_mps, found.graph),
+            "shared_share": alternative.shared_share,
+        }
         if options.exposure is not None:
-            fields.update(exposure_fields(found, cells, alternative.cost, options,
-                                          max_speed_mps))
+            fields.update(exposure_fields(found, cells, alternative.cost, options, max_speed_mps))
             fields.pop("observers")
         listed.append((rank, _points(found, cells, options, limits, epsilon_m), fields))
     key = "path" if epsilon_m is None else "waypoints"
     if geojson:
-        features = [line_feature(view, xy, {"rank": rank, **fields})
-                    for rank, xy, fields in listed]
-        return {"type": "FeatureCollection", "features": features,
-                "properties": {**answer, **extra}}
+        features = [line_feature(view, xy, {"rank": rank, **fields}) for rank, xy, fields in listed]
+        return {
+            "type": "FeatureCollection",
+            "features": features,
+            "properties": {**answer, **extra},
+        }
     routes_out = [{**fields, key: xy.tolist()} for _, xy, fields in listed]
     return {**answer, **extra, key: routes_out[0][key], "alternatives": routes_out}

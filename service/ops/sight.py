@@ -16,8 +16,7 @@ from service.ops.options import Limits, Observer
 from service.ops.visibility import visibility
 
 
-def viewshed(raster, observers: Sequence[Observer], crs: str | None,
-             limits: Limits) -> dict:
+def viewshed(raster, observers: Sequence[Observer], crs: str | None, limits: Limits) -> dict:
     """What the observers see: counts, share and area of visible cells, the window."""
     seen = visibility(raster, observers, crs, limits)
     r0, r1, c0, c1 = seen.window
@@ -30,22 +29,35 @@ def viewshed(raster, observers: Sequence[Observer], crs: str | None,
         "visible_cells": count,
         "visible_area_m2": count * raster.res_x * raster.res_y,
         "visible_share_of_window": float(part.mean()),
-        "window": {"col": c0, "row": r0, "width": c1 - c0, "height": r1 - r0,
-                   "bounds": _window_bounds(raster, seen.window)},
+        "window": {
+            "col": c0,
+            "row": r0,
+            "width": c1 - c0,
+            "height": r1 - r0,
+            "bounds": _window_bounds(raster, seen.window),
+        },
         "earth_curvature": False,
     }
 
 
-def viewshed_geotiff(raster, observers: Sequence[Observer], crs: str | None,
-                     limits: Limits) -> bytes:
+def viewshed_geotiff(
+    raster, observers: Sequence[Observer], crs: str | None, limits: Limits
+) -> bytes:
     """The visibility mask of the observers' window as a uint8 GeoTIFF (1 = visible)."""
     seen = visibility(raster, observers, crs, limits, limits.viewshed_tiff_max_cells)
     r0, r1, c0, c1 = seen.window
     mask = seen.visible[r0:r1, c0:c1].astype(np.uint8)
     t = raster.transform
-    profile = {"driver": "GTiff", "width": c1 - c0, "height": r1 - r0, "count": 1,
-               "dtype": "uint8", "crs": raster.crs, "compress": "deflate",
-               "transform": Affine(t.a, 0.0, t.c + c0 * t.a, 0.0, t.e, t.f + r0 * t.e)}
+    profile = {
+        "driver": "GTiff",
+        "width": c1 - c0,
+        "height": r1 - r0,
+        "count": 1,
+        "dtype": "uint8",
+        "crs": raster.crs,
+        "compress": "deflate",
+        "transform": Affine(t.a, 0.0, t.c + c0 * t.a, 0.0, t.e, t.f + r0 * t.e),
+    }
     with MemoryFile() as memory:
         with memory.open(**profile) as dst:
             dst.write(mask, 1)

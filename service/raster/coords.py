@@ -105,8 +105,11 @@ def point_to_cell(
     ):
         given = f"[{_fmt(point[0])}, {_fmt(point[1])}]"
         if not _same_crs(raster, crs):
-            where = (f"[{_fmt(x)}, {_fmt(y)}] in {raster.crs_name}"
-                     if math.isfinite(x) and math.isfinite(y) else "not transformable")
+            where = (
+                f"[{_fmt(x)}, {_fmt(y)}] in {raster.crs_name}"
+                if math.isfinite(x) and math.isfinite(y)
+                else "not transformable"
+            )
             given += f" ({crs}; {where})"
         b = ", ".join(_fmt(v) for v in raster.bounds)
         raise PointOutsideRaster(

@@ -22,8 +22,8 @@ MAX_COST_TAG = "COSTRASTERKIT_MAX_COST"
 #: Either kind of raster: both answer the same queries (see :class:`LazyCostRaster`).
 AnyRaster = CostRaster | LazyCostRaster
 
-def load_raster(path: Path, default_max_cost: int = DEFAULT_MAX_COST,
-                routing=None) -> CostRaster:
+
+def load_raster(path: Path, default_max_cost: int = DEFAULT_MAX_COST, routing=None) -> CostRaster:
     """Read one GeoTIFF into a :class:`CostRaster`.
 
     Raises
@@ -51,16 +51,26 @@ def load_raster(path: Path, default_max_cost: int = DEFAULT_MAX_COST,
         )
     extra = {} if routing is None else {"routing": routing}
     raster = CostRaster(
-        name=name, values=values, transform=transform, crs=crs, max_cost=max_cost,
-        nodata=nodata, source=path.name, **extra,
+        name=name,
+        values=values,
+        transform=transform,
+        crs=crs,
+        max_cost=max_cost,
+        nodata=nodata,
+        source=path.name,
+        **extra,
     )
     raster.components(False)  # at load time, so the first query does not pay for it
     return raster
 
 
-def open_raster(path: Path, default_max_cost: int = DEFAULT_MAX_COST,
-                lazy_min_cells: int | None = None, routing=None,
-                window_max_cells: int | None = None) -> AnyRaster:
+def open_raster(
+    path: Path,
+    default_max_cost: int = DEFAULT_MAX_COST,
+    lazy_min_cells: int | None = None,
+    routing=None,
+    window_max_cells: int | None = None,
+) -> AnyRaster:
     """Load a GeoTIFF, or open it to be read window by window if it has at least
     ``lazy_min_cells`` cells (:class:`~service.raster.lazy.LazyCostRaster`);
     ``routing`` is the :class:`~service.engine.router.RouterConfig` of a loaded one.
@@ -78,8 +88,10 @@ def open_raster(path: Path, default_max_cost: int = DEFAULT_MAX_COST,
                 return load_raster(path, default_max_cost, routing)
             problem = _shape_problem(src)
             if not problem and src.dtypes[0] not in LAZY_DTYPES:
-                problem = (f"has dtype {src.dtypes[0]} and {src.width * src.height} cells; "
-                           "a raster read window by window must be uint8 or uint16")
+                problem = (
+                    f"has dtype {src.dtypes[0]} and {src.width * src.height} cells; "
+                    "a raster read window by window must be uint8 or uint16"
+                )
             if problem:
                 raise RasterLoadError(f"{where}: {problem}")
             max_cost = _max_cost(src.tags(), default_max_cost, where)
@@ -157,7 +169,8 @@ def with_elevation(raster, path: Path):
         if raster.storage != "memory":
             raise RasterLoadError(
                 f"elevation sidecar {str(sidecar)!r}: raster {raster.name!r} is read window "
-                "by window; elevation is only kept beside rasters held in memory")
+                "by window; elevation is only kept beside rasters held in memory"
+            )
         raster.elevation = _read_elevation(sidecar, raster, strict=True)
     elif stacked.exists() and raster.storage == "memory":
         raster.elevation = _read_elevation(stacked, raster, strict=False)
@@ -168,8 +181,11 @@ def _read_elevation(path: Path, raster, strict: bool) -> np.ndarray | None:
     where = f"elevation sidecar {str(path)!r}"
     try:
         with rasterio.open(path) as src:
-            same = (src.shape == raster.shape and src.transform.almost_equals(raster.transform)
-                    and src.crs == raster.crs)
+            same = (
+                src.shape == raster.shape
+                and src.transform.almost_equals(raster.transform)
+                and src.crs == raster.crs
+            )
             if not same:
                 if not strict:
                     return None
@@ -179,7 +195,8 @@ def _read_elevation(path: Path, raster, strict: bool) -> np.ndarray | None:
                     f"[{src.transform.c}, {src.transform.f}] vs [{raster.transform.c}, "
                     f"{raster.transform.f}], resolution {list(src.res)} vs "
                     f"{[raster.res_x, raster.res_y]}, CRS {src.crs} vs {raster.crs}; "
-                    "resample it onto the cost raster's grid")
+                    "resample it onto the cost raster's grid"
+                )
             if src.count != 1:
                 raise RasterLoadError(f"{where}: has {src.count} bands; elevation has one")
             heights = src.read(1, masked=True).astype(np.float32).filled(np.nan)
@@ -195,7 +212,8 @@ def require_elevation(raster, what: str) -> np.ndarray:
         raise NoElevation(
             f"{what} needs elevation, and raster {raster.name!r} has none: compose it from a "
             f"layer stack with elevation.tif, or put {raster.name}{ELEVATION_SUFFIX} (same "
-            "grid) beside its GeoTIFF")
+            "grid) beside its GeoTIFF"
+        )
     return raster.elevation
 
 
@@ -203,4 +221,5 @@ def orphan_sidecar(path: Path, rasters: dict) -> None:
     name = path.name.removesuffix(ELEVATION_SUFFIX)
     if name not in rasters:
         raise RasterLoadError(
-            f"elevation sidecar {str(path)!r} has no cost raster {name}.tif beside it")
+            f"elevation sidecar {str(path)!r} has no cost raster {name}.tif beside it"
+        )

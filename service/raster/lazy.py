@@ -43,8 +43,9 @@ class LazyCostRaster(Georeferenced):
     #: if that is more); each window that cannot prove the path optimal doubles it.
     first_margin = 64
 
-    def __init__(self, path: Path, name: str, max_cost: int,
-                 window_max_cells: int = 36_000_000) -> None:
+    def __init__(
+        self, path: Path, name: str, max_cost: int, window_max_cells: int = 36_000_000
+    ) -> None:
         self.path = Path(path)
         self.name = name
         self.source = self.path.name
@@ -87,8 +88,15 @@ class LazyCostRaster(Georeferenced):
         t = self.transform  # the window's own: its origin moved to cell (r0, c0)
         moved = Affine(t.a, t.b, t.c + c0 * t.a + r0 * t.b, t.d, t.e, t.f + c0 * t.d + r0 * t.e)
         return CostRaster(
-            name=self.name, values=values, transform=moved, crs=self.crs,
-            max_cost=self.max_cost, nodata=self.nodata, source=self.source, offset=(r0, c0))
+            name=self.name,
+            values=values,
+            transform=moved,
+            crs=self.crs,
+            max_cost=self.max_cost,
+            nodata=self.nodata,
+            source=self.source,
+            offset=(r0, c0),
+        )
 
     def view_around(self, start: tuple[int, int], dest: tuple[int, int]) -> CostRaster:
         """The window just holding both cells (the cells of the straight line between them).
@@ -103,15 +111,23 @@ class LazyCostRaster(Georeferenced):
             raise RequestTooLarge(
                 f"the points are {r1 - r0} rows and {c1 - c0} columns apart in raster "
                 f"{self.name!r}, which is read window by window; windows are limited to "
-                f"{self.window_max_cells} cells (COSTRASTERKIT_WINDOW_MAX_CELLS)")
+                f"{self.window_max_cells} cells (COSTRASTERKIT_WINDOW_MAX_CELLS)"
+            )
         return self.piece(window)
 
     def grid_window(self, window: tuple[int, int, int, int]) -> Grid:
         """The cells ``[row0, row1) x [col0, col1)`` read from the file, as a grid."""
         return self.piece(window).grid
 
-    def fast_path(self, start: tuple[int, int], dest: tuple[int, int], corner_cutting: bool,
-                  *, search: bool = True, budget: int = 0) -> tuple[CostRaster, Route]:
+    def fast_path(
+        self,
+        start: tuple[int, int],
+        dest: tuple[int, int],
+        corner_cutting: bool,
+        *,
+        search: bool = True,
+        budget: int = 0,
+    ) -> tuple[CostRaster, Route]:
         """``(piece, route)``: the 8-neighbour planar least-cost path, proven optimal in the
         window it returns (the route's cells are the piece's).
 
@@ -133,8 +149,17 @@ class LazyCostRaster(Georeferenced):
             pieces.append(self.piece(window))
             return pieces[-1].grid
 
-        found = windowed_path(read, self.shape, start, dest, self.sampling, corner_cutting,
-                              self.min_slowness, self.first_margin, self.window_max_cells)
+        found = windowed_path(
+            read,
+            self.shape,
+            start,
+            dest,
+            self.sampling,
+            corner_cutting,
+            self.min_slowness,
+            self.first_margin,
+            self.window_max_cells,
+        )
         with self._lock:
             self.searches += 1
         return pieces[-1], Route(found.cells, found.cost, found.expanded, "window")
@@ -162,10 +187,18 @@ class LazyCostRaster(Georeferenced):
             "storage": self.storage,
             "has_elevation": False,
             "memory_bytes": 0,
-            "preprocessing": {"state": "off", "landmarks": 0, "bytes": 0,
-                              "reason": "lazily read raster: routes search windows"},
-            "windowed": {"block_shape": list(self.block_shape), "overviews": self.overviews,
-                         "window_max_cells": self.window_max_cells,
-                         "searches": self.searches, "windows_read": self.windows_read,
-                         "cells_read": self.cells_read},
+            "preprocessing": {
+                "state": "off",
+                "landmarks": 0,
+                "bytes": 0,
+                "reason": "lazily read raster: routes search windows",
+            },
+            "windowed": {
+                "block_shape": list(self.block_shape),
+                "overviews": self.overviews,
+                "window_max_cells": self.window_max_cells,
+                "searches": self.searches,
+                "windows_read": self.windows_read,
+                "cells_read": self.cells_read,
+            },
         }

@@ -65,7 +65,8 @@ class CostRaster(Georeferenced):
         if self.elevation is not None and self.elevation.shape != self.values.shape:
             raise RasterLoadError(
                 f"raster {self.name!r}: elevation has shape {self.elevation.shape}, the cost "
-                f"raster {self.values.shape}; they must share one grid")
+                f"raster {self.values.shape}; they must share one grid"
+            )
 
     @property
     def slowness(self) -> np.ndarray:
@@ -136,8 +137,9 @@ class CostRaster(Georeferenced):
         """The smallest slowness of any passable cell (1.0 if none is)."""
         return self.grid.min_slowness
 
-    def view_around(self, start: tuple[int, int], dest: tuple[int, int],
-                    max_cells: int = 0) -> CostRaster:
+    def view_around(
+        self, start: tuple[int, int], dest: tuple[int, int], max_cells: int = 0
+    ) -> CostRaster:
         """The raster a query between two cells runs on: this one, held whole."""
         return self
 
@@ -146,9 +148,16 @@ class CostRaster(Georeferenced):
         r0, r1, c0, c1 = window
         return Grid(np.ascontiguousarray(self.codes[r0:r1, c0:c1]), self.lut)
 
-    def fast_path(self, start: tuple[int, int], dest: tuple[int, int], corner_cutting: bool,
-                  *, search: bool = True, budget: int = 0,
-                  window_max_cells: int = 0) -> tuple[CostRaster, Route]:
+    def fast_path(
+        self,
+        start: tuple[int, int],
+        dest: tuple[int, int],
+        corner_cutting: bool,
+        *,
+        search: bool = True,
+        budget: int = 0,
+        window_max_cells: int = 0,
+    ) -> tuple[CostRaster, Route]:
         """``(view, route)``: the 8-neighbour planar least-cost path, by the router.
 
         Raises

@@ -45,8 +45,9 @@ def _add_composed(rasters: dict, composed: dict, folder: Path) -> None:
 class Registry:
     """The loaded rasters by name; lookups raise :class:`RasterNotFound`."""
 
-    def __init__(self, rasters: dict[str, AnyRaster],
-                 problems: dict[str, str] | None = None) -> None:
+    def __init__(
+        self, rasters: dict[str, AnyRaster], problems: dict[str, str] | None = None
+    ) -> None:
         self._rasters = dict(sorted(rasters.items()))
         #: Files left out (``skip`` policy): file name -> why.
         self.problems = dict(problems or {})
@@ -72,8 +73,7 @@ class Registry:
         folder = Path(folder)
         if not folder.is_dir():
             raise RasterLoadError(f"raster folder {str(folder)!r} does not exist")
-        paths = sorted(p for p in folder.glob("*.tif")
-                       if not p.name.endswith(ELEVATION_SUFFIX))
+        paths = sorted(p for p in folder.glob("*.tif") if not p.name.endswith(ELEVATION_SUFFIX))
         stacks = sorted(p for p in folder.glob(f"*{STACK_SUFFIX}") if p.is_dir())
         if not paths and not stacks:
             raise RasterLoadError(
@@ -91,9 +91,22 @@ class Registry:
                 problems[what] = exc.detail
 
         for path in paths:
-            attempt(path.name, lambda p=path: rasters.__setitem__(
-                p.stem, with_elevation(open_raster(p, opts.default_max_cost, opts.lazy_min_cells,
-                                                   opts.routing, opts.window_max_cells), p)))
+            attempt(
+                path.name,
+                lambda p=path: rasters.__setitem__(
+                    p.stem,
+                    with_elevation(
+                        open_raster(
+                            p,
+                            opts.default_max_cost,
+                            opts.lazy_min_cells,
+                            opts.routing,
+                            opts.window_max_cells,
+                        ),
+                        p,
+                    ),
+                ),
+            )
         for path in sorted(folder.glob(f"*{ELEVATION_SUFFIX}")):
             attempt(path.name, lambda p=path: orphan_sidecar(p, rasters))
         if stacks:
@@ -101,15 +114,20 @@ class Registry:
             from service.raster.stacks import compose_stack, load_profiles
 
             found: list = []
-            attempt("profiles", lambda: found.append(
-                load_profiles(opts.profiles or folder / "profiles")))
+            attempt(
+                "profiles",
+                lambda: found.append(load_profiles(opts.profiles or folder / "profiles")),
+            )
             for path in stacks if found else ():
-                attempt(path.name, lambda p=path: _add_composed(
-                    rasters, compose_stack(p, found[0], opts.routing), folder))
+                attempt(
+                    path.name,
+                    lambda p=path: _add_composed(
+                        rasters, compose_stack(p, found[0], opts.routing), folder
+                    ),
+                )
         if not rasters:
             raise RasterLoadError(
-                f"raster folder {str(folder)!r}: no usable raster; "
-                + "; ".join(problems.values())
+                f"raster folder {str(folder)!r}: no usable raster; " + "; ".join(problems.values())
             )
         return cls(rasters, problems)
 

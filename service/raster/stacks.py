@@ -47,13 +47,15 @@ def load_profiles(folder: Path) -> list[Profile]:
         raise RasterLoadError(str(exc)) from None
     names = [p.name for p in profiles]
     if len(set(names)) != len(names):
-        raise RasterLoadError(f"profiles folder {str(folder)!r}: two profiles share a name "
-                              f"({', '.join(names)})")
+        raise RasterLoadError(
+            f"profiles folder {str(folder)!r}: two profiles share a name ({', '.join(names)})"
+        )
     return profiles
 
 
-def compose_stack(path: Path, profiles: list[Profile],
-                  routing: RouterConfig | None = None) -> dict[str, CostRaster]:
+def compose_stack(
+    path: Path, profiles: list[Profile], routing: RouterConfig | None = None
+) -> dict[str, CostRaster]:
     """The cost rasters ``<area>-<profile>`` of one layer stack."""
     path = Path(path)
     area = path.name.removesuffix(STACK_SUFFIX)
@@ -71,8 +73,12 @@ def compose_stack(path: Path, profiles: list[Profile],
         name = f"{area}-{profile.name}"
         composed = compose(layers, profile)
         rasters[name] = CostRaster(
-            name=name, values=composed.cost, transform=layers.grid.transform,
-            crs=layers.grid.crs, max_cost=profile.max_cost, elevation=_heights(layers),
+            name=name,
+            values=composed.cost,
+            transform=layers.grid.transform,
+            crs=layers.grid.crs,
+            max_cost=profile.max_cost,
+            elevation=_heights(layers),
             source=f"{path.name} + {PROFILES_FOLDER}/{profile.source or profile.name}",
             routing=routing or RouterConfig(),
         )

@@ -47,8 +47,11 @@ def terrain_entries() -> list[LegendRow]:
 
 def route_entries(with_waypoints: bool) -> list[LegendRow]:
     """Legend rows of a route picture."""
-    rows: list[LegendRow] = [("line", ROUTE_RGB, "least-cost route"), ("dot", START_RGB, "start"),
-            ("square", DESTINATION_RGB, "destination")]
+    rows: list[LegendRow] = [
+        ("line", ROUTE_RGB, "least-cost route"),
+        ("dot", START_RGB, "start"),
+        ("square", DESTINATION_RGB, "destination"),
+    ]
     if with_waypoints:
         rows.append(("ring", WAYPOINT_RGB, "way point"))
     return rows
@@ -87,28 +90,39 @@ def legend(image: Image.Image, entries: list[LegendRow]) -> None:
     if image.width < width + 2 * PAD or image.height < height + 2 * PAD:
         return
     left, top = PAD, image.height - PAD - height
-    draw.rounded_rectangle((left, top, left + width, top + height), radius=4, fill=PAPER,
-                           outline=INK)
+    draw.rounded_rectangle(
+        (left, top, left + width, top + height), radius=4, fill=PAPER, outline=INK
+    )
     for i, (kind, colour, label) in enumerate(entries):
         y = top + PAD - 2 + i * _ROW_H
         _swatch(draw, kind, colour, left + PAD, y)
-        draw.text((left + PAD + _SWATCH_W + 6, y + _ROW_H // 2), label, fill=INK,
-                  font=font(), anchor="lm")
+        draw.text(
+            (left + PAD + _SWATCH_W + 6, y + _ROW_H // 2), label, fill=INK, font=font(), anchor="lm"
+        )
 
 
 def start_marker(draw: ImageDraw.ImageDraw, x: float, y: float, radius: float) -> None:
-    draw.ellipse((x - radius, y - radius, x + radius, y + radius), fill=START_RGB,
-                 outline=(255, 255, 255), width=2)
+    draw.ellipse(
+        (x - radius, y - radius, x + radius, y + radius),
+        fill=START_RGB,
+        outline=(255, 255, 255),
+        width=2,
+    )
 
 
 def destination_marker(draw: ImageDraw.ImageDraw, x: float, y: float, half: float) -> None:
-    draw.rectangle((x - half, y - half, x + half, y + half), fill=DESTINATION_RGB,
-                   outline=(255, 255, 255), width=2)
+    draw.rectangle(
+        (x - half, y - half, x + half, y + half),
+        fill=DESTINATION_RGB,
+        outline=(255, 255, 255),
+        width=2,
+    )
 
 
 def waypoint_marker(draw: ImageDraw.ImageDraw, x: float, y: float, radius: float) -> None:
-    draw.ellipse((x - radius, y - radius, x + radius, y + radius), fill=WAYPOINT_RGB,
-                 outline=INK, width=2)
+    draw.ellipse(
+        (x - radius, y - radius, x + radius, y + radius), fill=WAYPOINT_RGB, outline=INK, width=2
+    )
 
 
 def scale_length_m(metres_per_px: float, target_px: float = 120) -> float:
@@ -171,7 +185,6 @@ def caption(image: Image.Image, lines: list[str]) -> None:
     sizes = [text_size(draw, line) for line in lines]
     width = max(w for w, _ in sizes) + 2 * PAD
     height = sum(16 for _ in lines) + 2 * PAD - 4
-    draw.rounded_rectangle((PAD, PAD, PAD + width, PAD + height), radius=4, fill=PAPER,
-                           outline=INK)
+    draw.rounded_rectangle((PAD, PAD, PAD + width, PAD + height), radius=4, fill=PAPER, outline=INK)
     for i, line in enumerate(lines):
         draw.text((2 * PAD, 2 * PAD + i * 16 - 2), line, fill=INK, font=font())

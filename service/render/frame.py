@@ -97,8 +97,10 @@ def check_bbox(raster: CostRaster, bbox: Bbox) -> None:
             f"bbox [{_fmt(bbox)}] does not intersect raster {raster.name!r} bounds "
             f"[{_fmt(raster.bounds)}] ({raster.crs_name})"
         )
-    limit_x, limit_y = (MAX_BBOX_PER_RASTER * (rmaxx - rminx),
-                        MAX_BBOX_PER_RASTER * (rmaxy - rminy))
+    limit_x, limit_y = (
+        MAX_BBOX_PER_RASTER * (rmaxx - rminx),
+        MAX_BBOX_PER_RASTER * (rmaxy - rminy),
+    )
     if maxx - minx > limit_x or maxy - miny > limit_y:
         raise InvalidInput(
             f"bbox: {maxx - minx:.6g} x {maxy - miny:.6g} map units is more than "
@@ -126,8 +128,11 @@ def fit_frame(bbox: Bbox, width: int | None, long_side_px: int) -> Frame:
     height_px = width * aspect
     if not (math.isfinite(height_px) and round(height_px) <= MAX_SIDE_PX):
         widest = math.floor(MAX_SIDE_PX / aspect)
-        hint = (f"ask for width <= {widest}" if widest >= 1
-                else "no width fits, the bbox is too narrow for its height")
+        hint = (
+            f"ask for width <= {widest}"
+            if widest >= 1
+            else "no width fits, the bbox is too narrow for its height"
+        )
         raise InvalidInput(
             f"width: {width} px makes this picture {height_px:.0f} px high, more than the "
             f"limit of {MAX_SIDE_PX}; {hint}"

@@ -40,4 +40,3 @@ def encode(image: Image.Image, frame: Frame, raster: CostRaster) -> Picture:
     else:
         image.save(buffer, format="PNG")
     return Picture(buffer.getvalue(), frame, raster.crs_name)
-

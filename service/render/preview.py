@@ -41,9 +41,19 @@ def fingerprint(raster: CostRaster) -> str:
     if known is not None:
         return known
     digest = hashlib.blake2b(digest_size=16)
-    digest.update(repr((raster.name, raster.values.shape, str(raster.values.dtype),
-                        tuple(raster.transform), raster.crs.to_wkt(), raster.max_cost,
-                        raster.nodata)).encode())
+    digest.update(
+        repr(
+            (
+                raster.name,
+                raster.values.shape,
+                str(raster.values.dtype),
+                tuple(raster.transform),
+                raster.crs.to_wkt(),
+                raster.max_cost,
+                raster.nodata,
+            )
+        ).encode()
+    )
     digest.update(raster.values.tobytes())
     value = digest.hexdigest()
     with _lock, contextlib.suppress(TypeError):  # a raster type without weakrefs: no cache
@@ -53,8 +63,10 @@ def fingerprint(raster: CostRaster) -> str:
 
 def etag(raster: CostRaster, frame: Frame, legend: bool) -> str:
     """A strong ETag: raster identity + renderer version + what was asked."""
-    key = f"{fingerprint(raster)}|{RENDER_VERSION}|{frame.bbox!r}|{frame.width}x" \
-          f"{frame.height}|{legend}"
+    key = (
+        f"{fingerprint(raster)}|{RENDER_VERSION}|{frame.bbox!r}|{frame.width}x"
+        f"{frame.height}|{legend}"
+    )
     return '"' + hashlib.blake2b(key.encode(), digest_size=16).hexdigest() + '"'
 
 

@@ -62,7 +62,9 @@ def reference_shades(raster: CostRaster, frame: Frame) -> np.ndarray:
             block = (slice(row_range.start, row_range.stop), slice(col_range.start, col_range.stop))
             worst[i, j] = raster.values[block].max()
             any_no_go[i, j] = raster.no_go[block].any()
-    inside = np.array([r is not None for r in ys])[:, None] & np.array(
-        [c is not None for c in xs])[None, :]
+    inside = (
+        np.array([r is not None for r in ys])[:, None]
+        & np.array([c is not None for c in xs])[None, :]
+    )
     out[inside] = shade_of(worst[inside], any_no_go[inside], raster.max_cost)
     return out

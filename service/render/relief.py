@@ -22,9 +22,13 @@ AZIMUTH_DEG = 315.0
 ALTITUDE_DEG = 45.0
 
 
-def hillshade(elevation: np.ndarray, spacing_m: tuple[float, float],
-              azimuth_deg: float = AZIMUTH_DEG, altitude_deg: float = ALTITUDE_DEG,
-              z_factor: float = 1.0) -> np.ndarray:
+def hillshade(
+    elevation: np.ndarray,
+    spacing_m: tuple[float, float],
+    azimuth_deg: float = AZIMUTH_DEG,
+    altitude_deg: float = ALTITUDE_DEG,
+    z_factor: float = 1.0,
+) -> np.ndarray:
     """Illumination ``0..1`` of each cell of ``elevation`` (rows north to south).
 
     Horn's (1981) 3 x 3 gradient, edges repeated outward; a cell of unknown (NaN) height
@@ -52,8 +56,9 @@ def hillshade(elevation: np.ndarray, spacing_m: tuple[float, float],
     aspect = np.arctan2(dz_dy, -dz_dx)
     zenith = math.radians(90.0 - altitude_deg)
     sun = math.radians((450.0 - azimuth_deg) % 360.0)  # compass -> mathematical angle
-    shade = (math.cos(zenith) * np.cos(slope)
-             + math.sin(zenith) * np.sin(slope) * np.cos(sun - aspect))
+    shade = math.cos(zenith) * np.cos(slope) + math.sin(zenith) * np.sin(slope) * np.cos(
+        sun - aspect
+    )
     shade[np.isnan(z[1:-1, 1:-1])] = np.nan  # Horn skips the centre: unknown stays unknown
     return np.clip(shade, 0.0, 1.0)
 

@@ -29,8 +29,9 @@ def route_bbox(raster: CostRaster, xy: np.ndarray) -> Bbox:
     half_x, half_y = raster.res_x / 2, raster.res_y / 2
     minx, miny = xy.min(axis=0) - (half_x, half_y)
     maxx, maxy = xy.max(axis=0) + (half_x, half_y)
-    margin = max(MARGIN_SHARE * max(maxx - minx, maxy - miny),
-                 MARGIN_CELLS * max(raster.res_x, raster.res_y))
+    margin = max(
+        MARGIN_SHARE * max(maxx - minx, maxy - miny), MARGIN_CELLS * max(raster.res_x, raster.res_y)
+    )
     minx, miny, maxx, maxy = minx - margin, miny - margin, maxx + margin, maxy + margin
     span_x, span_y = maxx - minx, maxy - miny
     if span_x < span_y / MAX_ASPECT:
@@ -44,18 +45,30 @@ def route_bbox(raster: CostRaster, xy: np.ndarray) -> Bbox:
 
 
 def _caption(raster, length_m, cost_m, max_speed_mps, waypoint_count, epsilon_m) -> list[str]:
-    lines = [f"{raster.name}: least-cost route {length_m / 1000:.2f} km, "
-             f"cost {cost_m / 1000:.2f} km GO-equivalent"]
+    lines = [
+        f"{raster.name}: least-cost route {length_m / 1000:.2f} km, "
+        f"cost {cost_m / 1000:.2f} km GO-equivalent"
+    ]
     if max_speed_mps is not None:
-        lines.append(f"travel time {draw.format_duration(cost_m / max_speed_mps)} at "
-                     f"{max_speed_mps:g} m/s")
+        lines.append(
+            f"travel time {draw.format_duration(cost_m / max_speed_mps)} at {max_speed_mps:g} m/s"
+        )
     if waypoint_count is not None:
         lines.append(f"{waypoint_count} way points (tolerance {epsilon_m:g} m)")
     return lines
 
 
-def route_png(raster: CostRaster, start, dest, options: RouteOptions, limits: Limits, *,
-              crs=None, max_speed_mps=None, epsilon_m=None) -> Picture:
+def route_png(
+    raster: CostRaster,
+    start,
+    dest,
+    options: RouteOptions,
+    limits: Limits,
+    *,
+    crs=None,
+    max_speed_mps=None,
+    epsilon_m=None,
+) -> Picture:
     """The least-cost route over the raster, cropped to it; way points if ``epsilon_m``.
 
     Raises the same errors as the JSON route (``PointOutsideRaster``, ``EndpointNoGo``,
@@ -66,16 +79,23 @@ def route_png(raster: CostRaster, start, dest, options: RouteOptions, limits: Li
     xy = raster.cell_centres(cells[:, 0], cells[:, 1])
     waypoints = None
     if epsilon_m is not None:
-        waypoints = xy[safe_waypoints(cells, xy, epsilon_m, raster.no_go,
-                                      options.corner_cutting)]
+        waypoints = xy[safe_waypoints(cells, xy, epsilon_m, raster.no_go, options.corner_cutting)]
     frame = fit_frame(route_bbox(raster, xy), None, ROUTE_LONG_SIDE_PX)
     base = terrain(raster, frame)
     overlay = Image.new("RGBA", base.size, (0, 0, 0, 0))
     _draw_route(overlay, frame, xy, waypoints)
     length = float(step_lengths(found.cells, found.view.sampling, found.graph).sum())
-    draw.caption(overlay, _caption(raster, length, cost,
-                                   max_speed_mps, None if waypoints is None else len(waypoints),
-                                   epsilon_m))
+    draw.caption(
+        overlay,
+        _caption(
+            raster,
+            length,
+            cost,
+            max_speed_mps,
+            None if waypoints is None else len(waypoints),
+            epsilon_m,
+        ),
+    )
     draw.scale_bar(overlay, frame.metres_per_px)
     draw.legend(overlay, draw.route_entries(waypoints is not None) + draw.terrain_entries())
     return encode(Image.alpha_composite(base, overlay), frame, raster)

@@ -23,15 +23,34 @@ MAY_IMPORT = {
     "service.render": {"service.errors", "service.engine", "service.raster", "service.ops"},
     "service.build": {"service.errors", "service"},
     "service.config": {"service.errors", "service.engine", "service.raster", "service.ops"},
-    "service.api": {"service", "service.errors", "service.engine", "service.raster",
-                    "service.ops", "service.render", "service.config"},
-    "service.cli": {"service", "service.errors", "service.config", "service.api",
-                    "service.raster", "service.build"},
+    "service.api": {
+        "service",
+        "service.errors",
+        "service.engine",
+        "service.raster",
+        "service.ops",
+        "service.render",
+        "service.config",
+    },
+    "service.cli": {
+        "service",
+        "service.errors",
+        "service.config",
+        "service.api",
+        "service.raster",
+        "service.build",
+    },
 }
 #: Below the HTTP layer nothing knows the web framework or its schemas.
 WEB = ("fastapi", "starlette", "pydantic", "pydantic_settings", "uvicorn", "httpx")
-NO_WEB = ("service.errors", "service.engine", "service.raster", "service.ops",
-          "service.render", "service.build")
+NO_WEB = (
+    "service.errors",
+    "service.engine",
+    "service.raster",
+    "service.ops",
+    "service.render",
+    "service.build",
+)
 
 
 def module_name(path: Path) -> str:
@@ -134,8 +153,9 @@ def test_layers_import_one_way(name):
     if not layer:
         return
     allowed = MAY_IMPORT[layer] | {layer}
-    wrong = sorted(t for t in service_edges(name) if layer_of(t) not in allowed
-                   and t not in allowed)
+    wrong = sorted(
+        t for t in service_edges(name) if layer_of(t) not in allowed and t not in allowed
+    )
     assert not wrong, f"{name} ({layer}) may not import {wrong}"
     if layer in NO_WEB:
         web = sorted({m for m, _, _ in imports_of(name) if m.split(".")[0] in WEB})
@@ -144,21 +164,35 @@ def test_layers_import_one_way(name):
 
 @pytest.mark.parametrize("name", sorted(MODULES))
 def test_no_private_name_crosses_a_module(name):
-    crossing = [f"line {line}: {item} from {module}"
-                for module, item, line in imports_of(name)
-                if module.startswith("service") and item and item.startswith("_")
-                and not item.startswith("__") and module != name]
+    crossing = [
+        f"line {line}: {item} from {module}"
+        for module, item, line in imports_of(name)
+        if module.startswith("service")
+        and item
+        and item.startswith("_")
+        and not item.startswith("__")
+        and module != name
+    ]
     tree = ast.parse(MODULES[name].read_text())
-    aliases = {alias.asname or alias.name.split(".")[-1]
-               for node in _executed(tree) if isinstance(node, ast.Import | ast.ImportFrom)
-               for alias in node.names
-               if isinstance(node, ast.Import) and alias.name.startswith("service")
-               or isinstance(node, ast.ImportFrom) and (node.module or "").startswith("service")
-               and f"{node.module}.{alias.name}" in MODULES}
+    aliases = {
+        alias.asname or alias.name.split(".")[-1]
+        for node in _executed(tree)
+        if isinstance(node, ast.Import | ast.ImportFrom)
+        for alias in node.names
+        if isinstance(node, ast.Import)
+        and alias.name.startswith("service")
+        or isinstance(node, ast.ImportFrom)
+        and (node.module or "").startswith("service")
+        and f"{node.module}.{alias.name}" in MODULES
+    }
     for node in _executed(tree):
-        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
-                and node.value.id in aliases and node.attr.startswith("_")
-                and not node.attr.startswith("__")):
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id in aliases
+            and node.attr.startswith("_")
+            and not node.attr.startswith("__")
+        ):
             crossing.append(f"line {node.lineno}: {node.value.id}.{node.attr}")
     assert not crossing, f"{name} uses private names of other modules: {crossing}"
 

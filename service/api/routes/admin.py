@@ -19,17 +19,24 @@ def _describe(state) -> dict:
     last = state.last_reload
     return {
         "rasters": state.registry.names(),
-        "preprocessing": {r.name: r.router.stats()["preprocessing"]["state"]
-                          for r in state.registry if isinstance(r, CostRaster)},
+        "preprocessing": {
+            r.name: r.router.stats()["preprocessing"]["state"]
+            for r in state.registry
+            if isinstance(r, CostRaster)
+        },
         "skipped": state.registry.problems,
         "on_bad_raster": state.settings.on_bad_raster,
-        "last_reload": None if last.at is None else
-        {"at": last.at, "ok": last.ok, "detail": last.detail},
+        "last_reload": None
+        if last.at is None
+        else {"at": last.at, "ok": last.ok, "detail": last.detail},
     }
 
 
-@router.get("/readyz", summary="Readiness: rasters loaded and what was left out",
-            responses={503: {"model": ErrorBody}})
+@router.get(
+    "/readyz",
+    summary="Readiness: rasters loaded and what was left out",
+    responses={503: {"model": ErrorBody}},
+)
 def readyz(request: Request):
     state = getattr(request.app.state, "service", None)
     if state is None or len(state.registry) == 0:
@@ -42,15 +49,16 @@ def require_admin(request: Request) -> None:
     token = request.app.state.settings.token
     if token is None:
         raise AdminDisabled("admin endpoints are disabled: set COSTRASTERKIT_TOKEN to use them")
-    if not token_matches(request.headers.get("authorization"),
-                         token.get_secret_value().encode()):
+    if not token_matches(request.headers.get("authorization"), token.get_secret_value().encode()):
         raise Unauthorized("admin endpoints need 'Authorization: Bearer <token>'")
 
 
-@router.post("/admin/reload", summary="Reload the raster folder (atomic swap)",
-             dependencies=[Depends(require_admin)],
-             responses={401: {"model": ErrorBody}, 403: {"model": ErrorBody},
-                        409: {"model": ErrorBody}})
+@router.post(
+    "/admin/reload",
+    summary="Reload the raster folder (atomic swap)",
+    dependencies=[Depends(require_admin)],
+    responses={401: {"model": ErrorBody}, 403: {"model": ErrorBody}, 409: {"model": ErrorBody}},
+)
 async def reload(request: Request) -> JSONResponse:
     """Read the folder again; on success swap it in whole, on failure keep the old set."""
     state = request.app.state.service

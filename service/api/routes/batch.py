@@ -24,11 +24,25 @@ router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)
 
 
 class ResistanceBatchRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"queries": [
-        EXAMPLE["resistance"],
-        {**EXAMPLE["resistance"], "start": DESTINATION, "destination": START,
-         "path": "straight", "max_speed_mps": 2},
-    ]}]})
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [
+                {
+                    "queries": [
+                        EXAMPLE["resistance"],
+                        {
+                            **EXAMPLE["resistance"],
+                            "start": DESTINATION,
+                            "destination": START,
+                            "path": "straight",
+                            "max_speed_mps": 2,
+                        },
+                    ]
+                }
+            ]
+        },
+    )
 
     queries: list[Any] = Field(
         description="resistance request bodies (the schema of POST /rasters/{name}/resistance),"
@@ -57,12 +71,18 @@ class ResistanceBatchResponse(BaseModel):
 
 
 @router.post(
-    "/rasters/{name}/resistance/batch", response_model=ResistanceBatchResponse,
+    "/rasters/{name}/resistance/batch",
+    response_model=ResistanceBatchResponse,
     summary="Terrain resistance for many units in one request",
     responses=error_responses(BatchTooLarge, InvalidInput),
 )
-async def post_resistance_batch(raster: RasterDep, pool: PoolDep, limits: LimitsDep,
-                                body: ResistanceBatchRequest, request: Request) -> Response:
+async def post_resistance_batch(
+    raster: RasterDep,
+    pool: PoolDep,
+    limits: LimitsDep,
+    body: ResistanceBatchRequest,
+    request: Request,
+) -> Response:
     """Each query is a single resistance request body, answered (`ok: true` plus the
     single response's fields) or refused (`ok: false`, `code`, `detail`) on its own: one
     bad unit does not fail the batch. Results come in the order of the queries.
@@ -76,13 +96,21 @@ async def post_resistance_batch(raster: RasterDep, pool: PoolDep, limits: Limits
         )
     # One job on the bounded worker pool (503/504 apply); inside it, units whose route is
     # cached are answered at once and the rest search side by side on the search pool.
-    results = await pool.run(_answer_all, raster, limits, body.queries,
-                             request.app.state.search_pool)
+    results = await pool.run(
+        _answer_all, raster, limits, body.queries, request.app.state.search_pool
+    )
     answered = sum(1 for r in results if r["ok"])
     # Built here from plain floats and ints; skipping response-model re-validation keeps a
     # 1000-unit batch cheap. The schema above documents exactly this shape.
-    return json_response({"raster": raster.name, "count": len(results), "answered": answered,
-                          "failed": len(results) - answered, "results": results})
+    return json_response(
+        {
+            "raster": raster.name,
+            "count": len(results),
+            "answered": answered,
+            "failed": len(results) - answered,
+            "results": results,
+        }
+    )
 
 
 def _answer_all(raster, limits: Limits, items: list, search_pool) -> list[dict]:
@@ -99,35 +127,46 @@ def _answer_all(raster, limits: Limits, items: list, search_pool) -> list[dict]:
 def _parse(index: int, item: Any) -> ResistanceRequest | dict:
     """The query, or its error entry."""
     if not isinstance(item, dict):
-        return _error(InvalidInput.code, f"queries[{index}] must be a JSON object, got "
-                                         f"{type(item).__name__}")
+        return _error(
+            InvalidInput.code, f"queries[{index}] must be a JSON object, got {type(item).__name__}"
+        )
     try:
         return ResistanceRequest.model_validate(item)
     except ValidationError as exc:
-        return _error(InvalidInput.code,
-                      f"queries[{index}]: {describe_validation(exc.errors())}")
+        return _error(InvalidInput.code, f"queries[{index}]: {describe_validation(exc.errors())}")
 
 
 def _error(code: str, detail: str) -> dict:
     return {"ok": False, "code": code, "detail": detail}
 
 
-def _answer(raster, limits: Limits, index: int, q: ResistanceRequest | dict,
-            search: bool = True):
+def _answer(raster, limits: Limits, index: int, q: ResistanceRequest | dict, search: bool = True):
     """The entry for one query; ``None`` if ``search`` is false and it needs one."""
     if isinstance(q, dict):
         return q
     options = q.route_options()
-    step = {"time_step_s": q.time_step_s, "max_speed_mps": q.max_speed_mps, "path": q.path,
-            "crs": q.crs}
+    step = {
+        "time_step_s": q.time_step_s,
+        "max_speed_mps": q.max_speed_mps,
+        "path": q.path,
+        "crs": q.crs,
+    }
     try:
         if q.then:  # several legs: walked in full, off the event loop
             if not search:
                 return None
-            return {"ok": True, **ops.resistance_along(
-                raster, q.start, q.destination, options, limits, then=q.then, **step)}
-        return {"ok": True, **ops.resistance(raster, q.start, q.destination, options, limits,
-                                             search=search, **step)}
+            return {
+                "ok": True,
+                **ops.resistance_along(
+                    raster, q.start, q.destination, options, limits, then=q.then, **step
+                ),
+            }
+        return {
+            "ok": True,
+            **ops.resistance(
+                raster, q.start, q.destination, options, limits, search=search, **step
+            ),
+        }
     except ops.SearchNeeded:
         return None
     except CostRasterKitError as exc:

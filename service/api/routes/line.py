@@ -13,18 +13,29 @@ from service.ops.line import line
 router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)])
 
 
-@router.post("/rasters/{name}/line", response_model=LineResponse, responses=QUERY_ERRORS,
-             summary="Cells of the straight line")
-async def post_line(raster: RasterDep, pool: PoolDep, limits: LimitsDep,
-                    body: LineRequest) -> dict:
+@router.post(
+    "/rasters/{name}/line",
+    response_model=LineResponse,
+    responses=QUERY_ERRORS,
+    summary="Cells of the straight line",
+)
+async def post_line(raster: RasterDep, pool: PoolDep, limits: LimitsDep, body: LineRequest) -> dict:
     """The straight line's cells ([col, row]), their resistance, and its first NO-GO cell."""
     return await pool.run(line, raster, body.start, body.destination, limits, crs=body.crs)
 
 
-@router.get("/rasters/{name}/line", response_model=LineResponse, responses=QUERY_ERRORS,
-            summary="Cells of the straight line (query string)")
+@router.get(
+    "/rasters/{name}/line",
+    response_model=LineResponse,
+    responses=QUERY_ERRORS,
+    summary="Cells of the straight line (query string)",
+)
 async def get_line(
-    raster: RasterDep, pool: PoolDep, limits: LimitsDep, start: StartQ, destination: DestQ,
+    raster: RasterDep,
+    pool: PoolDep,
+    limits: LimitsDep,
+    start: StartQ,
+    destination: DestQ,
     crs: CrsQ = None,
 ) -> dict:
     body = LineRequest.model_validate(ends(start, destination, crs))

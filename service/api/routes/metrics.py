@@ -17,11 +17,19 @@ class Metrics:
 
     def __init__(self, app) -> None:
         self.registry = CollectorRegistry(auto_describe=True)
-        self.requests = Counter("costrasterkit_requests", "HTTP requests",
-                                ["method", "endpoint", "status"], registry=self.registry)
-        self.latency = Histogram("costrasterkit_request_seconds", "request latency",
-                                 ["endpoint"], buckets=_LATENCY_BUCKETS,
-                                 registry=self.registry)
+        self.requests = Counter(
+            "costrasterkit_requests",
+            "HTTP requests",
+            ["method", "endpoint", "status"],
+            registry=self.registry,
+        )
+        self.latency = Histogram(
+            "costrasterkit_request_seconds",
+            "request latency",
+            ["endpoint"],
+            buckets=_LATENCY_BUCKETS,
+            registry=self.registry,
+        )
         self.registry.register(_StateCollector(app))
 
     def observe(self, method: str, endpoint: str, status: int, seconds: float) -> None:
@@ -41,35 +49,50 @@ class _StateCollector:
     def collect(self):
         pool = getattr(self.app.state, "pool", None)
         if pool is not None:
-            yield _gauge("costrasterkit_pool_in_flight", "jobs admitted to the worker pool",
-                         pool.in_flight)
-            yield _gauge("costrasterkit_pool_queue_depth", "jobs waiting for a worker",
-                         pool.queue_depth)
-            yield _gauge("costrasterkit_pool_rejected_total", "jobs refused as overloaded",
-                         pool.rejected)
-            yield _gauge("costrasterkit_pool_timed_out_total", "jobs abandoned on timeout",
-                         pool.timed_out)
+            yield _gauge(
+                "costrasterkit_pool_in_flight", "jobs admitted to the worker pool", pool.in_flight
+            )
+            yield _gauge(
+                "costrasterkit_pool_queue_depth", "jobs waiting for a worker", pool.queue_depth
+            )
+            yield _gauge(
+                "costrasterkit_pool_rejected_total", "jobs refused as overloaded", pool.rejected
+            )
+            yield _gauge(
+                "costrasterkit_pool_timed_out_total", "jobs abandoned on timeout", pool.timed_out
+            )
         state = getattr(self.app.state, "service", None)
         if state is not None:
-            yield _gauge("costrasterkit_rasters_loaded", "rasters in service",
-                         len(state.registry))
-            yield _gauge("costrasterkit_rasters_skipped", "raster files left out",
-                         len(state.registry.problems))
+            yield _gauge("costrasterkit_rasters_loaded", "rasters in service", len(state.registry))
+            yield _gauge(
+                "costrasterkit_rasters_skipped",
+                "raster files left out",
+                len(state.registry.problems),
+            )
             yield from _routing_families(state.registry)
 
 
 def _routing_families(registry):
     """Per raster: reuse-cache hits, misses, bytes, hit ratio; landmark readiness."""
     names = ("hits", "misses", "bytes", "evictions")
-    cache = {n: GaugeMetricFamily(f"costrasterkit_route_cache_{n}",
-                                  f"route reuse cache {n} (per raster)", labels=["raster"])
-             for n in names}
-    ratio = GaugeMetricFamily("costrasterkit_route_cache_hit_ratio",
-                              "hits / (hits + misses) of the route reuse cache",
-                              labels=["raster"])
-    ready = GaugeMetricFamily("costrasterkit_landmarks_ready",
-                              "1 when the raster's landmark tables are in use",
-                              labels=["raster"])
+    cache = {
+        n: GaugeMetricFamily(
+            f"costrasterkit_route_cache_{n}",
+            f"route reuse cache {n} (per raster)",
+            labels=["raster"],
+        )
+        for n in names
+    }
+    ratio = GaugeMetricFamily(
+        "costrasterkit_route_cache_hit_ratio",
+        "hits / (hits + misses) of the route reuse cache",
+        labels=["raster"],
+    )
+    ready = GaugeMetricFamily(
+        "costrasterkit_landmarks_ready",
+        "1 when the raster's landmark tables are in use",
+        labels=["raster"],
+    )
     for raster in registry:
         router = getattr(raster, "router", None)
         if router is None:
@@ -92,8 +115,12 @@ def _gauge(name: str, doc: str, value: float) -> GaugeMetricFamily:
     return family
 
 
-@router.get("/metrics", summary="Prometheus metrics", response_class=Response,
-            responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})
+@router.get(
+    "/metrics",
+    summary="Prometheus metrics",
+    response_class=Response,
+    responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}},
+)
 def metrics(request: Request) -> Response:
     registry = request.app.state.metrics.registry
     return Response(generate_latest(registry), media_type=CONTENT_TYPE_LATEST)

@@ -9,10 +9,20 @@ from fastapi import Query
 from service.api.examples import QUERY_DESTINATION, QUERY_START
 from service.api.schemas.common import Format
 
-StartQ = Annotated[str, Query(description="x,y (or lon,lat / col,row with crs)",
-                              examples=[QUERY_START], max_length=100)]
-DestQ = Annotated[str, Query(description="x,y (or lon,lat / col,row with crs)",
-                             examples=[QUERY_DESTINATION], max_length=100)]
+StartQ = Annotated[
+    str,
+    Query(
+        description="x,y (or lon,lat / col,row with crs)", examples=[QUERY_START], max_length=100
+    ),
+]
+DestQ = Annotated[
+    str,
+    Query(
+        description="x,y (or lon,lat / col,row with crs)",
+        examples=[QUERY_DESTINATION],
+        max_length=100,
+    ),
+]
 CrsQ = Annotated[str | None, Query(description="EPSG:4326, pixel, or omit", max_length=32)]
 SpeedQ = Annotated[float | None, Query(description="unit top speed (m/s)", examples=[4.0])]
 CutQ = Annotated[bool, Query(description="allow diagonal squeeze between NO-GO cells")]
@@ -42,12 +52,20 @@ def ends(start: str, destination: str, crs: str | None) -> dict:
 
 def options(corner_cutting: bool, neighbours: int, slope_distance: bool) -> dict:
     """The body fields of the route options."""
-    return {"corner_cutting": corner_cutting, "neighbours": neighbours,
-            "slope_distance": slope_distance}
+    return {
+        "corner_cutting": corner_cutting,
+        "neighbours": neighbours,
+        "slope_distance": slope_distance,
+    }
 
 
-def alternatives(alternatives: int, max_stretch: float, max_shared: float,
-                 corridor_cells: int) -> dict:
+def alternatives(
+    alternatives: int, max_stretch: float, max_shared: float, corridor_cells: int
+) -> dict:
     """The body fields of the alternatives options."""
-    return {"alternatives": alternatives, "max_stretch": max_stretch,
-            "max_shared": max_shared, "corridor_cells": corridor_cells}
+    return {
+        "alternatives": alternatives,
+        "max_stretch": max_stretch,
+        "max_shared": max_shared,
+        "corridor_cells": corridor_cells,
+    }

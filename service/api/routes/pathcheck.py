@@ -16,39 +16,68 @@ from service.api.schemas.pathcheck import (
 )
 from service.ops.pathcheck import path_check
 
-
 router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)])
 
 
-@router.post("/rasters/{name}/path/check",
-             response_model=PathCheckResponse | PathCheckFeatureCollection,
-             responses=QUERY_ERRORS, summary="Check a path of way points before sending a unit")
-async def post_path_check(raster: RasterDep, pool: PoolDep, limits: LimitsDep,
-                          body: PathCheckRequest) -> dict:
+@router.post(
+    "/rasters/{name}/path/check",
+    response_model=PathCheckResponse | PathCheckFeatureCollection,
+    responses=QUERY_ERRORS,
+    summary="Check a path of way points before sending a unit",
+)
+async def post_path_check(
+    raster: RasterDep, pool: PoolDep, limits: LimitsDep, body: PathCheckRequest
+) -> dict:
     """For each leg: passable on a straight line? Where does it first hit NO-GO, how long
     does it take, and (for a blocked leg) the least-cost detour with its way points.
     `format: geojson` gives a FeatureCollection of legs and detours (lon/lat)."""
-    return await pool.run(path_check, raster, body.waypoints, body.route_options(), limits,
-                          max_speed_mps=body.max_speed_mps, crs=body.crs,
-                          epsilon_m=body.epsilon_m, geojson=body.format == "geojson")
+    return await pool.run(
+        path_check,
+        raster,
+        body.waypoints,
+        body.route_options(),
+        limits,
+        max_speed_mps=body.max_speed_mps,
+        crs=body.crs,
+        epsilon_m=body.epsilon_m,
+        geojson=body.format == "geojson",
+    )
 
 
-@router.get("/rasters/{name}/path/check",
-            response_model=PathCheckResponse | PathCheckFeatureCollection,
-            responses=QUERY_ERRORS, summary="Check a path (query string)")
+@router.get(
+    "/rasters/{name}/path/check",
+    response_model=PathCheckResponse | PathCheckFeatureCollection,
+    responses=QUERY_ERRORS,
+    summary="Check a path (query string)",
+)
 async def get_path_check(
-    raster: RasterDep, pool: PoolDep, limits: LimitsDep,
-    waypoints: Annotated[str, Query(description="x,y;x,y;... (at least two)",
-                                    examples=["314575,6405775;319575,6395775"],
-                                    max_length=2000)],
+    raster: RasterDep,
+    pool: PoolDep,
+    limits: LimitsDep,
+    waypoints: Annotated[
+        str,
+        Query(
+            description="x,y;x,y;... (at least two)",
+            examples=["314575,6405775;319575,6395775"],
+            max_length=2000,
+        ),
+    ],
     max_speed_mps: Annotated[float, Query(examples=[4.0])],
-    crs: CrsQ = None, corner_cutting: CutQ = False, neighbours: NeighboursQ = 8,
+    crs: CrsQ = None,
+    corner_cutting: CutQ = False,
+    neighbours: NeighboursQ = 8,
     slope_distance: SlopeQ = False,
     epsilon_m: Annotated[float, Query(examples=[12.5])] = 12.5,
     format: Literal["json", "geojson"] = "json",
 ) -> dict:
-    body = PathCheckRequest.model_validate({
-        "waypoints": points_of(waypoints), "max_speed_mps": max_speed_mps, "crs": crs,
-        **options(corner_cutting, neighbours, slope_distance), "epsilon_m": epsilon_m,
-        "format": format})
+    body = PathCheckRequest.model_validate(
+        {
+            "waypoints": points_of(waypoints),
+            "max_speed_mps": max_speed_mps,
+            "crs": crs,
+            **options(corner_cutting, neighbours, slope_distance),
+            "epsilon_m": epsilon_m,
+            "format": format,
+        }
+    )
     return await post_path_check(raster, pool, limits, body)

@@ -21,43 +21,82 @@ router = APIRouter(tags=["pictures"], dependencies=[Depends(reject_unknown_query
 #: the raster's content, so a reloaded or replaced raster gets new pictures.
 CACHE_CONTROL = "public, max-age=600"
 
-PNG_RESPONSE: dict[int | str, dict] = {200: {"content": {"image/png": {}},
-                      "description": "a PNG; `X-Bbox` (minx,miny,maxx,maxy) and `X-Crs` "
-                                     "georeference it"}}
+PNG_RESPONSE: dict[int | str, dict] = {
+    200: {
+        "content": {"image/png": {}},
+        "description": "a PNG; `X-Bbox` (minx,miny,maxx,maxy) and `X-Crs` georeference it",
+    }
+}
 _PREVIEW_ERRORS = error_responses(InvalidInput, PointOutsideRaster)
 
 
 def png_response(picture: Picture, headers: dict | None = None) -> Response:
     """The PNG with headers that place it on the map."""
     bbox = ",".join(f"{v:.10g}" for v in picture.frame.bbox)
-    return Response(picture.png, media_type="image/png",
-                    headers={"X-Bbox": bbox, "X-Crs": picture.crs, **(headers or {})})
+    return Response(
+        picture.png,
+        media_type="image/png",
+        headers={"X-Bbox": bbox, "X-Crs": picture.crs, **(headers or {})},
+    )
 
 
-async def route_picture(raster: RasterDep, pool: PoolDep, limits: LimitsDep,
-                        body: RouteRequest, epsilon_m: float | None = None) -> Response:
+async def route_picture(
+    raster: RasterDep,
+    pool: PoolDep,
+    limits: LimitsDep,
+    body: RouteRequest,
+    epsilon_m: float | None = None,
+) -> Response:
     """``format: png`` of route (and, with ``epsilon_m``, way points), drawn on a worker."""
-    picture = await pool.run(route_png, raster, body.start, body.destination,
-                             body.route_options(), limits, crs=body.crs,
-                             max_speed_mps=body.max_speed_mps, epsilon_m=epsilon_m)
+    picture = await pool.run(
+        route_png,
+        raster,
+        body.start,
+        body.destination,
+        body.route_options(),
+        limits,
+        crs=body.crs,
+        max_speed_mps=body.max_speed_mps,
+        epsilon_m=epsilon_m,
+    )
     return png_response(picture)
 
 
 @router.get(
-    "/rasters/{name}/preview.png", response_class=Response, summary="Picture of a raster",
-    responses={**PNG_RESPONSE, 304: {"description": "not modified (If-None-Match)"},
-               **_PREVIEW_ERRORS},
+    "/rasters/{name}/preview.png",
+    response_class=Response,
+    summary="Picture of a raster",
+    responses={
+        **PNG_RESPONSE,
+        304: {"description": "not modified (If-None-Match)"},
+        **_PREVIEW_ERRORS,
+    },
 )
 async def get_preview(
-    raster: RasterDep, pool: PoolDep, request: Request,
-    width: Annotated[int | None, Query(ge=1, le=MAX_SIDE_PX, description=(
-        f"picture width in pixels (1..{MAX_SIDE_PX}); the height follows the bbox and "
-        f"must stay <= {MAX_SIDE_PX}; default: the longer side is "
-        f"{preview.DEFAULT_LONG_SIDE_PX}"))] = None,
-    bbox: Annotated[str | None, Query(
-        max_length=200, examples=["310000,6395000,325000,6410000"],
-        description="minx,miny,maxx,maxy in the raster's CRS; must intersect the raster "
-                    "(parts outside it are transparent); default: the whole raster")] = None,
+    raster: RasterDep,
+    pool: PoolDep,
+    request: Request,
+    width: Annotated[
+        int | None,
+        Query(
+            ge=1,
+            le=MAX_SIDE_PX,
+            description=(
+                f"picture width in pixels (1..{MAX_SIDE_PX}); the height follows the bbox and "
+                f"must stay <= {MAX_SIDE_PX}; default: the longer side is "
+                f"{preview.DEFAULT_LONG_SIDE_PX}"
+            ),
+        ),
+    ] = None,
+    bbox: Annotated[
+        str | None,
+        Query(
+            max_length=200,
+            examples=["310000,6395000,325000,6410000"],
+            description="minx,miny,maxx,maxy in the raster's CRS; must intersect the raster "
+            "(parts outside it are transparent); default: the whole raster",
+        ),
+    ] = None,
     legend: Annotated[bool, Query(description="draw the colour legend")] = True,
 ) -> Response:
     """The cost raster with its colour ramp: GO pale, Maybe-GO green to brown, NO-GO slate.

@@ -16,7 +16,11 @@ def list_rasters(registry: RegistryDep) -> list[dict]:
     return [raster.metadata() for raster in registry]
 
 
-@router.get("/rasters/{name}", response_model=RasterInfo, summary="One raster's metadata",
-            responses={404: {"model": ErrorBody}})
+@router.get(
+    "/rasters/{name}",
+    response_model=RasterInfo,
+    summary="One raster's metadata",
+    responses={404: {"model": ErrorBody}},
+)
 def get_raster(raster: RasterDep) -> dict:
     return raster.metadata()

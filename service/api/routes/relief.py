@@ -17,18 +17,31 @@ router = APIRouter(tags=["pictures"], dependencies=[Depends(reject_unknown_query
 
 
 @router.get(
-    "/rasters/{name}/relief.png", response_class=Response, summary="Shaded relief of a raster",
-    responses={**PNG_RESPONSE, **error_responses(InvalidInput, PointOutsideRaster,
-                                                 NoElevation)},
+    "/rasters/{name}/relief.png",
+    response_class=Response,
+    summary="Shaded relief of a raster",
+    responses={**PNG_RESPONSE, **error_responses(InvalidInput, PointOutsideRaster, NoElevation)},
 )
 async def get_relief(
-    raster: RasterDep, pool: PoolDep,
-    width: Annotated[int | None, Query(ge=1, le=MAX_SIDE_PX, description=(
-        f"picture width in pixels (1..{MAX_SIDE_PX}), as for preview.png"))] = None,
-    bbox: Annotated[str | None, Query(
-        max_length=200, examples=["310000,6395000,325000,6410000"],
-        description="minx,miny,maxx,maxy in the raster's CRS, as for preview.png; "
-                    "default: the whole raster")] = None,
+    raster: RasterDep,
+    pool: PoolDep,
+    width: Annotated[
+        int | None,
+        Query(
+            ge=1,
+            le=MAX_SIDE_PX,
+            description=(f"picture width in pixels (1..{MAX_SIDE_PX}), as for preview.png"),
+        ),
+    ] = None,
+    bbox: Annotated[
+        str | None,
+        Query(
+            max_length=200,
+            examples=["310000,6395000,325000,6410000"],
+            description="minx,miny,maxx,maxy in the raster's CRS, as for preview.png; "
+            "default: the whole raster",
+        ),
+    ] = None,
 ) -> Response:
     """Horn's hillshade of the elevation layer (sun at 315°, 45° high), grey with alpha.
 

@@ -10,9 +10,17 @@ from fastapi import APIRouter, Depends, Query, Response
 from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
 from service.api.errors import error_responses
 from service.api.fastjson import json_response
-from service.api.routes.params import CrsQ, CutQ, DestQ, NeighboursQ, SlopeQ, StartQ, ends
+from service.api.routes.params import (
+    CrsQ,
+    CutQ,
+    DestQ,
+    NeighboursQ,
+    SlopeQ,
+    StartQ,
+    ends,
+    points_of,
+)
 from service.api.routes.params import options as option_fields
-from service.api.routes.params import points_of
 from service.api.schemas.resistance import ResistanceRequest, ResistanceResponse
 from service.errors import (
     EndpointNoGo,
@@ -29,15 +37,27 @@ from service.ops import resistance as ops
 router = APIRouter(tags=["queries"], dependencies=[Depends(reject_unknown_query)])
 
 #: What the route-like endpoints may answer besides 200.
-QUERY_ERRORS = error_responses(InvalidInput, PointOutsideRaster, EndpointNoGo, NoRoute,
-                               NoElevation, SearchTooLarge, UnsupportedCombination,
-                               RequestTooLarge)
+QUERY_ERRORS = error_responses(
+    InvalidInput,
+    PointOutsideRaster,
+    EndpointNoGo,
+    NoRoute,
+    NoElevation,
+    SearchTooLarge,
+    UnsupportedCombination,
+    RequestTooLarge,
+)
 
 
-@router.post("/rasters/{name}/resistance", response_model=ResistanceResponse,
-             responses=QUERY_ERRORS, summary="Terrain resistance over one time step")
-async def post_resistance(raster: RasterDep, pool: PoolDep, limits: LimitsDep,
-                          body: ResistanceRequest) -> Response:
+@router.post(
+    "/rasters/{name}/resistance",
+    response_model=ResistanceResponse,
+    responses=QUERY_ERRORS,
+    summary="Terrain resistance over one time step",
+)
+async def post_resistance(
+    raster: RasterDep, pool: PoolDep, limits: LimitsDep, body: ResistanceRequest
+) -> Response:
     """Walk the least-cost (or straight) path for one time step.
 
     `resistance = 1 - speed_factor`, where `speed_factor = mean_speed / max_speed`:
@@ -46,18 +66,32 @@ async def post_resistance(raster: RasterDep, pool: PoolDep, limits: LimitsDep,
     reached; `waypoints_passed` counts the way points reached.
     """
     options = body.route_options()
-    step = {"time_step_s": body.time_step_s, "max_speed_mps": body.max_speed_mps,
-            "path": body.path, "crs": body.crs}
+    step = {
+        "time_step_s": body.time_step_s,
+        "max_speed_mps": body.max_speed_mps,
+        "path": body.path,
+        "crs": body.crs,
+    }
     if body.then:  # several legs: always a job for the worker pool
-        return json_response(await pool.run(partial(
-            ops.resistance_along, raster, body.start, body.destination, options, limits,
-            then=body.then, **step)))
+        return json_response(
+            await pool.run(
+                partial(
+                    ops.resistance_along,
+                    raster,
+                    body.start,
+                    body.destination,
+                    options,
+                    limits,
+                    then=body.then,
+                    **step,
+                )
+            )
+        )
     # A time step toward a destination already searched is answered from the reuse
     # cache in microseconds, right here; a step that needs a search goes to the bounded
     # worker pool so the event loop keeps serving others (503/504 apply there). The dict
     # is built from plain floats and ints: it leaves as JSON without a second validation.
-    walk = partial(ops.resistance, raster, body.start, body.destination, options, limits,
-                   **step)
+    walk = partial(ops.resistance, raster, body.start, body.destination, options, limits, **step)
     try:
         result = walk(search=False)
     except ops.SearchNeeded:
@@ -65,21 +99,37 @@ async def post_resistance(raster: RasterDep, pool: PoolDep, limits: LimitsDep,
     return json_response(result)
 
 
-@router.get("/rasters/{name}/resistance", response_model=ResistanceResponse,
-            responses=QUERY_ERRORS, summary="Resistance over one time step (query string)")
+@router.get(
+    "/rasters/{name}/resistance",
+    response_model=ResistanceResponse,
+    responses=QUERY_ERRORS,
+    summary="Resistance over one time step (query string)",
+)
 async def get_resistance(
-    raster: RasterDep, pool: PoolDep, limits: LimitsDep, start: StartQ, destination: DestQ,
+    raster: RasterDep,
+    pool: PoolDep,
+    limits: LimitsDep,
+    start: StartQ,
+    destination: DestQ,
     time_step_s: Annotated[float, Query(examples=[60.0])],
     max_speed_mps: Annotated[float, Query(examples=[4.0])],
     path: Literal["least_cost", "straight"] = "least_cost",
-    crs: CrsQ = None, corner_cutting: CutQ = False, neighbours: NeighboursQ = 8,
+    crs: CrsQ = None,
+    corner_cutting: CutQ = False,
+    neighbours: NeighboursQ = 8,
     slope_distance: SlopeQ = False,
-    then: Annotated[str | None, Query(description="way points after destination: "
-                                      "x,y;x,y;...", max_length=2000)] = None,
+    then: Annotated[
+        str | None, Query(description="way points after destination: x,y;x,y;...", max_length=2000)
+    ] = None,
 ) -> Response:
-    body = ResistanceRequest.model_validate({
-        **ends(start, destination, crs), "time_step_s": time_step_s,
-        "max_speed_mps": max_speed_mps, "path": path, "then": points_of(then),
-        **option_fields(corner_cutting, neighbours, slope_distance),
-    })
+    body = ResistanceRequest.model_validate(
+        {
+            **ends(start, destination, crs),
+            "time_step_s": time_step_s,
+            "max_speed_mps": max_speed_mps,
+            "path": path,
+            "then": points_of(then),
+            **option_fields(corner_cutting, neighbours, slope_distance),
+        }
+    )
     return await post_resistance(raster, pool, limits, body)

@@ -14,16 +14,20 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 Coordinate = Annotated[
     tuple[Finite, Finite],
-    Field(description="[x, y] in the raster's CRS, [lon, lat] with crs EPSG:4326, "
-                      "[col, row] with crs pixel"),
+    Field(
+        description="[x, y] in the raster's CRS, [lon, lat] with crs EPSG:4326, "
+        "[col, row] with crs pixel"
+    ),
 ]
 
 
 CrsField = Annotated[
     str | None,
-    Field(description="CRS of the request's points: omit for the raster's own, 'EPSG:4326' "
-                      "for [lon, lat], 'pixel' for [col, row], or another EPSG code",
-          max_length=32),
+    Field(
+        description="CRS of the request's points: omit for the raster's own, 'EPSG:4326' "
+        "for [lon, lat], 'pixel' for [col, row], or another EPSG code",
+        max_length=32,
+    ),
     AfterValidator(normalise_crs),
 ]
 
@@ -37,15 +41,21 @@ CornerCutting = Annotated[
 Format = Literal["json", "geojson", "png"]
 
 
-Neighbours = Annotated[Literal[8, 16], Field(
-    description="8: king's moves; 16: also knight's moves (±1, ±2), charged over the four "
-                "cells they cross and blocked where one is NO-GO (GRASS r.cost -k)")]
+Neighbours = Annotated[
+    Literal[8, 16],
+    Field(
+        description="8: king's moves; 16: also knight's moves (±1, ±2), charged over the four "
+        "cells they cross and blocked where one is NO-GO (GRASS r.cost -k)"
+    ),
+]
 
 
 SlopeDistance = Annotated[
     bool,
-    Field(description="3-D step lengths sqrt(s² + dz²) over the raster's elevation "
-                      "(422 no_elevation without one)"),
+    Field(
+        description="3-D step lengths sqrt(s² + dz²) over the raster's elevation "
+        "(422 no_elevation without one)"
+    ),
 ]
 #: Speeds the model makes sense for: 1 mm/s (a crawl) to 1 km/s (far past any vehicle).
 MIN_SPEED_MPS, MAX_SPEED_MPS = 0.001, 1000.0
@@ -59,8 +69,16 @@ MAX_TIME_STEP_S = 1_000_000.0
 MAX_THEN = 1000
 
 
-Speed = Annotated[float, Field(ge=MIN_SPEED_MPS, le=MAX_SPEED_MPS, allow_inf_nan=False,
-                               description="unit top speed on GO ground (m/s)")]
+Speed = Annotated[
+    float,
+    Field(
+        ge=MIN_SPEED_MPS,
+        le=MAX_SPEED_MPS,
+        allow_inf_nan=False,
+        description="unit top speed on GO ground (m/s)",
+    ),
+]
+
 
 class PointsRequest(BaseModel):
     """A start and a destination, in the raster's CRS or ``crs``."""
@@ -81,8 +99,11 @@ class RouteOptionFields(BaseModel):
     slope_distance: SlopeDistance = False
 
     def route_options(self) -> RouteOptions:
-        return RouteOptions(corner_cutting=self.corner_cutting, neighbours=self.neighbours,
-                            slope_distance=self.slope_distance)
+        return RouteOptions(
+            corner_cutting=self.corner_cutting,
+            neighbours=self.neighbours,
+            slope_distance=self.slope_distance,
+        )
 
 
 class Cell(BaseModel):

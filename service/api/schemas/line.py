@@ -7,6 +7,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from service.api.examples import EXAMPLE
 from service.api.schemas.common import Cell, PointsRequest
 
+
 class LineRequest(PointsRequest):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["line"]]})
 

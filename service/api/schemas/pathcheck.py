@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import ConfigDict, Field, BaseModel
+from pydantic import BaseModel, ConfigDict, Field
 
 from service.api.examples import EXAMPLE
 from service.api.schemas.common import (
@@ -20,11 +20,13 @@ from service.api.schemas.common import (
 
 
 class PathCheckRequest(RouteOptionFields):
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
-        EXAMPLE["path_check"]]})
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [EXAMPLE["path_check"]]}
+    )
 
-    waypoints: list[Coordinate] = Field(min_length=2, max_length=MAX_THEN,
-                                        description="the instructor's way points, in order")
+    waypoints: list[Coordinate] = Field(
+        min_length=2, max_length=MAX_THEN, description="the instructor's way points, in order"
+    )
     max_speed_mps: Speed
     crs: CrsField = None
     epsilon_m: Finite = Field(12.5, ge=0, description="way-point tolerance of detours (m)")
@@ -32,8 +34,9 @@ class PathCheckRequest(RouteOptionFields):
 
 
 class NoGoHit(BaseModel):
-    point: tuple[float, float] = Field(description="where the unit is stopped: the edge "
-                                                   "shared with the cell it cannot enter")
+    point: tuple[float, float] = Field(
+        description="where the unit is stopped: the edge shared with the cell it cannot enter"
+    )
     cell: Cell
     reason: Literal["no_go_cell", "diagonal_squeeze"]
     distance_m: float = Field(description="distance along the straight cells to the point")
@@ -59,11 +62,13 @@ class LegCheck(BaseModel):
     destination_cell: Cell
     passable: bool = Field(description="the straight line meets no NO-GO cell or squeeze")
     straight_length_m: float
-    straight_time_s: float | None = Field(description="walk time of the straight cells at "
-                                                      "max_speed_mps, if passable")
+    straight_time_s: float | None = Field(
+        description="walk time of the straight cells at max_speed_mps, if passable"
+    )
     first_no_go: NoGoHit | None
-    detour: Detour | None = Field(description="least-cost route between the leg's ends, "
-                                              "for a blocked leg")
+    detour: Detour | None = Field(
+        description="least-cost route between the leg's ends, for a blocked leg"
+    )
     detour_error: LegError | None = Field(description="why a blocked leg has no detour")
 
 
@@ -79,8 +84,9 @@ class PathCheckSummary(BaseModel):
     all_passable: bool
     blocked_legs: list[int]
     straight_time_s: float = Field(description="summed straight time of passable legs")
-    total_time_s: float | None = Field(description="passable legs straight plus blocked "
-                                                   "legs' detours (null if one has none)")
+    total_time_s: float | None = Field(
+        description="passable legs straight plus blocked legs' detours (null if one has none)"
+    )
 
 
 class PathCheckResponse(PathCheckSummary):
@@ -90,5 +96,6 @@ class PathCheckResponse(PathCheckSummary):
 class PathCheckFeatureCollection(BaseModel):
     type: Literal["FeatureCollection"]
     properties: PathCheckSummary
-    features: list[RouteFeature] = Field(description="each leg (role leg, its straight "
-                                                     "segment) then its detour (role detour)")
+    features: list[RouteFeature] = Field(
+        description="each leg (role leg, its straight segment) then its detour (role detour)"
+    )

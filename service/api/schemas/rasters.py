@@ -6,12 +6,14 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+
 class Preprocessing(BaseModel):
     model_config = ConfigDict(extra="allow")
 
     state: Literal["off", "queued", "running", "ready", "failed"] = Field(
         description="landmark tables for fast exact routing: until ready, routes are "
-                    "found by plain A* (just as exact, slower on long routes)")
+        "found by plain A* (just as exact, slower on long routes)"
+    )
     landmarks: int = Field(description="landmarks per region (planned or built)")
     bytes: int = Field(description="bytes the landmark tables take")
 
@@ -30,8 +32,9 @@ class RouteCache(BaseModel):
 class Windowed(BaseModel):
     block_shape: list[int] = Field(description="tile size of the file [rows, cols]")
     overviews: list[int] = Field(description="overview decimation factors in the file")
-    window_max_cells: int = Field(description="largest window a route search may read "
-                                              "(COSTRASTERKIT_WINDOW_MAX_CELLS)")
+    window_max_cells: int = Field(
+        description="largest window a route search may read (COSTRASTERKIT_WINDOW_MAX_CELLS)"
+    )
     searches: int
     windows_read: int
     cells_read: int
@@ -51,9 +54,11 @@ class RasterInfo(BaseModel):
     no_go_share: float = Field(description="share of NO-GO cells, 0..1")
     source: str
     storage: Literal["memory", "lazy"] | None = Field(
-        None, description="memory: held in RAM; lazy: a tiled GeoTIFF read window by window")
+        None, description="memory: held in RAM; lazy: a tiled GeoTIFF read window by window"
+    )
     has_elevation: bool | None = Field(
-        None, description="elevation is kept beside the costs (viewsheds, slope_distance)")
+        None, description="elevation is kept beside the costs (viewsheds, slope_distance)"
+    )
     memory_bytes: int | None = Field(None, description="bytes held in RAM for this raster")
     preprocessing: Preprocessing | None = None
     route_cache: RouteCache | None = None

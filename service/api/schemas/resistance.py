@@ -18,17 +18,21 @@ from service.api.schemas.common import (
     Speed,
 )
 
+
 class ResistanceRequest(PointsRequest, RouteOptionFields):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["resistance"]]})
 
-    time_step_s: Finite = Field(gt=0, le=MAX_TIME_STEP_S,
-                                description="length of the simulation time step (s)")
+    time_step_s: Finite = Field(
+        gt=0, le=MAX_TIME_STEP_S, description="length of the simulation time step (s)"
+    )
     max_speed_mps: Speed
     path: Literal["least_cost", "straight"] = "least_cost"
     then: list[Coordinate] = Field(
-        default_factory=list, max_length=MAX_THEN,
+        default_factory=list,
+        max_length=MAX_THEN,
         description="way points after destination (same crs), walked in order once the "
-                    "destination is reached within the step")
+        "destination is reached within the step",
+    )
 
 
 class ResistanceResponse(BaseModel):
@@ -48,11 +52,13 @@ class ResistanceResponse(BaseModel):
     blocked: bool = Field(description="a NO-GO cell stopped the unit during this step")
     blocked_at: Cell | None = Field(
         description="the cell the unit could not enter: NO-GO, or (diagonal_squeeze) the "
-                    "cell beyond a diagonal gap between two NO-GO cells")
+        "cell beyond a diagonal gap between two NO-GO cells"
+    )
     blocked_reason: Literal["no_go_cell", "diagonal_squeeze"] | None
     path_cells: int
     start_cell: Cell
     destination_cell: Cell
     waypoints_passed: int = Field(
-        description="way points reached during the step: destination, then then[0], ...")
+        description="way points reached during the step: destination, then then[0], ..."
+    )
     waypoints_total: int = Field(description="1 + len(then)")

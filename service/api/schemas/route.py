@@ -20,22 +20,35 @@ from service.ops.options import Alternatives, RouteOptions
 
 MAX_ALTERNATIVES = 5
 
+
 class AlternativesFields(BaseModel):
-    alternatives: int = Field(1, ge=1, le=MAX_ALTERNATIVES,
-                              description="routes wanted (1..5): the optimum and up to "
-                                          "k - 1 others, cheapest first")
-    max_stretch: Finite = Field(1.3, ge=1.0, le=10.0,
-                                description="largest cost of an alternative / optimum")
-    max_shared: Finite = Field(0.5, ge=0.0, le=1.0,
-                               description="largest share of length two routes may have "
-                                           "in common")
-    corridor_cells: int = Field(3, ge=0, le=50,
-                                description="cells either side of a route within which "
-                                            "another route's steps count as shared")
+    alternatives: int = Field(
+        1,
+        ge=1,
+        le=MAX_ALTERNATIVES,
+        description="routes wanted (1..5): the optimum and up to k - 1 others, cheapest first",
+    )
+    max_stretch: Finite = Field(
+        1.3, ge=1.0, le=10.0, description="largest cost of an alternative / optimum"
+    )
+    max_shared: Finite = Field(
+        0.5, ge=0.0, le=1.0, description="largest share of length two routes may have in common"
+    )
+    corridor_cells: int = Field(
+        3,
+        ge=0,
+        le=50,
+        description="cells either side of a route within which "
+        "another route's steps count as shared",
+    )
 
     def alternatives_options(self) -> Alternatives:
-        return Alternatives(count=self.alternatives, max_stretch=self.max_stretch,
-                            max_shared=self.max_shared, corridor_cells=self.corridor_cells)
+        return Alternatives(
+            count=self.alternatives,
+            max_stretch=self.max_stretch,
+            max_shared=self.max_shared,
+            corridor_cells=self.corridor_cells,
+        )
 
 
 class RouteRequest(PointsRequest, RouteOptionFields, AlternativesFields):
@@ -45,15 +58,19 @@ class RouteRequest(PointsRequest, RouteOptionFields, AlternativesFields):
     format: Format = "json"
 
     def route_options(self) -> RouteOptions:
-        return RouteOptions(corner_cutting=self.corner_cutting, neighbours=self.neighbours,
-                            slope_distance=self.slope_distance,
-                            alternatives=self.alternatives_options())
+        return RouteOptions(
+            corner_cutting=self.corner_cutting,
+            neighbours=self.neighbours,
+            slope_distance=self.slope_distance,
+            alternatives=self.alternatives_options(),
+        )
 
 
 class WaypointsRequest(RouteRequest):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["waypoints"]]})
 
     epsilon_m: Finite = Field(12.5, ge=0, description="way-point tolerance in metres (RDP)")
+
 
 class RouteSummary(BaseModel):
     raster: str
@@ -78,15 +95,18 @@ class WaypointsResponse(RouteSummary):
     epsilon_m: float
     waypoints: list[tuple[float, float]]
 
+
 class AlternativeFields(BaseModel):
     cost_m: float = Field(description="cost on the real raster (never a penalised one)")
     travel_time_s: float | None
     length_m: float
     mean_resistance: float
     cell_count: int
-    shared_share: float = Field(description="largest share of length in common with a "
-                                            "cheaper route, of either route's length as "
-                                            "max_shared judges it (0 for the optimum)")
+    shared_share: float = Field(
+        description="largest share of length in common with a "
+        "cheaper route, of either route's length as "
+        "max_shared judges it (0 for the optimum)"
+    )
 
 
 class RouteAlternative(AlternativeFields):
@@ -103,7 +123,8 @@ class AlternativesSummary(BaseModel):
     max_shared: float
     corridor_cells: int
     alternatives_note: str | None = Field(
-        description="why fewer routes than requested came back (null if all did)")
+        description="why fewer routes than requested came back (null if all did)"
+    )
     searches: int = Field(description="searches run (the optimum's included)")
 
 
@@ -112,14 +133,17 @@ class RouteAlternativesResponse(RouteResponse, AlternativesSummary):
 
 
 class WaypointsAlternativesResponse(WaypointsResponse, AlternativesSummary):
-    alternatives: list[WaypointsAlternative] = Field(description="every route, cheapest "
-                                                                 "first")
+    alternatives: list[WaypointsAlternative] = Field(description="every route, cheapest first")
 
 
 class RouteFeatureCollection(BaseModel):
     type: Literal["FeatureCollection"]
-    features: list[RouteFeature] = Field(description="one per route, cheapest first; "
-                                                     "properties carry rank and costs")
-    properties: dict = Field(description="the optimum's summary and the alternatives' "
-                                         "options and note")
+    features: list[RouteFeature] = Field(
+        description="one per route, cheapest first; properties carry rank and costs"
+    )
+    properties: dict = Field(
+        description="the optimum's summary and the alternatives' options and note"
+    )
+
+
 # -- viewsheds and concealed routes ---------------------------------------------------

@@ -36,20 +36,23 @@ class ObserverSpec(BaseModel):
 
     point: Coordinate
     eye_height_m: Metres = Field(2.0, description="eye above the ground (m)")
-    target_height_m: Metres = Field(2.0, description="height above ground of what is "
-                                                     "looked for (m)")
+    target_height_m: Metres = Field(
+        2.0, description="height above ground of what is looked for (m)"
+    )
     range_m: Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)] = Field(
-        3000.0, description="farthest cell centre seen (m)")
+        3000.0, description="farthest cell centre seen (m)"
+    )
+
 
 def observers_of(specs: list[ObserverSpec]) -> tuple[Observer, ...]:
     """The operations' observers from the request's."""
-    return tuple(Observer(tuple(o.point), o.eye_height_m, o.target_height_m, o.range_m)
-                 for o in specs)
+    return tuple(
+        Observer(tuple(o.point), o.eye_height_m, o.target_height_m, o.range_m) for o in specs
+    )
 
 
 class ViewshedRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid", json_schema_extra={
-        "examples": [EXAMPLE["viewshed"]]})
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [EXAMPLE["viewshed"]]})
 
     observers: list[ObserverSpec] = Field(min_length=1, max_length=MAX_OBSERVERS)
     crs: CrsField = None
@@ -64,18 +67,22 @@ class ConcealedRequest(PointsRequest, RouteOptionFields, AlternativesFields):
 
     observers: list[ObserverSpec] = Field(min_length=1, max_length=MAX_OBSERVERS)
     exposure_weight: Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)] = Field(
-        5.0, description="the search minimises time + exposure_weight × exposed time")
+        5.0, description="the search minimises time + exposure_weight × exposed time"
+    )
     max_speed_mps: Speed | None = None
-    epsilon_m: Finite | None = Field(None, ge=0, description="if given, also the route's "
-                                     "way points (RDP tolerance in metres)")
+    epsilon_m: Finite | None = Field(
+        None, ge=0, description="if given, also the route's way points (RDP tolerance in metres)"
+    )
     format: Literal["json", "geojson"] = "json"
 
     def route_options(self) -> RouteOptions:
-        return RouteOptions(corner_cutting=self.corner_cutting, neighbours=self.neighbours,
-                            slope_distance=self.slope_distance,
-                            alternatives=self.alternatives_options(),
-                            exposure=Exposure(observers_of(self.observers),
-                                              self.exposure_weight))
+        return RouteOptions(
+            corner_cutting=self.corner_cutting,
+            neighbours=self.neighbours,
+            slope_distance=self.slope_distance,
+            alternatives=self.alternatives_options(),
+            exposure=Exposure(observers_of(self.observers), self.exposure_weight),
+        )
 
 
 class ObserverEcho(Cell):
@@ -106,8 +113,9 @@ class ViewshedResponse(BaseModel):
 
 class ConcealedResponse(RouteResponse):
     exposure_weight: float
-    weighted_cost_m: float = Field(description="the search's cost: cost_m + exposure_weight"
-                                               " × exposed_cost_m")
+    weighted_cost_m: float = Field(
+        description="the search's cost: cost_m + exposure_weight × exposed_cost_m"
+    )
     exposed_cost_m: float = Field(description="part of cost_m spent in visible cells")
     exposed_time_s: float | None
     exposed_share: float = Field(description="exposed_cost_m / cost_m: share of the time seen")
@@ -115,14 +123,15 @@ class ConcealedResponse(RouteResponse):
     observers: list[ObserverEcho]
     epsilon_m: float | None = None
     waypoints: list[tuple[float, float]] | None = Field(
-        None, description="with epsilon_m: way points; no straight leg between them "
-                          "crosses NO-GO")
+        None, description="with epsilon_m: way points; no straight leg between them crosses NO-GO"
+    )
 
 
 class ExposureFields(BaseModel):
     exposure_weight: float
-    weighted_cost_m: float = Field(description="the search's cost: cost_m + exposure_weight"
-                                               " × exposed_cost_m")
+    weighted_cost_m: float = Field(
+        description="the search's cost: cost_m + exposure_weight × exposed_cost_m"
+    )
     exposed_cost_m: float = Field(description="part of cost_m spent in visible cells")
     exposed_time_s: float | None
     exposed_share: float = Field(description="exposed_cost_m / cost_m: share of the time seen")
@@ -134,5 +143,4 @@ class ConcealedAlternative(AlternativeFields, ExposureFields):
 
 
 class ConcealedAlternativesResponse(ConcealedResponse, AlternativesSummary):
-    alternatives: list[ConcealedAlternative] = Field(description="every route, cheapest "
-                                                                 "first")
+    alternatives: list[ConcealedAlternative] = Field(description="every route, cheapest first")
