@@ -8,7 +8,8 @@ BIN := $(VENV)/bin
 serve: $(VENV)/.installed
 	$(BIN)/costrasterkit serve
 
-test: $(VENV)/.installed-test browser nginx
+# Lint first (ruff, ruff format --check, mypy), so CI checks style and types too.
+test: $(VENV)/.installed-test lint browser nginx
 	$(BIN)/python -m pytest
 
 # tests/test_page.py drives Debian's chromium through chromedriver. Installed here when
@@ -39,10 +40,12 @@ nginx:
 
 # docs/map.png, the README's picture of the map page, taken from the page as it is.
 screenshots: $(VENV)/.installed-test browser
-	$(BIN)/python -m tests.screenshots
+	$(BIN)/python -m tests.page.screenshots
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check service tests bench client
+	$(BIN)/ruff format --check --quiet .
+	$(BIN)/mypy
 
 # Every benchmark side by side with scikit-image (tens of minutes; see bench/run.py).
 bench: $(VENV)/.installed-test

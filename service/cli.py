@@ -120,7 +120,9 @@ def build(args: argparse.Namespace) -> int:
     return run_build(args)
 
 
-def parser() -> argparse.ArgumentParser:
+def parser(with_build: bool = True) -> argparse.ArgumentParser:
+    """The command line; ``with_build=False`` leaves the builder (and its GIS imports) out
+    of ``serve`` and ``info``, listing ``build`` only by name."""
     p = argparse.ArgumentParser(prog="costrasterkit", description=__doc__)
     p.add_argument("--version", action="version", version=f"costrasterkit {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
@@ -144,9 +146,10 @@ def parser() -> argparse.ArgumentParser:
     b = sub.add_parser(
         "build", help="build cost rasters or a layer stack from a DEM, forest and map vectors"
     )
-    from service.build import add_build_arguments
+    if with_build:
+        from service.build import add_build_arguments
 
-    add_build_arguments(b)
+        add_build_arguments(b)
     b.set_defaults(func=build)
 
     i = sub.add_parser("info", help="print raster metadata as JSON")
@@ -157,7 +160,8 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = parser(with_build=not argv or argv[0] in ("build", "-h", "--help")).parse_args(argv)
     return args.func(args)
 
 

@@ -3,11 +3,13 @@
 Two points on land north-east of Göteborg, ~11 km apart, in SWEREF 99 TM (EPSG:3006).
 """
 
-START = [314575.0, 6405775.0]
-DESTINATION = [319575.0, 6395775.0]
+from typing import Any
+
+START: Any = [314575.0, 6405775.0]
+DESTINATION: Any = [319575.0, 6395775.0]
 RASTER = "goteborg"
 
-EXAMPLE = {
+EXAMPLE: dict[str, Any] = {
     "resistance": {
         "start": START,
         "destination": DESTINATION,

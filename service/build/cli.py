@@ -16,7 +16,7 @@ from service.build.pipeline import (
     resolve_profile,
     write_cost_raster,
 )
-from service.build.profiles import load_profile
+from service.build.profiles import Profile, load_profile
 from service.build.progress import Progress
 
 EPILOG = f"""\
@@ -148,7 +148,7 @@ def build_from_args(args: argparse.Namespace) -> list[BuildReport]:
                 "which profiles apply when served; drop --profile/--max-cost"
             )
         return [build_layer_stack(args.out, progress=progress, **_inputs(args))]
-    profiles = [load_profile(p) for p in args.profile] or [None]
+    profiles: list[Profile | None] = [load_profile(p) for p in args.profile] or [None]
     chosen = [resolve_profile(p, args.max_cost) for p in profiles]
     outs = _outputs(args.out, [p.name for p in chosen]) if args.profile else [args.out]
     layers: Layers = build_layers(progress=progress, **_inputs(args))

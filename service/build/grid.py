@@ -51,7 +51,8 @@ class Grid:
 
     @property
     def bounds(self) -> Bounds:
-        return tuple(float(v) for v in array_bounds(self.height, self.width, self.transform))
+        x0, y0, x1, y1 = (float(v) for v in array_bounds(self.height, self.width, self.transform))
+        return (x0, y0, x1, y1)
 
     @property
     def crs_name(self) -> str:
@@ -182,4 +183,5 @@ def target_grid(
                     "the vector inputs hold no features to take the extent from; pass --bounds"
                 )
             bounds = union(boxes)
-    return snapped_grid(crs, tuple(bounds), resolution_m)
+    x0, y0, x1, y1 = bounds
+    return snapped_grid(crs, (x0, y0, x1, y1), resolution_m)

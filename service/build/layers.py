@@ -19,6 +19,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rasterio
@@ -157,7 +158,8 @@ def read_stack(folder: Path) -> Layers:
             f"layer stack {folder}: layers {unknown or 'none'} in {MANIFEST}; "
             f"expected some of {sorted(LAYER_FILES)}"
         )
-    arrays, grid = {}, None
+    arrays: dict[str, Any] = {}
+    grid: Grid | None = None
     for name, file in files.items():
         array, file_grid = _read_layer(folder / file, LAYER_FILES[name][1])
         if grid is not None and file_grid != grid:
@@ -173,6 +175,7 @@ def read_stack(folder: Path) -> Layers:
             f"layer stack {folder}: bad feature_classes in {MANIFEST} ({exc})"
         ) from exc
     _check_classes(classes, folder)
+    assert grid is not None  # files is not empty
     if classes and "features" not in arrays:
         raise BuildError(f"layer stack {folder}: feature classes listed but no features layer")
     sea = manifest.get("sea_level_m")

@@ -25,6 +25,7 @@ import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -227,7 +228,7 @@ def _response(table: object, where: str) -> Response:
     if kind not in RESPONSE_KEYS:
         raise BuildError(f"{where}: response {kind!r} must be one of {', '.join(RESPONSE_KEYS)}")
     _no_unknown(table, RESPONSE_KEYS[kind] | {"response", "no_go_at"}, where)
-    values = {
+    values: dict[str, Any] = {
         k: _number(table[k], f"{where} {k}")
         for k in ("intercept", "gain", "scale", "rate", "no_go_at")
         if k in table
@@ -247,7 +248,7 @@ def _response(table: object, where: str) -> Response:
         )
         if any(b[0] <= a[0] for a, b in zip(pairs, pairs[1:])):
             raise BuildError(f"{where}: step x values must increase, got {[p[0] for p in pairs]}")
-        values["steps"] = pairs
+        return Response(kind=kind, steps=pairs, **values)
     return Response(kind=kind, **values)
 
 

@@ -69,7 +69,8 @@ class VectorLayer:
         return os.path.basename(self.path)
 
     def bounds(self) -> Bounds:
-        return tuple(float(v) for v in shapely.total_bounds(self.geometries))
+        x0, y0, x1, y1 = (float(v) for v in shapely.total_bounds(self.geometries))
+        return (x0, y0, x1, y1)
 
 
 def read_vectors(
@@ -182,7 +183,8 @@ def density_raster(
 
     Returns the float64 density (0 where no polygon) and notes on classes left out.
     """
-    shapes, missing = [], Counter()
+    shapes: list = []
+    missing: Counter[str] = Counter()
     for layer in layers:
         for geometry, name in zip(layer.geometries, layer.classes):
             if name in densities:

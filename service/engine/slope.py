@@ -91,10 +91,10 @@ def find_path_3d(
         raise NoRoute(
             f"no route from cell {tuple(start)} to cell {tuple(dest)}: it is closed off by NO-GO"
         )
-    ids = [d]
-    while ids[-1] != s:
-        ids.append(int(parent[ids[-1]]))
-    ids = np.array(ids[::-1], dtype=np.int64)
+    back = [d]
+    while back[-1] != s:
+        back.append(int(parent[back[-1]]))
+    ids = np.array(back[::-1], dtype=np.int64)
     return PathResult(np.column_stack((ids // cols, ids % cols)), float(cost), expanded)
 
 

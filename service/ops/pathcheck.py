@@ -86,6 +86,7 @@ def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsil
     passable = step.reached_destination
     first_no_go = None
     if not passable:
+        assert step.blocked_cell is not None  # a straight walk stops only at NO-GO
         x, y = view.cell_centre(*step.position)
         first_no_go = {
             "point": [x, y],

@@ -23,6 +23,7 @@ from service.ops.endpoints import Endpoints, cell_echo, require_passable, view_a
 from service.ops.options import Limits, RouteOptions
 from service.ops.visibility import Visibility, visibility
 from service.raster.files import require_elevation
+from service.raster.memory import CostRaster
 
 __all__ = [
     "Found",
@@ -44,7 +45,7 @@ class Found:
     options weigh exposure (``seen``); ``graph`` the moves it may make.
     """
 
-    view: object
+    view: CostRaster
     local: Endpoints
     cells: np.ndarray
     cost: float

@@ -9,7 +9,9 @@ from fastapi import APIRouter, Depends, Query, Request, Response
 from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
 from service.api.errors import error_responses
 from service.api.schemas.route import RouteRequest
-from service.errors import InvalidInput, PointOutsideRaster
+from service.errors import InvalidInput, PointOutsideRaster, UnsupportedCombination
+from service.raster.files import AnyRaster
+from service.raster.memory import CostRaster
 from service.render import preview
 from service.render.frame import MAX_SIDE_PX
 from service.render.picture import Picture
@@ -27,7 +29,18 @@ PNG_RESPONSE: dict[int | str, dict] = {
         "description": "a PNG; `X-Bbox` (minx,miny,maxx,maxy) and `X-Crs` georeference it",
     }
 }
-_PREVIEW_ERRORS = error_responses(InvalidInput, PointOutsideRaster)
+_PREVIEW_ERRORS = error_responses(InvalidInput, PointOutsideRaster, UnsupportedCombination)
+
+
+def in_memory(raster: AnyRaster) -> CostRaster:
+    """The raster, if it is held in memory: pictures of one read window by window are
+    not drawn (``unsupported_combination``)."""
+    if not isinstance(raster, CostRaster):
+        raise UnsupportedCombination(
+            f"raster {raster.name!r} is read window by window; pictures are drawn only of "
+            "rasters held in memory"
+        )
+    return raster
 
 
 def png_response(picture: Picture, headers: dict | None = None) -> Response:
@@ -50,7 +63,7 @@ async def route_picture(
     """``format: png`` of route (and, with ``epsilon_m``, way points), drawn on a worker."""
     picture = await pool.run(
         route_png,
-        raster,
+        in_memory(raster),
         body.start,
         body.destination,
         body.route_options(),
@@ -104,6 +117,7 @@ async def get_preview(
     Each pixel shows the dearest cell it covers, so NO-GO stays visible when scaled down.
     Cacheable: `ETag` + `Cache-Control`; `If-None-Match` gives `304`.
     """
+    raster = in_memory(raster)
     frame = preview.plan(raster, width, bbox)
     tag = await pool.run(preview.etag, raster, frame, legend)  # hashes the raster once
     headers = {"ETag": tag, "Cache-Control": CACHE_CONTROL}

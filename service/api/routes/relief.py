@@ -8,7 +8,7 @@ from fastapi import APIRouter, Depends, Query, Response
 
 from service.api.deps import PoolDep, RasterDep, reject_unknown_query
 from service.api.errors import error_responses
-from service.api.routes.pictures import CACHE_CONTROL, PNG_RESPONSE, png_response
+from service.api.routes.pictures import CACHE_CONTROL, PNG_RESPONSE, in_memory, png_response
 from service.errors import InvalidInput, NoElevation, PointOutsideRaster
 from service.render import preview, relief
 from service.render.frame import MAX_SIDE_PX
@@ -48,6 +48,7 @@ async def get_relief(
     Georeferenced as `preview.png` (`X-Bbox`, `X-Crs`), so one lies on the other; only for
     rasters with `has_elevation` (else `422 no_elevation`).
     """
+    raster = in_memory(raster)
     frame = preview.plan(raster, width, bbox)
     picture = await pool.run(relief.render, raster, frame)
     return png_response(picture, {"Cache-Control": CACHE_CONTROL})

@@ -25,7 +25,7 @@ from service.ops.route import concealed_route
 router = APIRouter(tags=["sight"], dependencies=[Depends(reject_unknown_query)])
 
 _ERRORS = error_responses(InvalidInput, PointOutsideRaster, NoElevation, RequestTooLarge)
-_TIFF = {
+_TIFF: dict[int | str, dict] = {
     200: {
         "content": {"image/tiff": {}},
         "description": "uint8 GeoTIFF of the observers' window, 1 = visible",
@@ -99,7 +99,9 @@ async def get_viewshed_tif(
             "format": "geotiff",
         }
     )
-    return await post_viewshed(raster, pool, limits, body)
+    answer = await post_viewshed(raster, pool, limits, body)
+    assert isinstance(answer, Response)  # format geotiff
+    return answer
 
 
 @router.post(

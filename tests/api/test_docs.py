@@ -10,8 +10,8 @@ import httpx
 import pytest
 
 from service.api.docs import ASSETS
-from tests.browser import browser_fixture, network_log, off_host
 from tests.conftest import DEFAULT_RASTERS
+from tests.page.browser import browser_fixture, network_log, off_host
 
 
 def test_docs_pages_name_no_other_host(server):

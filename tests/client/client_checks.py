@@ -29,7 +29,7 @@ except ImportError:  # Python 2.7
     from urllib2 import ProxyHandler, build_opener
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-CLIENT_FILE = os.path.join(os.path.dirname(HERE), "client", "costrasterkit.py")
+CLIENT_FILE = os.path.join(os.path.dirname(os.path.dirname(HERE)), "client", "costrasterkit.py")
 sys.path.insert(0, os.path.dirname(CLIENT_FILE))
 
 import costrasterkit as ck  # noqa: E402

@@ -21,7 +21,7 @@ from service.build import (
     run_build,
 )
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 DEFAULT_RASTER = REPO / "rasters" / "goteborg.tif"
 README_ARGS = [
     "--dem", "rasters/source/N57E011.hgt.zip", "--out", "OUT", "--crs", "EPSG:3006",

@@ -1,4 +1,4 @@
-"""Regenerate the README's picture of the map page: ``python -m tests.screenshots``
+"""Regenerate the README's picture of the map page: ``python -m tests.page.screenshots``
 (``make screenshots``). Serves rasters/ on a free port, drives headless Chromium (offline
 but for 127.0.0.1) at 1400 x 900, plans the README's route with three alternatives and the
 reach of a 300 s step, and writes docs/map.png reduced to 256 colours."""
@@ -12,8 +12,8 @@ import time
 from PIL import Image
 
 from service.config import Settings
-from tests.browser import NoBrowser, start_chromium
 from tests.conftest import DEFAULT_RASTERS, REPO, Server
+from tests.page.browser import NoBrowser, start_chromium
 
 LINK = (
     "raster=goteborg&x=317075&y=6400775&mpp=16&start=314575,6405775"

@@ -15,8 +15,8 @@ import shapely
 from service.api.routes.page import STATIC
 from service.raster.files import load_raster
 from service.render import draw, ramp
-from tests.browser import browser_fixture
 from tests.conftest import DEFAULT_RASTERS, REPO
+from tests.page.browser import browser_fixture
 
 ARTIFACTS = REPO / "test-artifacts"
 START, DESTINATION = (314575.0, 6405775.0), (319575.0, 6395775.0)

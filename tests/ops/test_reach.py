@@ -262,9 +262,8 @@ def test_polygon_covers_exactly_the_masked_cells(mask, res):
 
 
 def test_lazy_raster_gives_the_in_memory_answer(tmp_path):
-    from test_lazy import terrain, write_tiled
-
     from service.raster.files import open_raster
+    from tests.raster.test_lazy import terrain, write_tiled
 
     path = write_tiled(tmp_path / "big.tif", terrain(3))
     lazy, memory = open_raster(path, lazy_min_cells=100), load_raster(path)

@@ -11,9 +11,9 @@ import pytest
 import rasterio
 
 from service.build import add_build_arguments, read_stack, run_build
-from tests.build_helpers import box, row_line, write_geojson, write_plane_dem
+from tests.builder.build_helpers import box, row_line, write_geojson, write_plane_dem
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 PROFILES = REPO / "rasters" / "profiles"
 ZIP = "/vsizip/rasters/source/helsinki-osm.zip"
 HELSINKI_ARGS = [

@@ -13,9 +13,9 @@ import pytest
 from PIL import Image
 
 from service.raster.files import load_raster
-from tests.browser import browser_fixture, size
 from tests.conftest import DEFAULT_RASTERS
-from tests.test_page import (
+from tests.page.browser import browser_fixture, size
+from tests.page.test_page import (
     DESTINATION,
     START,
     VIEW,
@@ -249,7 +249,7 @@ def test_markers_scale_with_zoom_and_way_points_are_light(browser, default_serve
     ]
     assert lone
     wait_for(browser, "costMap.state.frames > costMap.state.computedAtFrame")
-    from tests.test_page import canvas_rgb
+    from tests.page.test_page import canvas_rgb
 
     centre = canvas_rgb(browser, [lone[0]])[0]
     assert min(centre) >= 200, centre

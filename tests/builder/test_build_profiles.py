@@ -23,7 +23,7 @@ from service.build import (
     parse_profile,
 )
 
-PROFILES = Path(__file__).resolve().parents[1] / "rasters" / "profiles"
+PROFILES = Path(__file__).resolve().parents[2] / "rasters" / "profiles"
 X = np.array([0.0, 4.99, 5.0, 10.0, 19.99, 20.0, 30.0, 45.0])
 
 

@@ -347,7 +347,7 @@ def run(python: str, args: list[str], cwd: Path = REPO, **env: str):
 
 
 def run_checks(python: str, urls: dict) -> None:
-    out = run(python, [str(REPO / "tests" / "client_checks.py"), json.dumps(urls)])
+    out = run(python, [str(REPO / "tests" / "client" / "client_checks.py"), json.dumps(urls)])
     report = out.stdout + out.stderr
     assert out.returncode == 0, report
     passed = {line.split()[1] for line in out.stdout.splitlines() if line.startswith("ok ")}

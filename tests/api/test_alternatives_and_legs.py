@@ -211,7 +211,7 @@ def test_path_check_errors(served):
 
 
 def test_a_raster_read_window_by_window_answers_the_same(served, tmp_path):
-    from tests.test_lazy import write_tiled
+    from tests.raster.test_lazy import write_tiled
 
     api, _ = served
     folder = tmp_path / "rasters"

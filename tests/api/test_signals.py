@@ -9,8 +9,8 @@ import time
 
 import httpx
 import numpy as np
-from test_cli import env, free_port, good_folder, serving, wait_healthy
 
+from tests.cli.test_cli import env, free_port, good_folder, serving, wait_healthy
 from tests.conftest import write_raster
 
 

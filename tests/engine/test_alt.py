@@ -19,7 +19,7 @@ from service.engine.route import find_path
 from service.engine.router import Router, RouterConfig
 from service.engine.window import windowed_path
 from service.errors import NoRoute, RequestTooLarge
-from tests.test_engine_route import rasters
+from tests.engine.test_route import rasters
 
 EIGHT = np.ones((3, 3), dtype=bool)
 

@@ -14,7 +14,15 @@ from service.build import THESIS, build_layer_stack, compose, read_stack
 from service.config import Settings
 from service.errors import RasterLoadError
 from service.raster.registry import LoadOptions, Registry
-from tests.build_helpers import NORTH, RES, WEST, box, row_line, write_geojson, write_plane_dem
+from tests.builder.build_helpers import (
+    NORTH,
+    RES,
+    WEST,
+    box,
+    row_line,
+    write_geojson,
+    write_plane_dem,
+)
 from tests.conftest import REPO, Server, write_raster
 
 SLOW = 'description = "slow walker"\n[slope]\ngain = 3.0\n[areas]\nwetland = 20\n'

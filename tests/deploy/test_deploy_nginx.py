@@ -13,6 +13,7 @@ import os
 import shutil
 import signal
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -22,7 +23,14 @@ import pytest
 from scipy import ndimage
 
 from tests.conftest import ORIGIN, write_raster
-from tests.deploy_helpers import AUTH, RASTER, Nginx, Replica, free_port, shipped_config
+from tests.deploy.deploy_helpers import (
+    AUTH,
+    RASTER,
+    Nginx,
+    Replica,
+    free_port,
+    shipped_config,
+)
 
 CELLS, RES_M = 300, 10.0  # 3 km x 3 km
 UNITS_PER_DESTINATION, DESTINATIONS, STEPS = 2, 12, 6
@@ -188,8 +196,13 @@ def test_errors_nginx_makes_are_in_the_service_error_body(nginx_binary, tmp_path
         r = httpx.post(nginx.url + path, json={}, headers=AUTH, timeout=10)
         assert r.status_code == 503 and r.json()["code"] == "unavailable"
         assert r.headers["retry-after"] == "5"
-        rows = nginx.access_log()
-        assert len(rows[-1]["upstreams"]) == 2, "both replicas should have been tried"
+        # nginx writes the access log line after the answer: wait for the 503's line.
+        deadline = time.monotonic() + 5
+        while not [row for row in nginx.access_log() if row["status"] == 503]:
+            assert time.monotonic() < deadline, "nginx logged no 503"
+            time.sleep(0.05)
+        row = [row for row in nginx.access_log() if row["status"] == 503][-1]
+        assert len(row["upstreams"]) == 2, "both replicas should have been tried"
 
 
 def test_hashing_by_route_key_beats_round_robin_on_the_reuse_cache(deployment, capsys):

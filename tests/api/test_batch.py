@@ -10,7 +10,7 @@ import pytest
 
 from service.config import Settings
 from tests.conftest import ORIGIN, Server, served_folder
-from tests.test_lazy import terrain, write_tiled
+from tests.raster.test_lazy import terrain, write_tiled
 
 # Cell centres of the corridor raster (10 x 12 cells of 10 m, see conftest.corridor).
 A = [ORIGIN[0] + 5, ORIGIN[1] - 55]

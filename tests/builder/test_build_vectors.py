@@ -7,7 +7,7 @@ import pytest
 import rasterio
 
 from service.build import BuildError, build_layers
-from tests.build_helpers import (
+from tests.builder.build_helpers import (
     COLS,
     NORTH,
     RES,
