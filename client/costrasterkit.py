@@ -605,14 +605,18 @@ class Client(object):
         return self._query(raster, "waypoints", start, destination, crs, **options)
 
     def path_check(self, raster, waypoints, max_speed_mps, crs=None, corner_cutting=None,
-                   epsilon_m=None, format=None):
+                   epsilon_m=None, format=None, neighbours=None, slope_distance=None):
         """``POST /rasters/{raster}/path/check``: each leg's straight passability, first
-        NO-GO point, straight time, and the least-cost detour of a blocked leg."""
+        NO-GO point, straight time, and the least-cost detour of a blocked leg
+        (``neighbours`` and ``slope_distance`` as in :meth:`route`, for the detours;
+        ``slope_distance`` makes the straight legs 3-D long too)."""
         body = {"waypoints": _points(waypoints),
                 "max_speed_mps": _number(max_speed_mps, "max_speed_mps", above=0)}
         _put(body, crs=_word(crs, "crs"), corner_cutting=_flag(corner_cutting, "corner_cutting"),
              epsilon_m=_optional_number(epsilon_m, "epsilon_m", minimum=0),
-             format=_word(format, "format"))
+             format=_word(format, "format"),
+             neighbours=_optional_number(neighbours, "neighbours", integral=True),
+             slope_distance=_flag(slope_distance, "slope_distance"))
         return self._call(_raster_path(raster) + "/path/check", body)
 
     def line(self, raster, start, destination, crs=None):
@@ -665,19 +669,21 @@ class Client(object):
 
     def concealed_route(self, raster, start, destination, observers, exposure_weight=None,
                         max_speed_mps=None, crs=None, corner_cutting=None,
-                        slope_distance=None, epsilon_m=None, format=None):
+                        slope_distance=None, epsilon_m=None, format=None, neighbours=None,
+                        alternatives=None, max_stretch=None, max_shared=None,
+                        corridor_cells=None):
         """``POST /rasters/{raster}/route/concealed``: the route minimising ``time +
         exposure_weight * exposed time``, with its exposed time and share (and, with
-        ``epsilon_m``, its way points)."""
+        ``epsilon_m``, its way points); ``neighbours``, ``slope_distance`` and the
+        alternatives as in :meth:`route`."""
+        options = _route_options(max_speed_mps, corner_cutting, format, neighbours,
+                                 slope_distance, alternatives, max_stretch, max_shared,
+                                 corridor_cells)
         return self._query(
             raster, "route/concealed", start, destination, crs,
             observers=_observers(observers),
             exposure_weight=_optional_number(exposure_weight, "exposure_weight", minimum=0),
-            max_speed_mps=_optional_number(max_speed_mps, "max_speed_mps", above=0),
-            corner_cutting=_flag(corner_cutting, "corner_cutting"),
-            slope_distance=_flag(slope_distance, "slope_distance"),
-            epsilon_m=_optional_number(epsilon_m, "epsilon_m", minimum=0),
-            format=_word(format, "format"))
+            epsilon_m=_optional_number(epsilon_m, "epsilon_m", minimum=0), **options)
 
     # -- HTTP ---------------------------------------------------------------------------
 

@@ -330,6 +330,10 @@ def check_path_check(urls):
     assert wall["detour"]["waypoints"][0] == list(centre(6, 2)), wall
     close(down["straight_time_s"], 80.0 / 2)  # 10 m * (3+3)/2 twice, 10 m * (3+1)/2; 2 m/s
     close(out["total_time_s"], down["straight_time_s"] + wall["detour"]["travel_time_s"])
+    knight = client.path_check("corridor", [(6, 2), (10, 2)], 2, crs="pixel", neighbours=16,
+                               slope_distance=True)
+    assert knight["neighbours"] == 16 and knight["slope_distance"] is True, knight
+    assert knight["legs"][0]["detour"]["cost_m"] <= wall["detour"]["cost_m"] + 1e-9, knight
     terrain = ck.costRaster("walled", 90, 12.5, url=urls["server"])
     checked = terrain.check_path([(0, 0), (7, 0)], 1.0, coordinates="pixel")
     assert checked["legs"][0]["detour_error"]["code"] == "no_route", checked
@@ -493,6 +497,10 @@ def check_concealed_route(urls):
                                    exposure_weight=0)
     close(open_["cost_m"], 210.0)
     close(open_["exposed_share"], 1.0)
+    knight = client.concealed_route("corridor", (0, 1), (7, 1), [OBSERVER], crs="pixel",
+                                    neighbours=16, alternatives=2, max_stretch=2.0)
+    assert knight["neighbours"] == 16 and knight["alternatives_requested"] == 2, knight
+    assert knight["alternatives"][0]["cost_m"] == knight["cost_m"], knight
 
 
 def check_costraster_concealed_waypoints(urls):
