@@ -111,22 +111,6 @@ class ViewshedResponse(BaseModel):
     earth_curvature: bool = Field(description="always false: no curvature or refraction")
 
 
-class ConcealedResponse(RouteResponse):
-    exposure_weight: float
-    weighted_cost_m: float = Field(
-        description="the search's cost: cost_m + exposure_weight × exposed_cost_m"
-    )
-    exposed_cost_m: float = Field(description="part of cost_m spent in visible cells")
-    exposed_time_s: float | None
-    exposed_share: float = Field(description="exposed_cost_m / cost_m: share of the time seen")
-    visible_cells_on_path: int
-    observers: list[ObserverEcho]
-    epsilon_m: float | None = None
-    waypoints: list[tuple[float, float]] | None = Field(
-        None, description="with epsilon_m: way points; no straight leg between them crosses NO-GO"
-    )
-
-
 class ExposureFields(BaseModel):
     exposure_weight: float
     weighted_cost_m: float = Field(
@@ -136,6 +120,14 @@ class ExposureFields(BaseModel):
     exposed_time_s: float | None
     exposed_share: float = Field(description="exposed_cost_m / cost_m: share of the time seen")
     visible_cells_on_path: int
+
+
+class ConcealedResponse(ExposureFields, RouteResponse):
+    observers: list[ObserverEcho]
+    epsilon_m: float | None = None
+    waypoints: list[tuple[float, float]] | None = Field(
+        None, description="with epsilon_m: way points; no straight leg between them crosses NO-GO"
+    )
 
 
 class ConcealedAlternative(AlternativeFields, ExposureFields):
