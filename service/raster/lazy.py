@@ -187,6 +187,7 @@ class LazyCostRaster(Georeferenced):
             "storage": self.storage,
             "has_elevation": False,
             "memory_bytes": 0,
+            "land_bounds": None,
             "preprocessing": {
                 "state": "off",
                 "landmarks": 0,

@@ -187,8 +187,25 @@ class CostRaster(Georeferenced):
             "storage": self.storage,
             "has_elevation": self.elevation is not None,
             "memory_bytes": self.nbytes,
+            "land_bounds": self.land_bounds,
             **self.router.stats(),
         }
+
+    @cached_property
+    def land_bounds(self) -> list[float] | None:
+        """``[minx, miny, maxx, maxy]`` of the largest connected passable region (the
+        main land of a coastal raster), or ``None`` when every cell is NO-GO."""
+        labels = self.components(False)
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        if sizes.max() == 0:
+            return None
+        rows = np.flatnonzero((labels == sizes.argmax()).any(axis=1))
+        cols = np.flatnonzero((labels == sizes.argmax()).any(axis=0))
+        t = self.transform
+        xs = (t.c + cols[0] * t.a, t.c + (cols[-1] + 1) * t.a)
+        ys = (t.f + rows[0] * t.e, t.f + (rows[-1] + 1) * t.e)
+        return [float(min(xs)), float(min(ys)), float(max(xs)), float(max(ys))]
 
 
 def _label(mask: np.ndarray, structure: np.ndarray) -> np.ndarray:

@@ -55,13 +55,18 @@ def open_link(driver, url: str) -> dict:
 def test_first_view_fits_the_passable_land(browser, default_server):
     open_page(browser, f"{default_server.url}/map")
     raster = load_raster(DEFAULT_RASTERS / "goteborg.tif")
-    rows, cols = np.nonzero(~raster.no_go)
+    labels = raster.components(False)
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    rows, cols = np.nonzero(labels == sizes.argmax())  # the main land, not every islet
     (x0, y1), (x1, y0) = raster.cell_centres(
         np.array([rows.min(), rows.max() + 1]), np.array([cols.min(), cols.max() + 1])
     ) - np.array([raster.res_x / 2, -raster.res_y / 2])
     land = browser.execute_script("return costMap.state.land")
-    pixel = (raster.bounds[2] - raster.bounds[0]) / 1024  # one pixel of the page's preview
-    assert land == pytest.approx([x0, y0, x1, y1], abs=2 * pixel)
+    assert land == pytest.approx([x0, y0, x1, y1], abs=1e-6)
+    assert httpx.get(f"{default_server.url}/rasters/goteborg").json()["land_bounds"] == land
+    window = ~raster.no_go[rows.min() : rows.max() + 1, cols.min() : cols.max() + 1]
+    assert window.mean() > 0.5  # more than half of the first view is land (13 % overall)
     shown = browser.execute_script("return costMap.view.bbox()")
     assert (
         shown[0] <= land[0] and shown[1] <= land[1] and shown[2] >= land[2] and shown[3] >= land[3]

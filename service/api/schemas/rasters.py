@@ -60,6 +60,11 @@ class RasterInfo(BaseModel):
         None, description="elevation is kept beside the costs (viewsheds, slope_distance)"
     )
     memory_bytes: int | None = Field(None, description="bytes held in RAM for this raster")
+    land_bounds: list[float] | None = Field(
+        None,
+        description="[minx, miny, maxx, maxy] of the largest connected passable region (the "
+        "map page's first view); null for a raster read window by window or all NO-GO",
+    )
     preprocessing: Preprocessing | None = None
     route_cache: RouteCache | None = None
     windowed: Windowed | None = Field(None, description="for lazily read rasters")

@@ -399,7 +399,8 @@ async function selectRaster(name, hash) {
   state.land = null;
   if (!(restore && hash.has('x'))) {
     try {
-      state.land = await api.passableBounds(name, NO_GO_RGB);
+      // The main land (largest passable region) when the service says; else all land.
+      state.land = state.meta.land_bounds ?? await api.passableBounds(name, NO_GO_RGB);
     } catch (err) {
       showErrors([err]);
     }
