@@ -187,7 +187,7 @@ def test_info_file(tmp_path):
     assert {
         k: meta[k]
         for k in meta
-        if k not in ("preprocessing", "route_cache", "memory_bytes", "storage")
+        if k not in ("preprocessing", "route_cache", "memory_bytes", "storage", "land_bounds")
     } == {
         "name": "alpha",
         "crs": "EPSG:3006",
@@ -203,6 +203,8 @@ def test_info_file(tmp_path):
         "source": "alpha.tif",
         "has_elevation": False,
     }
+    x0, y0, x1, y1 = meta["land_bounds"]  # the largest passable region, inside the raster
+    assert 600000.0 <= x0 < x1 <= 600120.0 and 6699900.0 <= y0 < y1 <= 6700000.0
 
 
 def test_info_folder_and_bad_file(tmp_path):

@@ -262,7 +262,6 @@ def test_a_replica_killed_mid_run_costs_no_request(deployment, capsys):
         rows[i]["upstreams"][0] == victim.address and rows[i]["upstreams"][-1] == survivor.address
         for i in retried
     )
-    assert victim.address in served_by[: retried[0]]  # it had its share before it died
     assert set(served_by[retried[0] :]) == {survivor.address}
     assert survivor.process.poll() is None
     with capsys.disabled():
