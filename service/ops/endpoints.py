@@ -11,24 +11,38 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from service.errors import EndpointNoGo
-from service.raster.coords import normalise_crs, point_to_cell
+from service.raster.coords import PIXEL, normalise_crs, point_to_cell, to_map
 
 Point = Sequence[float]
 
 
 @dataclass(frozen=True)
 class Endpoints:
-    """The start and destination cells ``(row, col)`` of a request."""
+    """The start and destination cells ``(row, col)`` of a request, and where known the
+    points themselves (``start_xy``, ``dest_xy``: map coordinates of the raster's CRS)."""
 
     start: tuple[int, int]
     dest: tuple[int, int]
+    start_xy: tuple[float, float] | None = None
+    dest_xy: tuple[float, float] | None = None
 
     def within(self, view) -> Endpoints:
-        """The same cells in the coordinates of a window ``view``."""
+        """The same cells in the coordinates of a window ``view`` (points unchanged)."""
         r, c = view.offset
         return Endpoints(
-            (self.start[0] - r, self.start[1] - c), (self.dest[0] - r, self.dest[1] - c)
+            (self.start[0] - r, self.start[1] - c),
+            (self.dest[0] - r, self.dest[1] - c),
+            self.start_xy,
+            self.dest_xy,
         )
+
+
+def map_point(raster, point: Point, crs: str | None) -> tuple[float, float]:
+    """A request point (``crs`` normalised) in the raster's map coordinates."""
+    if crs == PIXEL:
+        t, col, row = raster.transform, float(point[0]), float(point[1])
+        return t.a * col + t.b * row + t.c, t.d * col + t.e * row + t.f
+    return to_map(raster, point, crs)
 
 
 def locate(raster, start: Point, dest: Point, crs: str | None) -> Endpoints:
@@ -37,6 +51,8 @@ def locate(raster, start: Point, dest: Point, crs: str | None) -> Endpoints:
     return Endpoints(
         point_to_cell(raster, start, crs, "start"),
         point_to_cell(raster, dest, crs, "destination"),
+        map_point(raster, start, crs),
+        map_point(raster, dest, crs),
     )
 
 

@@ -56,7 +56,10 @@ class RouteOptions:
     ``neighbours`` 8 (king's moves) or 16 (also knight's moves); ``corner_cutting``
     lets a diagonal pass between two NO-GO cells; ``slope_distance`` makes step lengths
     3-D over the raster's elevation; ``alternatives`` asks for several routes;
-    ``exposure`` weighs time seen by observers.
+    ``exposure`` weighs time seen by observers; ``snap`` moves an endpoint in NO-GO, or
+    in a region the other endpoint cannot reach, to the nearest cell it can use, at most
+    ``snap_max_m`` away (``None``: three of the raster's larger cell size), see
+    :func:`service.ops.paths.snap_ends`.
     """
 
     corner_cutting: bool = False
@@ -64,6 +67,8 @@ class RouteOptions:
     slope_distance: bool = False
     alternatives: Alternatives = field(default_factory=Alternatives)
     exposure: Exposure | None = None
+    snap: bool = False
+    snap_max_m: float | None = None
 
     def echo(self) -> dict:
         """The options every answer repeats, as they were applied."""

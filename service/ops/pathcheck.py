@@ -117,6 +117,7 @@ def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsil
             leg["detour"] = {
                 **route_fields(detour_view, path, real_cost(found), vmax, found.graph),
                 "waypoints": xy.tolist(),
+                **found.snapped.echo(),
             }
             features.append(
                 line_feature(detour_view, xy, {"role": "detour", "leg": index, **leg["detour"]})

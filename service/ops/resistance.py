@@ -19,9 +19,17 @@ from service.engine.line import straight_line_cells
 from service.engine.resistance import TimeStep, time_step_walk
 from service.engine.router import SearchNeeded
 from service.errors import EndpointNoGo, NoRoute
-from service.ops.endpoints import Endpoints, cell_echo, locate, locate_all, view_around
+from service.ops.endpoints import (
+    Endpoints,
+    cell_echo,
+    locate,
+    locate_all,
+    map_point,
+    view_around,
+)
 from service.ops.options import Limits, RouteOptions
-from service.ops.paths import graph_of, least_cost
+from service.ops.paths import NOT_SNAPPED, graph_of, least_cost, snap_ends
+from service.raster.coords import normalise_crs
 
 __all__ = ["SearchNeeded", "resistance", "resistance_along", "walk_leg"]
 
@@ -37,23 +45,29 @@ def walk_leg(
     path,
     search=True,
 ):
-    """``(view, ends in it, cells, TimeStep)``: one time step along one leg.
+    """``(view, ends in it, cells, TimeStep, Snapped)``: one time step along one leg.
 
     ``search=False`` walks only what needs no search and no disk read (a straight line,
     a cached route) and raises ``SearchNeeded`` otherwise: cheap enough for the event loop.
+    With ``options.snap`` a least-cost leg's destination is snapped; its start never is
+    (the unit is where it is: in NO-GO it stays, resistance 1).
     """
     if not search and raster.storage != "memory":
         raise SearchNeeded
     graph = graph_of(raster, options)
     view, local = view_around(raster, ends)
+    snapped = NOT_SNAPPED
     if path == "straight":
         cells = straight_line_cells(local.start, local.dest)
     elif view.no_go[local.start]:
+        if options.snap:  # the destination still leaves NO-GO, for the echo
+            ends, snapped = snap_ends(raster, ends, options, fixed_start=True)
+            view, local = view_around(raster, ends)
         cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
     else:
-        found = least_cost(raster, ends, options, limits, search=search)
+        found = least_cost(raster, ends, options, limits, search=search, fixed_start=True)
         view, local, cells = found.view, found.local, found.cells
-        graph = found.graph
+        graph, snapped = found.graph, found.snapped
     step = time_step_walk(
         cells,
         view.grid,
@@ -63,7 +77,7 @@ def walk_leg(
         options.corner_cutting,
         elevation=graph.elevation,
     )
-    return view, local, cells, step
+    return view, local, cells, step, snapped
 
 
 def resistance(
@@ -82,7 +96,7 @@ def resistance(
     """The time-step walk along the straight line or the least-cost path (see
     :func:`walk_leg` for ``search``)."""
     ends = locate(raster, start, dest, crs)
-    view, local, cells, step = walk_leg(
+    view, local, cells, step, snapped = walk_leg(
         raster,
         ends,
         options,
@@ -92,7 +106,7 @@ def resistance(
         path=path,
         search=search,
     )
-    return _answer(raster, view, local, cells, step, path, options)
+    return {**_answer(raster, view, local, cells, step, path, options), **snapped.echo()}
 
 
 def resistance_along(
@@ -108,22 +122,29 @@ def resistance_along(
     path="least_cost",
     crs=None,
 ) -> dict:
-    """The time-step walk from ``start`` through ``dest`` and the way points ``then``."""
+    """The time-step walk from ``start`` through ``dest`` and the way points ``then``.
+
+    With ``options.snap`` each leg's end is snapped as a single leg's is, and the next
+    leg starts where the last one ended; the echo is that of ``dest``.
+    """
     ends = locate(raster, start, dest, crs)
     later = locate_all(raster, then, crs, "then")
-    legs = [ends] + [Endpoints(a, b) for a, b in zip([ends.dest] + later[:-1], later)]
+    later_xy = [map_point(raster, p, normalise_crs(crs)) for p in then] if options.snap else []
     walk = {"max_speed_mps": max_speed_mps, "path": path}
     first = walk_leg(raster, ends, options, limits, time_step_s=time_step_s, **walk)
-    view, local, cells, step = first
+    view, local, cells, step, snapped = first
     distance, used, passed, path_cells = step.distance_m, step.time_s, 0, len(cells)
     while step.reached_destination:
         passed += 1
-        if passed == len(legs):
+        if passed == len(later) + 1:
             break
+        leg = Endpoints(view.global_cell(*local.dest), later[passed - 1])
+        if options.snap:  # the next leg starts where this one ended: the snapped point
+            leg = Endpoints(leg.start, leg.dest, None, later_xy[passed - 1])
         try:  # with no time left, a leg of zero length is still passed
-            view, local, cells, step = walk_leg(
+            view, local, cells, step, _ = walk_leg(
                 raster,
-                legs[passed],
+                leg,
                 options,
                 limits,
                 time_step_s=max(time_step_s - used, 0.0),
@@ -137,12 +158,13 @@ def resistance_along(
     answer = _answer(raster, view, local, cells, whole, path, options)
     return {
         **answer,
-        "reached_destination": passed == len(legs),
+        "reached_destination": passed == len(later) + 1,
         "waypoints_passed": passed,
-        "waypoints_total": len(legs),
+        "waypoints_total": len(later) + 1,
         "path_cells": path_cells,
         "start_cell": cell_echo(first[0], first[1].start),
         "destination_cell": cell_echo(first[0], first[1].dest),
+        **snapped.echo(),
     }
 
 

@@ -33,6 +33,8 @@ AltQ = Annotated[int, Query(description="routes wanted, 1..5", examples=[3])]
 StretchQ = Annotated[float, Query(description="largest cost / optimum", examples=[1.3])]
 SharedQ = Annotated[float, Query(description="largest shared share of length, 0..1")]
 CorridorQ = Annotated[int, Query(description="cells either side counted as shared")]
+SnapQ = Annotated[bool, Query(description="snap an endpoint in NO-GO or a cut-off region")]
+SnapMaxQ = Annotated[float | None, Query(description="farthest snap (m); default 3 cells")]
 
 
 def pair(text: str) -> list[str]:
@@ -57,6 +59,11 @@ def options(corner_cutting: bool, neighbours: int, slope_distance: bool) -> dict
         "neighbours": neighbours,
         "slope_distance": slope_distance,
     }
+
+
+def snapping(snap: bool, snap_max_m: float | None) -> dict:
+    """The body fields of snapping."""
+    return {"snap": snap, "snap_max_m": snap_max_m}
 
 
 def alternatives(

@@ -7,7 +7,17 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Depends, Query
 
 from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
-from service.api.routes.params import CrsQ, CutQ, NeighboursQ, SlopeQ, options, points_of
+from service.api.routes.params import (
+    CrsQ,
+    CutQ,
+    NeighboursQ,
+    SlopeQ,
+    SnapMaxQ,
+    SnapQ,
+    options,
+    points_of,
+    snapping,
+)
 from service.api.routes.resistance import QUERY_ERRORS
 from service.api.schemas.pathcheck import (
     PathCheckFeatureCollection,
@@ -67,6 +77,8 @@ async def get_path_check(
     corner_cutting: CutQ = False,
     neighbours: NeighboursQ = 8,
     slope_distance: SlopeQ = False,
+    snap: SnapQ = False,
+    snap_max_m: SnapMaxQ = None,
     epsilon_m: Annotated[float, Query(examples=[12.5])] = 12.5,
     format: Literal["json", "geojson"] = "json",
 ) -> dict:
@@ -76,6 +88,7 @@ async def get_path_check(
             "max_speed_mps": max_speed_mps,
             "crs": crs,
             **options(corner_cutting, neighbours, slope_distance),
+            **snapping(snap, snap_max_m),
             "epsilon_m": epsilon_m,
             "format": format,
         }

@@ -16,9 +16,12 @@ from service.api.routes.params import (
     DestQ,
     NeighboursQ,
     SlopeQ,
+    SnapMaxQ,
+    SnapQ,
     StartQ,
     ends,
     points_of,
+    snapping,
 )
 from service.api.routes.params import options as option_fields
 from service.api.schemas.resistance import ResistanceRequest, ResistanceResponse
@@ -118,6 +121,8 @@ async def get_resistance(
     corner_cutting: CutQ = False,
     neighbours: NeighboursQ = 8,
     slope_distance: SlopeQ = False,
+    snap: SnapQ = False,
+    snap_max_m: SnapMaxQ = None,
     then: Annotated[
         str | None, Query(description="way points after destination: x,y;x,y;...", max_length=2000)
     ] = None,
@@ -130,6 +135,7 @@ async def get_resistance(
             "path": path,
             "then": points_of(then),
             **option_fields(corner_cutting, neighbours, slope_distance),
+            **snapping(snap, snap_max_m),
         }
     )
     return await post_resistance(raster, pool, limits, body)

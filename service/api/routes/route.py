@@ -17,11 +17,14 @@ from service.api.routes.params import (
     NeighboursQ,
     SharedQ,
     SlopeQ,
+    SnapMaxQ,
+    SnapQ,
     SpeedQ,
     StartQ,
     StretchQ,
     ends,
     options,
+    snapping,
 )
 from service.api.routes.params import alternatives as alternative_fields
 from service.api.routes.pictures import PNG_RESPONSE, route_picture
@@ -110,6 +113,8 @@ async def get_route(
     corridor_cells: CorridorQ = 3,
     neighbours: NeighboursQ = 8,
     slope_distance: SlopeQ = False,
+    snap: SnapQ = False,
+    snap_max_m: SnapMaxQ = None,
 ) -> dict | Response:
     body = RouteRequest.model_validate(
         {
@@ -117,6 +122,7 @@ async def get_route(
             "max_speed_mps": max_speed_mps,
             "format": format,
             **options(corner_cutting, neighbours, slope_distance),
+            **snapping(snap, snap_max_m),
             **alternative_fields(alternatives, max_stretch, max_shared, corridor_cells),
         }
     )
@@ -160,6 +166,8 @@ async def get_waypoints(
     corridor_cells: CorridorQ = 3,
     neighbours: NeighboursQ = 8,
     slope_distance: SlopeQ = False,
+    snap: SnapQ = False,
+    snap_max_m: SnapMaxQ = None,
 ) -> dict | Response:
     body = WaypointsRequest.model_validate(
         {
@@ -168,6 +176,7 @@ async def get_waypoints(
             "max_speed_mps": max_speed_mps,
             "format": format,
             **options(corner_cutting, neighbours, slope_distance),
+            **snapping(snap, snap_max_m),
             **alternative_fields(alternatives, max_stretch, max_shared, corridor_cells),
         }
     )

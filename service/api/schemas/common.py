@@ -98,12 +98,55 @@ class RouteOptionFields(BaseModel):
     neighbours: Neighbours = 8
     slope_distance: SlopeDistance = False
 
+    def option_values(self) -> dict:
+        """The :class:`RouteOptions` keywords these fields give."""
+        return {
+            "corner_cutting": self.corner_cutting,
+            "neighbours": self.neighbours,
+            "slope_distance": self.slope_distance,
+        }
+
     def route_options(self) -> RouteOptions:
-        return RouteOptions(
-            corner_cutting=self.corner_cutting,
-            neighbours=self.neighbours,
-            slope_distance=self.slope_distance,
-        )
+        return RouteOptions(**self.option_values())
+
+
+SNAP_DESCRIPTION = (
+    "move an endpoint that lies in NO-GO, or in a region the other endpoint cannot reach, "
+    "to the nearest cell it can use (nearest by distance from the point to the cell); "
+    "the answer's snapped_start / snapped_destination say where. Off: endpoint_no_go / "
+    "no_route as before"
+)
+SNAP_MAX_DESCRIPTION = (
+    "farthest an endpoint may be snapped (m); default three of the raster's larger cell "
+    "size; farther: no_route naming the distance"
+)
+
+
+class SnapFields(RouteOptionFields):
+    """The route options with snapping, for requests between two (or more) points."""
+
+    snap: bool = Field(False, description=SNAP_DESCRIPTION)
+    snap_max_m: Finite | None = Field(None, ge=0, description=SNAP_MAX_DESCRIPTION)
+
+    def option_values(self) -> dict:
+        return {**super().option_values(), "snap": self.snap, "snap_max_m": self.snap_max_m}
+
+
+class Snap(BaseModel):
+    point: tuple[float, float] = Field(
+        description="the point used: the snapped cell's point nearest the given one, 1 mm "
+        "inside its edges (raster CRS)"
+    )
+    distance_m: float = Field(description="from the given point to the point used")
+    col: int = Field(description="the snapped cell")
+    row: int
+
+
+class SnapEcho(BaseModel):
+    snapped_start: Snap | None = Field(None, description="where the start was snapped, if it was")
+    snapped_destination: Snap | None = Field(
+        None, description="where the destination was snapped, if it was"
+    )
 
 
 class Cell(BaseModel):

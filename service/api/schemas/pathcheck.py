@@ -14,12 +14,13 @@ from service.api.schemas.common import (
     CrsField,
     Finite,
     RouteFeature,
-    RouteOptionFields,
+    SnapEcho,
+    SnapFields,
     Speed,
 )
 
 
-class PathCheckRequest(RouteOptionFields):
+class PathCheckRequest(SnapFields):
     model_config = ConfigDict(
         extra="forbid", json_schema_extra={"examples": [EXAMPLE["path_check"]]}
     )
@@ -42,7 +43,7 @@ class NoGoHit(BaseModel):
     distance_m: float = Field(description="distance along the straight cells to the point")
 
 
-class Detour(BaseModel):
+class Detour(SnapEcho):
     cost_m: float
     travel_time_s: float
     length_m: float

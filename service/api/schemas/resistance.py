@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from service.api.examples import EXAMPLE
 from service.api.schemas.common import (
@@ -14,12 +14,13 @@ from service.api.schemas.common import (
     Coordinate,
     Finite,
     PointsRequest,
-    RouteOptionFields,
+    SnapEcho,
+    SnapFields,
     Speed,
 )
 
 
-class ResistanceRequest(PointsRequest, RouteOptionFields):
+class ResistanceRequest(PointsRequest, SnapFields):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["resistance"]]})
 
     time_step_s: Finite = Field(
@@ -35,7 +36,7 @@ class ResistanceRequest(PointsRequest, RouteOptionFields):
     )
 
 
-class ResistanceResponse(BaseModel):
+class ResistanceResponse(SnapEcho):
     raster: str
     crs: str
     path: Literal["least_cost", "straight"]

@@ -13,7 +13,8 @@ from service.api.schemas.common import (
     Format,
     PointsRequest,
     RouteFeature,
-    RouteOptionFields,
+    SnapEcho,
+    SnapFields,
     Speed,
 )
 from service.ops.options import Alternatives, RouteOptions
@@ -51,19 +52,14 @@ class AlternativesFields(BaseModel):
         )
 
 
-class RouteRequest(PointsRequest, RouteOptionFields, AlternativesFields):
+class RouteRequest(PointsRequest, SnapFields, AlternativesFields):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["route"]]})
 
     max_speed_mps: Speed | None = None
     format: Format = "json"
 
     def route_options(self) -> RouteOptions:
-        return RouteOptions(
-            corner_cutting=self.corner_cutting,
-            neighbours=self.neighbours,
-            slope_distance=self.slope_distance,
-            alternatives=self.alternatives_options(),
-        )
+        return RouteOptions(**self.option_values(), alternatives=self.alternatives_options())
 
 
 class WaypointsRequest(RouteRequest):
@@ -72,7 +68,7 @@ class WaypointsRequest(RouteRequest):
     epsilon_m: Finite = Field(12.5, ge=0, description="way-point tolerance in metres (RDP)")
 
 
-class RouteSummary(BaseModel):
+class RouteSummary(SnapEcho):
     raster: str
     crs: str
     corner_cutting: bool

@@ -13,7 +13,7 @@ from service.api.schemas.common import (
     CrsField,
     Finite,
     PointsRequest,
-    RouteOptionFields,
+    SnapFields,
     Speed,
 )
 from service.api.schemas.route import (
@@ -62,7 +62,7 @@ class ViewshedRequest(BaseModel):
         return observers_of(self.observers)
 
 
-class ConcealedRequest(PointsRequest, RouteOptionFields, AlternativesFields):
+class ConcealedRequest(PointsRequest, SnapFields, AlternativesFields):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["concealed"]]})
 
     observers: list[ObserverSpec] = Field(min_length=1, max_length=MAX_OBSERVERS)
@@ -77,9 +77,7 @@ class ConcealedRequest(PointsRequest, RouteOptionFields, AlternativesFields):
 
     def route_options(self) -> RouteOptions:
         return RouteOptions(
-            corner_cutting=self.corner_cutting,
-            neighbours=self.neighbours,
-            slope_distance=self.slope_distance,
+            **self.option_values(),
             alternatives=self.alternatives_options(),
             exposure=Exposure(observers_of(self.observers), self.exposure_weight),
         )
