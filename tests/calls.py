@@ -32,7 +32,7 @@ __all__ = [
     "waypoints",
 ]
 
-_OPTION_NAMES = ("corner_cutting", "neighbours", "slope_distance")
+_OPTION_NAMES = ("corner_cutting", "neighbours", "slope_distance", "snap", "snap_max_m")
 _ALTERNATIVE_NAMES = {
     "alternatives": "count",
     "max_stretch": "max_stretch",
