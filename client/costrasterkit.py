@@ -106,7 +106,7 @@ __all__ = [
     "APIError", "BadResponse", "Client", "ConnectionDropped", "CostRasterError",
     "DEFAULT_TIMEOUT_S", "DEFAULT_URL", "EndpointNoGo", "InvalidRequest", "MaxCostMismatch",
     "NoElevation", "NoRoute", "PointOutsideRaster", "RasterNotFound", "RequestTooLarge",
-    "ServiceBusy", "ServiceTimeout", "ServiceUnavailable", "costRaster",
+    "ServiceBusy", "ServiceTimeout", "ServiceUnavailable", "THESIS_SNAP_MAX_M", "costRaster",
 ]
 
 DEFAULT_URL = "http://127.0.0.1:8000"
@@ -408,10 +408,19 @@ def _put(body, **options):
     return body
 
 
+def _snap_options(snap, snap_max_m, what=""):
+    """``snap`` and ``snap_max_m``, checked (``None``: not sent)."""
+    return {"snap": _flag(snap, what + "snap"),
+            "snap_max_m": _optional_number(snap_max_m, what + "snap_max_m", minimum=0)}
+
+
 def _route_options(max_speed_mps, corner_cutting, format, neighbours, slope_distance,
-                   alternatives, max_stretch, max_shared, corridor_cells):
+                   alternatives, max_stretch, max_shared, corridor_cells, snap=None,
+                   snap_max_m=None):
     """The options ``route`` and ``waypoints`` share, checked."""
-    return {"max_speed_mps": _optional_number(max_speed_mps, "max_speed_mps", above=0),
+    return {"snap": _flag(snap, "snap"),
+            "snap_max_m": _optional_number(snap_max_m, "snap_max_m", minimum=0),
+            "max_speed_mps": _optional_number(max_speed_mps, "max_speed_mps", above=0),
             "corner_cutting": _flag(corner_cutting, "corner_cutting"),
             "format": _word(format, "format"),
             "neighbours": _optional_number(neighbours, "neighbours", integral=True),
@@ -426,12 +435,13 @@ def _route_options(max_speed_mps, corner_cutting, format, neighbours, slope_dist
 
 #: The keys of one resistance query (a ``POST /rasters/{name}/resistance`` body).
 _QUERY_KEYS = ("start", "destination", "time_step_s", "max_speed_mps", "path", "crs",
-               "corner_cutting", "then", "neighbours", "slope_distance")
+               "corner_cutting", "then", "neighbours", "slope_distance", "snap",
+               "snap_max_m")
 
 
 def _resistance_query(start, destination, time_step_s, max_speed_mps, path=None, crs=None,
                       corner_cutting=None, then=None, neighbours=None,
-                      slope_distance=None, what=""):
+                      slope_distance=None, snap=None, snap_max_m=None, what=""):
     """One resistance request body, checked (``what`` prefixes the messages)."""
     body = {"start": _point(start, what + "start"),
             "destination": _point(destination, what + "destination"),
@@ -441,7 +451,8 @@ def _resistance_query(start, destination, time_step_s, max_speed_mps, path=None,
                 corner_cutting=_flag(corner_cutting, what + "corner_cutting"),
                 then=_points(then, what + "then way point"),
                 neighbours=_optional_number(neighbours, what + "neighbours", integral=True),
-                slope_distance=_flag(slope_distance, what + "slope_distance"))
+                slope_distance=_flag(slope_distance, what + "slope_distance"),
+                **_snap_options(snap, snap_max_m, what))
 
 
 def _batch_query(index, query, defaults):
@@ -521,27 +532,33 @@ class Client(object):
 
     def resistance(self, raster, start, destination, time_step_s, max_speed_mps,
                    path=None, crs=None, corner_cutting=None, then=None, neighbours=None,
-                   slope_distance=None):
+                   slope_distance=None, snap=None, snap_max_m=None):
         """``POST /rasters/{raster}/resistance``: one time step along ``path``.
 
         ``path``: ``"least_cost"`` (the service's default) or ``"straight"``; ``then``:
         the way points after ``destination``, walked on once it is reached in the step
         (the answer's ``waypoints_passed`` counts the way points reached);
         ``neighbours``: 8 (the default) or 16 (with knight's moves), as for ``route``;
-        ``slope_distance=True``: 3-D step lengths (the raster needs elevation).
+        ``slope_distance=True``: 3-D step lengths (the raster needs elevation);
+        ``snap=True``: a destination in NO-GO or out of the unit's reach is moved to the
+        nearest cell the unit can reach, at most ``snap_max_m`` metres away (the answer's
+        ``snapped_destination`` says where; the start never moves: in NO-GO the answer is
+        resistance 1.0).
         """
         body = _resistance_query(start, destination, time_step_s, max_speed_mps, path=path,
                                  crs=crs, corner_cutting=corner_cutting, then=then,
-                                 neighbours=neighbours, slope_distance=slope_distance)
+                                 neighbours=neighbours, slope_distance=slope_distance,
+                                 snap=snap, snap_max_m=snap_max_m)
         return self._call(_raster_path(raster) + "/resistance", body)
 
     def resistance_batch(self, raster, queries, path=None, crs=None, corner_cutting=None,
-                         neighbours=None, slope_distance=None):
+                         neighbours=None, slope_distance=None, snap=None, snap_max_m=None):
         """``POST /rasters/{raster}/resistance/batch``: many time steps in one request.
 
         ``queries``: dicts with the keywords of :meth:`resistance` (``start``,
         ``destination``, ``time_step_s``, ``max_speed_mps`` and any of ``path``, ``crs``,
-        ``corner_cutting``, ``then``, ``neighbours``, ``slope_distance``); the keyword
+        ``corner_cutting``, ``then``, ``neighbours``, ``slope_distance``, ``snap``,
+        ``snap_max_m``); the keyword
         arguments here apply to every query that leaves them out. All are checked before
         the request (TypeError/ValueError naming ``queries[i]``).
 
@@ -555,7 +572,8 @@ class Client(object):
         larger ``timeout``.
         """
         defaults = {"path": path, "crs": crs, "corner_cutting": corner_cutting,
-                    "neighbours": neighbours, "slope_distance": slope_distance}
+                    "neighbours": neighbours, "slope_distance": slope_distance,
+                    "snap": snap, "snap_max_m": snap_max_m}
         listed = _sequence(queries, "queries", "a list of dicts")
         body = {"queries": [_batch_query(i, q, defaults) for i, q in enumerate(listed)]}
         path_ = _raster_path(raster) + "/resistance/batch"
@@ -580,39 +598,45 @@ class Client(object):
 
     def route(self, raster, start, destination, max_speed_mps=None, crs=None,
               corner_cutting=None, format=None, alternatives=None, max_stretch=None,
-              max_shared=None, corridor_cells=None, neighbours=None, slope_distance=None):
+              max_shared=None, corridor_cells=None, neighbours=None, slope_distance=None,
+              snap=None, snap_max_m=None):
         """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``;
         ``neighbours=16`` adds knight's moves; ``slope_distance=True``: 3-D lengths).
 
         ``alternatives=k`` (1..5) adds ``alternatives``: up to k routes, cheapest first,
         within ``max_stretch`` of the optimum, sharing at most ``max_shared`` of length.
+        ``snap=True`` moves an endpoint in NO-GO, or cut off from the other, to the
+        nearest usable cell at most ``snap_max_m`` away (``snapped_start``,
+        ``snapped_destination`` in the answer; farther: ``NoRoute``).
         """
         options = _route_options(max_speed_mps, corner_cutting, format, neighbours,
                                  slope_distance, alternatives, max_stretch, max_shared,
-                                 corridor_cells)
+                                 corridor_cells, snap, snap_max_m)
         return self._query(raster, "route", start, destination, crs, **options)
 
     def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
                   crs=None, corner_cutting=None, format=None, alternatives=None,
                   max_stretch=None, max_shared=None, corridor_cells=None, neighbours=None,
-                  slope_distance=None):
+                  slope_distance=None, snap=None, snap_max_m=None):
         """``POST /rasters/{raster}/waypoints``: the route's way points and its summary
-        (``alternatives``, ``neighbours`` and ``slope_distance`` as in :meth:`route`)."""
+        (``alternatives``, ``neighbours``, ``slope_distance`` and ``snap`` as in
+        :meth:`route`)."""
         options = _route_options(max_speed_mps, corner_cutting, format, neighbours,
                                  slope_distance, alternatives, max_stretch, max_shared,
-                                 corridor_cells)
+                                 corridor_cells, snap, snap_max_m)
         options["epsilon_m"] = _optional_number(epsilon_m, "epsilon_m", minimum=0)
         return self._query(raster, "waypoints", start, destination, crs, **options)
 
     def path_check(self, raster, waypoints, max_speed_mps, crs=None, corner_cutting=None,
-                   epsilon_m=None, format=None):
+                   epsilon_m=None, format=None, snap=None, snap_max_m=None):
         """``POST /rasters/{raster}/path/check``: each leg's straight passability, first
-        NO-GO point, straight time, and the least-cost detour of a blocked leg."""
+        NO-GO point, straight time, and the least-cost detour of a blocked leg (with
+        ``snap=True`` also to and from a way point in NO-GO, as :meth:`route` snaps)."""
         body = {"waypoints": _points(waypoints),
                 "max_speed_mps": _number(max_speed_mps, "max_speed_mps", above=0)}
         _put(body, crs=_word(crs, "crs"), corner_cutting=_flag(corner_cutting, "corner_cutting"),
              epsilon_m=_optional_number(epsilon_m, "epsilon_m", minimum=0),
-             format=_word(format, "format"))
+             format=_word(format, "format"), **_snap_options(snap, snap_max_m))
         return self._call(_raster_path(raster) + "/path/check", body)
 
     def line(self, raster, start, destination, crs=None):
@@ -665,10 +689,11 @@ class Client(object):
 
     def concealed_route(self, raster, start, destination, observers, exposure_weight=None,
                         max_speed_mps=None, crs=None, corner_cutting=None,
-                        slope_distance=None, epsilon_m=None, format=None):
+                        slope_distance=None, epsilon_m=None, format=None, snap=None,
+                        snap_max_m=None):
         """``POST /rasters/{raster}/route/concealed``: the route minimising ``time +
         exposure_weight * exposed time``, with its exposed time and share (and, with
-        ``epsilon_m``, its way points)."""
+        ``epsilon_m``, its way points; ``snap`` as in :meth:`route`)."""
         return self._query(
             raster, "route/concealed", start, destination, crs,
             observers=_observers(observers),
@@ -677,7 +702,7 @@ class Client(object):
             corner_cutting=_flag(corner_cutting, "corner_cutting"),
             slope_distance=_flag(slope_distance, "slope_distance"),
             epsilon_m=_optional_number(epsilon_m, "epsilon_m", minimum=0),
-            format=_word(format, "format"))
+            format=_word(format, "format"), **_snap_options(snap, snap_max_m))
 
     # -- HTTP ---------------------------------------------------------------------------
 
@@ -893,6 +918,10 @@ def _field(answer, key, url):
 # -- the thesis' interface --------------------------------------------------------------
 
 
+#: How far the thesis methods snap an endpoint by default (metres): anywhere in a raster.
+THESIS_SNAP_MAX_M = 1000000.0
+
+
 class costRaster(object):  # the thesis' name
     """A raster on the service, as the thesis' ``costRaster(filename, maxCost, epsilon)``.
 
@@ -904,10 +933,19 @@ class costRaster(object):  # the thesis' name
     every request is a query, safe to retry). Arguments are checked first (TypeError,
     ValueError), then the service is contacted at once, so a wrong name, URL or max cost
     fails here rather than during the simulation.
+
+    ``snap`` (default on): the methods that route ask the service to snap an endpoint in
+    NO-GO, or cut off from the other, to the nearest cell it can use, at most
+    ``snap_max_m`` metres away (default ``THESIS_SNAP_MAX_M``: anywhere in the raster).
+    So ``timesliceResistance`` returns a number for any two points inside the raster (a
+    destination an instructor clicked in the sea is replaced by the nearest shore the
+    unit can reach; a unit standing in NO-GO gets 1.0), and the way-point methods end at
+    the snapped point. ``snap=False`` raises ``EndpointNoGo`` / ``NoRoute`` instead.
     """
 
     def __init__(self, filename, maxCost, epsilon, url=None, timeout=None,
-                 coordinates="map", retries=0, backoff_s=0.5, max_wait_s=30.0):
+                 coordinates="map", retries=0, backoff_s=0.5, max_wait_s=30.0, snap=True,
+                 snap_max_m=THESIS_SNAP_MAX_M):
         if hasattr(filename, "__fspath__"):  # a pathlib.Path on Python 3
             filename = filename.__fspath__()
         if not isinstance(filename, _TEXT):
@@ -922,6 +960,8 @@ class costRaster(object):  # the thesis' name
                                minimum=0)
         _crs_of(coordinates)  # refuses anything but "map" and "pixel" before any request
         self.coordinates = coordinates
+        self.snap = _flag(snap, "snap")
+        self.snap_max_m = _optional_number(snap_max_m, "snap_max_m", minimum=0)
         self.client = Client(url, timeout, retries, backoff_s, max_wait_s)
         self.filename = filename
         self.name = name
@@ -943,10 +983,12 @@ class costRaster(object):  # the thesis' name
                             coordinates=None, neighbours=None, slope_distance=None):
         """Resistance in [0, 1] over one time step of ``time`` s at top speed
         ``unitRawSpeed`` m/s, along the least-cost path (``shpath``) or the straight line
-        (``neighbours=16``: knight's moves too; ``slope_distance=True``: 3-D lengths)."""
+        (``neighbours=16``: knight's moves too; ``slope_distance=True``: 3-D lengths).
+        With ``snap`` (the default) a number for any two points inside the raster."""
         answer = self.client.resistance(
             self.name, start, dest, time, unitRawSpeed, path=_path_of(shpath),
-            crs=self._crs(coordinates), neighbours=neighbours, slope_distance=slope_distance)
+            crs=self._crs(coordinates), neighbours=neighbours, slope_distance=slope_distance,
+            **self._snapping())
         return self._resistance_of(answer)
 
     def timeslicesResistance(self, steps, shpath=True, coordinates=None, neighbours=None,
@@ -983,7 +1025,7 @@ class costRaster(object):  # the thesis' name
             return []
         results = self.client.resistance_batch(
             self.name, queries, path=path, crs=crs, neighbours=neighbours,
-            slope_distance=slope_distance)
+            slope_distance=slope_distance, **self._snapping())
         return [r if isinstance(r, CostRasterError) else self._resistance_of(r)
                 for r in results]
 
@@ -996,11 +1038,12 @@ class costRaster(object):  # the thesis' name
 
     def shortest_path_waypoints(self, start, dest, coordinates=None, neighbours=None,
                                 slope_distance=None):
-        """Way points ``[(x, y), ...]`` of the least-cost route, start and dest included."""
+        """Way points ``[(x, y), ...]`` of the least-cost route, start and dest included
+        (with ``snap``, the snapped ones: the answer ends where the unit can get)."""
         crs = self._crs(coordinates)
         answer = self.client.waypoints(self.name, start, dest, epsilon_m=self.epsilon,
                                        crs=crs, neighbours=neighbours,
-                                       slope_distance=slope_distance)
+                                       slope_distance=slope_distance, **self._snapping())
         return self._waypoints_of(answer, answer, crs)
 
     def concealed_waypoints(self, start, dest, observers, exposureWeight=None,
@@ -1013,7 +1056,8 @@ class costRaster(object):  # the thesis' name
         answer = self.client.concealed_route(self.name, start, dest, observers,
                                              exposure_weight=exposureWeight,
                                              epsilon_m=self.epsilon, crs=crs,
-                                             slope_distance=slope_distance)
+                                             slope_distance=slope_distance,
+                                             **self._snapping())
         return self._waypoints_of(answer, answer, crs)
 
     def alternative_routes(self, start, dest, k, coordinates=None, neighbours=None,
@@ -1024,7 +1068,7 @@ class costRaster(object):  # the thesis' name
         crs = self._crs(coordinates)
         answer = self.client.waypoints(self.name, start, dest, epsilon_m=self.epsilon,
                                        crs=crs, alternatives=k, neighbours=neighbours,
-                                       slope_distance=slope_distance)
+                                       slope_distance=slope_distance, **self._snapping())
         routes = _field(answer, "alternatives", self.client.url) if k > 1 else [answer]
         return [self._waypoints_of(route, answer, crs) for route in routes]
 
@@ -1033,7 +1077,14 @@ class costRaster(object):  # the thesis' name
         a dict with ``all_passable``, ``straight_time_s``, ``total_time_s`` and ``legs``,
         each with ``passable``, ``first_no_go`` and, if blocked, ``detour`` way points."""
         return self.client.path_check(self.name, waypoints, unitRawSpeed,
-                                      crs=self._crs(coordinates), epsilon_m=self.epsilon)
+                                      crs=self._crs(coordinates), epsilon_m=self.epsilon,
+                                      **self._snapping())
+
+    def _snapping(self):
+        """The snap options every routing method sends."""
+        if not self.snap:
+            return {}
+        return {"snap": True, "snap_max_m": self.snap_max_m}
 
     def _crs(self, coordinates):
         return _crs_of(self.coordinates if coordinates is None else coordinates)

@@ -330,7 +330,7 @@ def check_path_check(urls):
     assert wall["detour"]["waypoints"][0] == list(centre(6, 2)), wall
     close(down["straight_time_s"], 80.0 / 2)  # 10 m * (3+3)/2 twice, 10 m * (3+1)/2; 2 m/s
     close(out["total_time_s"], down["straight_time_s"] + wall["detour"]["travel_time_s"])
-    terrain = ck.costRaster("walled", 90, 12.5, url=urls["server"])
+    terrain = ck.costRaster("walled", 90, 12.5, url=urls["server"], snap=False)
     checked = terrain.check_path([(0, 0), (7, 0)], 1.0, coordinates="pixel")
     assert checked["legs"][0]["detour_error"]["code"] == "no_route", checked
     assert checked["total_time_s"] is None, checked
@@ -373,7 +373,7 @@ def check_point_outside_raster(urls):
 
 
 def check_endpoint_no_go(urls):
-    terrain = ck.costRaster("corridor", 90, 12.5, url=urls["server"])
+    terrain = ck.costRaster("corridor", 90, 12.5, url=urls["server"], snap=False)
     error = raises(ck.EndpointNoGo, terrain.shortest_path_waypoints, centre(0, 5),
                    centre(8, 2))
     assert (error.status, error.code) == (422, "endpoint_no_go"), error
@@ -384,8 +384,67 @@ def check_no_route(urls):
     client = ck.Client(urls["server"])
     error = raises(ck.NoRoute, client.route, "walled", (1, 1), (6, 1), crs="pixel")
     assert (error.status, error.code) == (422, "no_route"), error
-    raises(ck.NoRoute, ck.costRaster("walled", 90, 12.5, urls["server"], coordinates="pixel")
-           .timesliceResistance, (1, 1), (6, 1), 60, 4)
+    raises(ck.NoRoute, ck.costRaster("walled", 90, 12.5, urls["server"], coordinates="pixel",
+                                     snap=False).timesliceResistance, (1, 1), (6, 1), 60, 4)
+
+
+def check_costraster_snaps_by_default(urls):
+    terrain = ck.costRaster("corridor", 90, 12.5, url=urls["server"])
+    assert terrain.snap is True and terrain.snap_max_m == ck.THESIS_SNAP_MAX_M
+    # A destination in the wall (column 8): the unit heads for the nearest cell it can
+    # reach, column 7 of that row (a tie with column 9 goes to the lower column).
+    r = terrain.timesliceResistance(centre(0, 5), centre(8, 2), 60, 4)
+    assert type(r) is float and 0.0 <= r < 1.0, r
+    assert terrain.timesliceResistance(centre(8, 2), centre(0, 5), 60, 4) == 1.0  # in NO-GO
+    far = terrain.timesliceResistance(centre(0, 5), centre(8, 2), 1e5, 4)
+    assert type(far) is float and 0.0 <= far <= 1.0, far
+    points = terrain.shortest_path_waypoints(centre(0, 5), centre(8, 2))
+    assert points[0] == centre(0, 5) and points[-1] == centre(7, 2), points
+    checked = terrain.check_path([centre(0, 2), centre(8, 2)], 4.0)
+    assert checked["legs"][0]["detour"]["waypoints"][-1] == list(centre(7, 2)), checked
+    # A destination across the wall of "walled": it joins the start's side.
+    walled = ck.costRaster("walled", 90, 12.5, urls["server"], coordinates="pixel")
+    r = walled.timesliceResistance((1.5, 1.5), (6.5, 1.5), 60, 4)
+    assert type(r) is float and 0.0 <= r <= 1.0, r
+    assert walled.shortest_path_waypoints((1.5, 1.5), (6.5, 1.5))[-1] == (3, 1)
+    steps = [((1.5, 1.5), (6.5, 1.5), 60, 4), ((4.5, 1.5), (6.5, 1.5), 60, 4)]
+    got = walled.timeslicesResistance(steps)
+    assert got[0] == r and got[1] == 1.0, got
+    alternatives = walled.alternative_routes((1.5, 1.5), (6.5, 1.5), 2)
+    assert alternatives[0][-1] == (3, 1), alternatives
+
+
+def check_client_snap_options(urls):
+    client = ck.Client(urls["server"])
+    wall, start = centre(8, 2), centre(0, 5)
+    raises(ck.EndpointNoGo, client.route, "corridor", start, wall)
+    route = client.route("corridor", start, wall, snap=True)
+    assert route["snapped_start"] is None, route
+    snapped = route["snapped_destination"]
+    assert (snapped["col"], snapped["row"]) == (7, 2), snapped
+    close(snapped["distance_m"], 5.001)
+    error = raises(ck.NoRoute, client.route, "corridor", start, wall, snap=True, snap_max_m=1)
+    assert "snap_max_m 1 m" in error.detail, error.detail
+    points = client.waypoints("corridor", start, wall, snap=True)["waypoints"]
+    assert points[-1] == list(centre(7, 2)), points
+    step = client.resistance("corridor", start, wall, 60, 4, snap=True, snap_max_m=20)
+    assert step["snapped_destination"]["col"] == 7, step
+    batch = client.resistance_batch("corridor", [
+        {"start": start, "destination": wall, "time_step_s": 60, "max_speed_mps": 4},
+        {"start": start, "destination": wall, "time_step_s": 60, "max_speed_mps": 4,
+         "snap": False}], snap=True)
+    assert batch[0]["snapped_destination"]["col"] == 7, batch
+    assert isinstance(batch[1], ck.EndpointNoGo), batch
+    check = client.path_check("corridor", [centre(0, 2), wall], 4.0, snap=True)
+    assert check["legs"][0]["detour"]["snapped_destination"]["col"] == 7, check
+    hidden = client.concealed_route("corridor", start, wall, [centre(11, 9)], snap=True)
+    assert hidden["snapped_destination"]["col"] == 7, hidden
+    at = urls["refused"]  # arguments are checked before anything is sent
+    local(TypeError, ck.Client(at).route, "corridor", start, wall, snap="yes")
+    local(ValueError, ck.Client(at).route, "corridor", start, wall, snap_max_m=-1)
+    local(ValueError, ck.Client(at).resistance, "corridor", start, wall, 60, 4,
+          snap_max_m=float("inf"))
+    local(TypeError, ck.costRaster, "corridor", 90, 12.5, at, snap="yes")
 
 
 def check_invalid_request(urls):
