@@ -173,7 +173,7 @@ def run_build(args: argparse.Namespace) -> int:
         rows, cols = report.shape
         minx, miny, maxx, maxy = report.bounds
         line = (
-            f"wrote {report.out_path}: {rows} x {cols} cells of {report.resolution_m:g} m, "
+            f"wrote {report.out_path}: {rows} x {cols} cells of {_size(report.resolution_m)} m, "
             f"{report.crs}, bounds {minx:.0f} {miny:.0f} {maxx:.0f} {maxy:.0f}"
         )
         if report.profile:
@@ -183,3 +183,10 @@ def run_build(args: argparse.Namespace) -> int:
             line += f", profile {report.profile}"
         print(line)
     return 0
+
+
+def _size(resolution_m) -> str:
+    """``50`` for square cells, ``10 x 20`` for others."""
+    if isinstance(resolution_m, list | tuple):
+        return " x ".join(f"{v:g}" for v in resolution_m)
+    return f"{resolution_m:g}"

@@ -105,6 +105,8 @@ class RasterInput:
     crs: CRS
     bounds: Bounds
     resolution: tuple[float, float]
+    transform: Affine = Affine.identity()
+    shape: tuple[int, int] = (0, 0)
 
     def bounds_in(self, crs: CRS) -> Bounds:
         return tuple(transform_bounds(self.crs, crs, *self.bounds))
@@ -119,7 +121,16 @@ def open_raster_input(
         with rasterio.open(source) as src:
             if src.crs is None:
                 raise BuildError(f"{what} {source} has no CRS; georeference it first")
-            return RasterInput(what, source, hint, src.crs, tuple(src.bounds), src.res)
+            return RasterInput(
+                what,
+                source,
+                hint,
+                src.crs,
+                tuple(src.bounds),
+                src.res,
+                src.transform,
+                (src.height, src.width),
+            )
     except RasterioIOError as exc:
         raise BuildError(f"cannot read {what} {source}: {exc}; {hint}") from exc
 
@@ -137,6 +148,9 @@ def read_onto_grid(
     values = np.full(grid.shape, np.nan, dtype=np.float64)
     try:
         with rasterio.open(raster.source) as src:
+            if src.crs == grid.crs and src.transform == grid.transform and src.shape == grid.shape:
+                band = src.read(1, masked=True)  # its own grid: read as it is, no resampling
+                return np.ma.filled(band.astype(np.float64), np.nan)
             reproject(
                 rasterio.band(src, 1),
                 values,

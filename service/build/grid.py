@@ -1,4 +1,11 @@
-"""The target grid of a build: CRS (projected, metres), square cells, snapped extent."""
+"""The target grid of a build: CRS (projected, metres), cells and extent.
+
+With no grid asked for, a build keeps its first raster input's own grid (same transform
+and shape, no resampling), as ``gdaldem`` and GRASS do. A grid asked for (``--resolution``,
+``--bounds``, another ``--crs``) has square cells whose edges lie on the first raster
+input's lattice (its origin plus whole cells) when that input is in the target CRS, else
+on whole multiples of the cell size.
+"""
 
 from __future__ import annotations
 
@@ -34,7 +41,8 @@ class BuildError(ValueError):
 
 @dataclass(frozen=True)
 class Grid:
-    """A north-up grid of square cells in a projected CRS."""
+    """A north-up grid of cells in a projected CRS (square unless a raster input's own
+    grid was kept)."""
 
     crs: CRS
     transform: Affine
@@ -47,7 +55,20 @@ class Grid:
 
     @property
     def resolution_m(self) -> float:
+        """The cell width (the cell size of a square grid)."""
         return float(self.transform.a)
+
+    @property
+    def res_x(self) -> float:
+        return float(abs(self.transform.a))
+
+    @property
+    def res_y(self) -> float:
+        return float(abs(self.transform.e))
+
+    @property
+    def square(self) -> bool:
+        return bool(np.isclose(self.res_x, self.res_y, rtol=1e-9))
 
     @property
     def bounds(self) -> Bounds:
@@ -83,14 +104,24 @@ def check_resolution(resolution_m: float) -> float:
     return float(resolution_m)
 
 
-def snapped_grid(crs: CRS, bounds: Bounds, resolution_m: float) -> Grid:
-    """The grid covering ``bounds`` whose edges are whole multiples of ``resolution_m``."""
+#: How close (in cells) a bound may be to a lattice line to count as on it (rounding).
+ON_LINE = 1e-6
+
+
+def snapped_grid(
+    crs: CRS, bounds: Bounds, resolution_m: float, anchor: tuple[float, float] = (0.0, 0.0)
+) -> Grid:
+    """The grid covering ``bounds`` whose edges lie on the lattice ``anchor + k *
+    resolution_m`` (default: whole multiples of ``resolution_m``)."""
     resolution_m = check_resolution(resolution_m)
     minx, miny, maxx, maxy = bounds
     if not (all(map(math.isfinite, bounds)) and minx < maxx and miny < maxy):
         raise BuildError(f"bounds {bounds} are not a box; expected finite minx < maxx, miny < maxy")
-    left, bottom = math.floor(minx / resolution_m), math.floor(miny / resolution_m)
-    right, top = math.ceil(maxx / resolution_m), math.ceil(maxy / resolution_m)
+    ax, ay = anchor
+    left = math.floor((minx - ax) / resolution_m + ON_LINE)
+    bottom = math.floor((miny - ay) / resolution_m + ON_LINE)
+    right = math.ceil((maxx - ax) / resolution_m - ON_LINE)
+    top = math.ceil((maxy - ay) / resolution_m - ON_LINE)
     width, height = right - left, top - bottom
     if width * height > MAX_CELLS:
         raise BuildError(
@@ -100,9 +131,28 @@ def snapped_grid(crs: CRS, bounds: Bounds, resolution_m: float) -> Grid:
         )
     # Built directly: rasterio's from_origin uses Affine "*", which affine 3 warns about.
     transform = Affine(
-        resolution_m, 0.0, left * resolution_m, 0.0, -resolution_m, top * resolution_m
+        resolution_m, 0.0, ax + left * resolution_m, 0.0, -resolution_m, ay + top * resolution_m
     )
     return Grid(crs, transform, width, height)
+
+
+def own_grid(raster: RasterInput) -> Grid | None:
+    """The raster input's own grid, if it is north-up in a projected CRS in metres."""
+    t = raster.transform
+    if t.b != 0 or t.d != 0 or t.a <= 0 or t.e >= 0:
+        return None
+    if not (raster.crs.is_projected and raster.crs.linear_units_factor[1] == 1.0):
+        return None
+    height, width = raster.shape
+    return Grid(raster.crs, t, width, height)
+
+
+def lattice_anchor(crs: CRS, rasters: list[RasterInput]) -> tuple[float, float]:
+    """The origin of the first raster input's grid if it is in ``crs`` (north-up), else 0."""
+    if rasters and rasters[0].crs == crs and own_grid(rasters[0]) is not None:
+        t = rasters[0].transform
+        return (float(t.c), float(t.f))
+    return (0.0, 0.0)
 
 
 def overlap(boxes: list[tuple[str, Bounds]]) -> Bounds:
@@ -157,7 +207,16 @@ def target_grid(
     rasters: list[RasterInput],
     layers: list[VectorLayer],
 ) -> Grid:
-    """The grid of a build: cell size and extent from the options, else from the inputs."""
+    """The grid of a build: the first raster input's own with no options (and only inputs
+    that cover it); else cell size and extent from the options or the inputs, on the
+    first raster input's lattice (see the module's docstring)."""
+    if resolution_m is None and bounds is None and rasters and rasters[0].crs == crs:
+        own = own_grid(rasters[0])
+        covered = own is not None and all(
+            _covers(r.bounds_in(crs), own.bounds) for r in rasters[1:]
+        )
+        if covered:
+            return own
     if resolution_m is None:
         same = [r for r in rasters if r.crs == crs]
         if not same:
@@ -182,4 +241,13 @@ def target_grid(
                     "the vector inputs hold no features to take the extent from; pass --bounds"
                 )
             bounds = union(boxes)
-    return snapped_grid(crs, tuple(bounds), resolution_m)
+    return snapped_grid(crs, tuple(bounds), resolution_m, lattice_anchor(crs, rasters))
+
+
+def _covers(outer: Bounds, inner: Bounds) -> bool:
+    return (
+        outer[0] <= inner[0]
+        and outer[1] <= inner[1]
+        and outer[2] >= inner[2]
+        and (outer[3] >= inner[3])
+    )

@@ -81,8 +81,7 @@ class Layers:
         if self.elevation is None:
             return None
         if self._slope is None:
-            res = self.grid.resolution_m
-            self._slope = horn_slope_deg(self.elevation, res, res)
+            self._slope = horn_slope_deg(self.elevation, self.grid.res_x, self.grid.res_y)
         return self._slope
 
     def sea(self) -> np.ndarray | None:
@@ -100,7 +99,9 @@ class Layers:
         return {
             "format": FORMAT, "version": FORMAT_VERSION,
             "created_by": f"costrasterkit {__version__}",
-            "crs": self.grid.crs_name, "resolution_m": self.grid.resolution_m,
+            "crs": self.grid.crs_name, "resolution_m": (
+                self.grid.resolution_m if self.grid.square else [self.grid.res_x, self.grid.res_y]
+            ),
             "shape": list(self.grid.shape), "bounds": list(self.grid.bounds),
             "layers": present, "sea_level_m": self.sea_level_m,
             "feature_classes": [

@@ -32,7 +32,7 @@ class BuildReport:
     out_path: str
     shape: tuple[int, int]
     crs: str
-    resolution_m: float
+    resolution_m: float | tuple[float, float]
     bounds: Bounds
     share_no_go: float
     max_cost: int
@@ -245,7 +245,11 @@ def _report(out, layers, max_cost, profile, share_no_go, share_road) -> BuildRep
         out_path=os.fspath(out),
         shape=layers.grid.shape,
         crs=layers.grid.crs_name,
-        resolution_m=layers.grid.resolution_m,
+        resolution_m=(
+            layers.grid.resolution_m
+            if layers.grid.square
+            else (layers.grid.res_x, layers.grid.res_y)
+        ),
         bounds=layers.grid.bounds,
         share_no_go=share_no_go,
         max_cost=max_cost,
