@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from service.errors import EndpointNoGo
-from service.raster.coords import PIXEL, normalise_crs, point_to_cell, to_map
+from service.raster.coords import locate_point, normalise_crs, point_to_cell
 
 Point = Sequence[float]
 
@@ -38,22 +38,17 @@ class Endpoints:
 
 
 def map_point(raster, point: Point, crs: str | None) -> tuple[float, float]:
-    """A request point (``crs`` normalised) in the raster's map coordinates."""
-    if crs == PIXEL:
-        t, col, row = raster.transform, float(point[0]), float(point[1])
-        return t.a * col + t.b * row + t.c, t.d * col + t.e * row + t.f
-    return to_map(raster, point, crs)
+    """A request point (``crs`` normalised) in the raster's map coordinates (raises
+    ``PointOutsideRaster`` outside the raster)."""
+    return locate_point(raster, point, crs, "point")[1]
 
 
 def locate(raster, start: Point, dest: Point, crs: str | None) -> Endpoints:
     """Cells of both request points (raises ``PointOutsideRaster``, ``InvalidInput``)."""
     crs = normalise_crs(crs)
-    return Endpoints(
-        point_to_cell(raster, start, crs, "start"),
-        point_to_cell(raster, dest, crs, "destination"),
-        map_point(raster, start, crs),
-        map_point(raster, dest, crs),
-    )
+    start_cell, start_xy = locate_point(raster, start, crs, "start")
+    dest_cell, dest_xy = locate_point(raster, dest, crs, "destination")
+    return Endpoints(start_cell, dest_cell, start_xy, dest_xy)
 
 
 def locate_all(

@@ -86,6 +86,14 @@ def point_to_cell(
     PointOutsideRaster
         If the point falls outside the raster (message gives bounds or shape).
     """
+    return locate_point(raster, point, crs, what)[0]
+
+
+def locate_point(
+    raster: Georeferenced, point: Sequence[float], crs: str | None, what: str
+) -> tuple[tuple[int, int], tuple[float, float]]:
+    """``((row, col), (x, y))``: the cell holding ``point`` and the point in the raster's
+    map coordinates (raises as :func:`point_to_cell`)."""
     rows, cols = raster.shape
     if crs == PIXEL:
         col_f, row_f = float(point[0]), float(point[1])
@@ -95,7 +103,8 @@ def point_to_cell(
                 f"{what} pixel [{_fmt(col_f)}, {_fmt(row_f)}] is outside raster "
                 f"{raster.name!r}: columns 0..{cols - 1}, rows 0..{rows - 1}"
             )
-        return row, col
+        t = raster.transform
+        return (row, col), (t.a * col_f + t.b * row_f + t.c, t.d * col_f + t.e * row_f + t.f)
     x, y = to_map(raster, point, crs)
     col_f, row_f = raster.fractional_cell(x, y)
     col = _floor_on_edge(col_f, cols, _tolerance(x, raster.res_x))
@@ -115,7 +124,7 @@ def point_to_cell(
         raise PointOutsideRaster(
             f"{what} {given} is outside raster {raster.name!r} bounds [{b}] ({raster.crs_name})"
         )
-    return row, col
+    return (row, col), (x, y)
 
 
 def _floor(value: float) -> int:
