@@ -165,6 +165,11 @@ def test_resistance_snaps_the_destination_never_the_start(api, method):
     ).json()
     assert stuck["resistance"] == 1.0 and stuck["distance_m"] == 0.0
     assert stuck["snapped_start"] is None and stuck["snapped_destination"]["col"] == 8
+    # A destination in a pocket the unit cannot enter: the nearest cell outside it.
+    body = {**body, "start": FAR_LAND, "destination": POCKET}
+    assert call(api, method, "resistance", body).json()["code"] == "no_route"
+    step = call(api, method, "resistance", {**body, "snap": True}).json()
+    same_snap(step["snapped_destination"], SNAPPED_POCKET, 12.0 + INSIDE)
     # A unit in a pocket: its destination must join the pocket, 57 m away here.
     cut_off = call(
         api, method, "resistance", {**body, "start": POCKET, "destination": LAND, "snap": True}
@@ -201,6 +206,12 @@ def test_path_check_detours_snap(api, method):
     leg = call(api, method, "path/check", {**body, "snap": True}).json()["legs"][0]
     assert leg["detour"]["waypoints"][-1] == pytest.approx(xy(8.5, 2.5))
     assert leg["detour"]["snapped_destination"]["col"] == 8
+    pocket = call(api, method, "path/check", {**body, "waypoints": [FAR_LAND, POCKET]}).json()
+    assert pocket["legs"][0]["detour_error"]["code"] == "no_route"
+    pocket = call(
+        api, method, "path/check", {**body, "waypoints": [FAR_LAND, POCKET], "snap": True}
+    ).json()
+    same_snap(pocket["legs"][0]["detour"]["snapped_destination"], SNAPPED_POCKET, 12.0 + INSIDE)
 
 
 @pytest.mark.parametrize("bad", [-1.0, "inf", "nan"])

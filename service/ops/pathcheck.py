@@ -19,10 +19,11 @@ from service.engine.paths import step_lengths
 from service.engine.resistance import time_step_walk
 from service.engine.waypoints import safe_waypoints
 from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
-from service.ops.endpoints import Endpoints, cell_echo, locate_all, view_around
+from service.ops.endpoints import Endpoints, cell_echo, locate_all, map_point, view_around
 from service.ops.geojson import line_feature
 from service.ops.options import Limits, RouteOptions
 from service.ops.paths import graph_of, least_cost, real_cost, route_fields
+from service.raster.coords import normalise_crs
 
 
 def path_check(
@@ -38,8 +39,9 @@ def path_check(
 ) -> dict:
     """Each leg's straight passability and time, and detours for the blocked ones."""
     cells = locate_all(raster, waypoints, crs, "waypoints")
+    at = [map_point(raster, p, normalise_crs(crs)) for p in waypoints]  # for snapping
     legs = [
-        _leg(raster, i, Endpoints(a, b), options, limits, max_speed_mps, epsilon_m)
+        _leg(raster, i, Endpoints(a, b, *at[i : i + 2]), options, limits, max_speed_mps, epsilon_m)
         for i, (a, b) in enumerate(zip(cells[:-1], cells[1:]))
     ]
     passable = [leg for leg, _ in legs if leg["passable"]]
