@@ -114,7 +114,8 @@ SNAP_DESCRIPTION = (
     "move an endpoint that lies in NO-GO, or in a region the other endpoint cannot reach, "
     "to the nearest cell it can use (nearest by distance from the point to the cell); "
     "the answer's snapped_start / snapped_destination say where. Off: endpoint_no_go / "
-    "no_route as before"
+    "no_route as before. On resistance only the destination moves (a start in NO-GO: "
+    "resistance 1), and only for least-cost paths"
 )
 SNAP_MAX_DESCRIPTION = (
     "farthest an endpoint may be snapped (m); default three of the raster's larger cell "
