@@ -11,35 +11,46 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from service.errors import EndpointNoGo
-from service.raster.coords import normalise_crs, point_to_cell
+from service.raster.coords import locate_point, normalise_crs, point_to_cell
 
 Point = Sequence[float]
 
 
 @dataclass(frozen=True)
 class Endpoints:
-    """The start and destination cells ``(row, col)`` of a request."""
+    """The start and destination cells ``(row, col)`` of a request, and where known the
+    points themselves (``start_xy``, ``dest_xy``: map coordinates of the raster's CRS)."""
 
     start: tuple[int, int]
     dest: tuple[int, int]
+    start_xy: tuple[float, float] | None = None
+    dest_xy: tuple[float, float] | None = None
 
     def within(self, view) -> Endpoints:
-        """The same cells in the coordinates of a window ``view``."""
+        """The same cells in the coordinates of a window ``view`` (points unchanged)."""
         r, c = view.offset
         if r == 0 and c == 0:  # a raster held whole: the same cells
             return self
         return Endpoints(
-            (self.start[0] - r, self.start[1] - c), (self.dest[0] - r, self.dest[1] - c)
+            (self.start[0] - r, self.start[1] - c),
+            (self.dest[0] - r, self.dest[1] - c),
+            self.start_xy,
+            self.dest_xy,
         )
+
+
+def map_point(raster, point: Point, crs: str | None) -> tuple[float, float]:
+    """A request point (``crs`` normalised) in the raster's map coordinates (raises
+    ``PointOutsideRaster`` outside the raster)."""
+    return locate_point(raster, point, crs, "point")[1]
 
 
 def locate(raster, start: Point, dest: Point, crs: str | None) -> Endpoints:
     """Cells of both request points (raises ``PointOutsideRaster``, ``InvalidInput``)."""
     crs = normalise_crs(crs)
-    return Endpoints(
-        point_to_cell(raster, start, crs, "start"),
-        point_to_cell(raster, dest, crs, "destination"),
-    )
+    start_cell, start_xy = locate_point(raster, start, crs, "start")
+    dest_cell, dest_xy = locate_point(raster, dest, crs, "destination")
+    return Endpoints(start_cell, dest_cell, start_xy, dest_xy)
 
 
 def locate_all(
