@@ -10,9 +10,14 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from service.engine.router import RouterConfig
 from service.ops.options import Limits
+from service.raster.book import ScenarioBook, ScenarioLimits
 from service.raster.registry import LoadOptions
 
 MIB = 1 << 20
+
+#: Where scenarios persist by default: the XDG state folder (not beside the rasters,
+#: which may be a read-only mount shared by several hosts).
+DEFAULT_STATE_DIR = Path("~/.local/state/costrasterkit")
 
 #: The repository's ``rasters/`` folder (holds the embedded default raster).
 REPO_RASTERS = Path(__file__).resolve().parents[1] / "rasters"
@@ -86,6 +91,23 @@ class Settings(BaseSettings):
         "stopped with 422 search_too_large (0: no limit); bounds the work of any request",
     )
     max_batch: int = Field(2000, ge=1, description="most queries one batch request may hold")
+    state_dir: Path = Field(
+        DEFAULT_STATE_DIR,
+        description="folder of the SQLite database the scenarios persist in "
+        "(made on the first PUT)",
+    )
+    max_obstacles: int = Field(100, ge=1, description="most obstacles one scenario may hold")
+    max_scenarios: int = Field(50, ge=1, description="most scenarios one raster may hold")
+    max_obstacle_cells: int = Field(
+        1_000_000, ge=1, description="most cells one obstacle may touch"
+    )
+
+    def scenario_book(self) -> ScenarioBook:
+        """The scenarios' store (bound to the rasters by the service state)."""
+        return ScenarioBook(
+            self.state_dir,
+            ScenarioLimits(self.max_obstacles, self.max_scenarios, self.max_obstacle_cells),
+        )
 
     def load_options(self) -> LoadOptions:
         """How the raster folder is read and each raster's router made (plain values:

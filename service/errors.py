@@ -19,7 +19,13 @@ Tree::
     ├── RequestTimeout        (TimeoutError) timeout
     ├── Unauthorized          (PermissionError) unauthorized
     ├── AdminDisabled         (PermissionError) admin_disabled
-    └── ReloadFailed          (RuntimeError) reload_failed
+    ├── ReloadFailed          (RuntimeError) reload_failed
+    ├── ScenarioNotFound      (LookupError)  scenario_not_found
+    ├── ScenarioStale         (ValueError)   scenario_stale
+    └── ScenarioLimit         (ValueError)   scenario_limit
+        ├── TooManyObstacles                 too_many_obstacles
+        ├── TooManyScenarios                 too_many_scenarios
+        └── ObstacleTooLarge                 obstacle_too_large
 
 The engine, the rasters and the operations raise these; ``service.api.errors`` turns
 them into ``{"detail": ..., "code": ...}`` bodies with the HTTP status its one table,
@@ -113,3 +119,29 @@ class AdminDisabled(CostRasterKitError, PermissionError):
 
 class ReloadFailed(CostRasterKitError, RuntimeError):
     code = "reload_failed"
+
+
+class ScenarioNotFound(CostRasterKitError, LookupError):
+    code = "scenario_not_found"
+
+
+class ScenarioStale(CostRasterKitError, ValueError):
+    """The raster file changed since the scenario was put: its cells may not match."""
+
+    code = "scenario_stale"
+
+
+class ScenarioLimit(CostRasterKitError, ValueError):
+    code = "scenario_limit"
+
+
+class TooManyObstacles(ScenarioLimit):
+    code = "too_many_obstacles"
+
+
+class TooManyScenarios(ScenarioLimit):
+    code = "too_many_scenarios"
+
+
+class ObstacleTooLarge(ScenarioLimit):
+    code = "obstacle_too_large"

@@ -29,6 +29,7 @@ from service.api.routes import (
     relief,
     resistance,
     route,
+    scenarios,
     sight,
 )
 from service.api.state import ServiceState
@@ -102,6 +103,7 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
         pathcheck,
         reach,
         sight,
+        scenarios,
     ):
         app.include_router(module.router)
     page.install(app)
@@ -120,7 +122,7 @@ def _install_middleware(app: FastAPI, settings: Settings) -> None:
         app.add_middleware(
             CORSMiddleware,
             allow_origins=settings.cors_origins,
-            allow_methods=["GET", "POST"],
+            allow_methods=["GET", "POST", "PUT", "DELETE"],
             allow_headers=["*"],
         )
     app.state.metrics = metrics.Metrics(app)

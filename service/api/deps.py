@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import re
 from typing import Annotated
 
-from fastapi import Depends, Path, Request
+from fastapi import Depends, Path, Query, Request
 
 from service.api.pool import WorkerPool
+from service.api.schemas.common import CURRENT_SCENARIO, ID_PATTERN
 from service.errors import InvalidInput
 from service.ops.options import Limits
 from service.raster.files import AnyRaster
@@ -29,13 +31,50 @@ async def get_limits(request: Request) -> Limits:
     return request.app.state.service.limits
 
 
+NameP = Annotated[
+    str, Path(description="raster name (file stem)", examples=["goteborg"], max_length=128)
+]
+_ID = re.compile(ID_PATTERN)
+
+
 async def get_raster(
     request: Request,
-    name: Annotated[
-        str, Path(description="raster name (file stem)", examples=["goteborg"], max_length=128)
-    ],
+    name: NameP,
+    scenario: Annotated[
+        str | None,
+        Query(
+            description="GET forms: answer on this scenario of the raster (POST: the body's "
+            "scenario field)",
+            max_length=64,
+        ),
+    ] = None,
 ) -> AnyRaster:
-    return request.app.state.service.registry.get(name)
+    """The raster a request runs on: the one loaded, or a scenario's changed copy.
+
+    Resolved here, in the HTTP layer, so the operations never know scenarios exist: a
+    POST names it in its JSON body (already parsed and cached by the framework, so
+    reading it again costs nothing), a GET in its query string.
+    """
+    state = request.app.state.service
+    raster = state.registry.get(name)
+    if request.method != "GET":
+        if scenario is not None:
+            raise InvalidInput("a POST names its scenario in the JSON body, not the query")
+        scenario = await _body_scenario(request)
+    CURRENT_SCENARIO.set(scenario)
+    if scenario is None:
+        return raster
+    if not isinstance(scenario, str) or not _ID.match(scenario):
+        raise InvalidInput(f"scenario {scenario!r} is not an id matching {ID_PATTERN}")
+    return state.scenarios.resolve(name, scenario)
+
+
+async def _body_scenario(request: Request):
+    try:
+        body = await request.json()
+    except ValueError:  # not JSON: the body's own validation reports it
+        return None
+    return body.get("scenario") if isinstance(body, dict) else None
 
 
 RegistryDep = Annotated[Registry, Depends(get_registry)]

@@ -11,6 +11,7 @@ from service.config import Settings
 from service.engine.router import Preprocessor
 from service.errors import RasterLoadError, ReloadFailed
 from service.ops.options import Limits
+from service.raster.book import ScenarioBook
 from service.raster.memory import CostRaster
 from service.raster.registry import Registry
 
@@ -44,11 +45,17 @@ class ServiceState:
     started_at: float = field(default_factory=time.time)
     last_reload: ReloadStatus = field(default_factory=ReloadStatus)
     preprocessor: Preprocessor | None = field(default=None, repr=False)
+    scenarios: ScenarioBook | None = field(default=None, repr=False)
     _reload_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     @classmethod
     def load(cls, settings: Settings) -> ServiceState:
         return cls(settings, read_rasters(settings), settings.limits())
+
+    def __post_init__(self) -> None:
+        if self.scenarios is None:  # every stored scenario applied to the rasters loaded
+            self.scenarios = self.settings.scenario_book()
+            self.scenarios.bind(self.registry)
 
     def _prepare(self, registry: Registry) -> Preprocessor:
         """Build each in-memory raster's landmark tables in the background."""
@@ -87,6 +94,8 @@ class ServiceState:
                 raise ReloadFailed(
                     f"reload failed, still serving the previous rasters: {exc.detail}"
                 ) from None
+            if self.scenarios is not None:
+                self.scenarios.bind(fresh)  # every scenario applied again (or marked stale)
             preprocessor = self._prepare(fresh)
             old, self.preprocessor = self.preprocessor, preprocessor
             self.registry = fresh

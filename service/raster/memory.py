@@ -132,6 +132,10 @@ class CostRaster(Georeferenced):
                     self._labels[corner_cutting] = labels
         return labels
 
+    def components_made(self) -> list[np.ndarray]:
+        """The component label arrays computed so far (for memory accounting)."""
+        return list(self._labels.values())
+
     @property
     def min_slowness(self) -> float:
         """The smallest slowness of any passable cell (1.0 if none is)."""

@@ -13,6 +13,7 @@ from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
 from service.api.errors import describe_validation, error_responses
 from service.api.examples import DESTINATION, EXAMPLE, START
 from service.api.fastjson import json_response
+from service.api.schemas.common import ScenarioId
 from service.api.schemas.resistance import ResistanceRequest, ResistanceResponse
 from service.errors import BatchTooLarge, CostRasterKitError, InvalidInput
 from service.ops import resistance as ops
@@ -44,6 +45,7 @@ class ResistanceBatchRequest(BaseModel):
         },
     )
 
+    scenario: ScenarioId = None
     queries: list[Any] = Field(
         description="resistance request bodies (the schema of POST /rasters/{name}/resistance),"
         " each validated and answered on its own; at most COSTRASTERKIT_MAX_BATCH"
@@ -64,6 +66,7 @@ class BatchError(BaseModel):
 
 class ResistanceBatchResponse(BaseModel):
     raster: str
+    scenario: str | None = Field(description="the batch's scenario (each result echoes its own)")
     count: int = Field(description="number of queries")
     answered: int = Field(description="queries with ok = true")
     failed: int = Field(description="queries with ok = false")
@@ -96,8 +99,14 @@ async def post_resistance_batch(
         )
     # One job on the bounded worker pool (503/504 apply); inside it, units whose route is
     # cached are answered at once and the rest search side by side on the search pool.
+    book, name = request.app.state.service.scenarios, raster.name
+
+    def resolve(scenario: str | None):
+        """A query's raster: its own scenario, else the batch's (already resolved)."""
+        return raster if scenario is None else book.resolve(name, scenario)
+
     results = await pool.run(
-        _answer_all, raster, limits, body.queries, request.app.state.search_pool
+        _answer_all, resolve, limits, body.queries, request.app.state.search_pool, body.scenario
     )
     answered = sum(1 for r in results if r["ok"])
     # Built here from plain floats and ints; skipping response-model re-validation keeps a
@@ -105,6 +114,7 @@ async def post_resistance_batch(
     return json_response(
         {
             "raster": raster.name,
+            "scenario": body.scenario,
             "count": len(results),
             "answered": answered,
             "failed": len(results) - answered,
@@ -113,15 +123,39 @@ async def post_resistance_batch(
     )
 
 
-def _answer_all(raster, limits: Limits, items: list, search_pool) -> list[dict]:
+def _answer_all(resolve, limits: Limits, items: list, search_pool, scenario) -> list[dict]:
     parsed = [_parse(i, item) for i, item in enumerate(items)]
-    results = [_answer(raster, limits, i, q, search=False) for i, q in enumerate(parsed)]
+    rasters = [_raster_of(resolve, q) for q in parsed]
+    results = [
+        _answer(rasters[i], limits, i, q, search=False, scenario=_scenario_of(q, scenario))
+        for i, q in enumerate(parsed)
+    ]
     pending = [i for i, r in enumerate(results) if r is None]
     if pending:
-        answers = search_pool.map(lambda i: _answer(raster, limits, i, parsed[i]), pending)
+        answers = search_pool.map(
+            lambda i: _answer(
+                rasters[i], limits, i, parsed[i], scenario=_scenario_of(parsed[i], scenario)
+            ),
+            pending,
+        )
         for i, r in zip(pending, answers):
             results[i] = r
     return results
+
+
+def _scenario_of(q, scenario: str | None) -> str | None:
+    own = getattr(q, "scenario", None)
+    return own if own is not None else scenario
+
+
+def _raster_of(resolve, q):
+    """The query's raster, or the error its scenario gives (an entry of its own)."""
+    if isinstance(q, dict):
+        return None
+    try:
+        return resolve(q.scenario)
+    except CostRasterKitError as exc:
+        return _error(exc.code, exc.detail)
 
 
 def _parse(index: int, item: Any) -> ResistanceRequest | dict:
@@ -140,10 +174,19 @@ def _error(code: str, detail: str) -> dict:
     return {"ok": False, "code": code, "detail": detail}
 
 
-def _answer(raster, limits: Limits, index: int, q: ResistanceRequest | dict, search: bool = True):
+def _answer(
+    raster,
+    limits: Limits,
+    index: int,
+    q: ResistanceRequest | dict,
+    search: bool = True,
+    scenario: str | None = None,
+):
     """The entry for one query; ``None`` if ``search`` is false and it needs one."""
     if isinstance(q, dict):
         return q
+    if isinstance(raster, dict):  # its scenario failed
+        return raster
     options = q.route_options()
     step = {
         "time_step_s": q.time_step_s,
@@ -157,12 +200,14 @@ def _answer(raster, limits: Limits, index: int, q: ResistanceRequest | dict, sea
                 return None
             return {
                 "ok": True,
+                "scenario": scenario,
                 **ops.resistance_along(
                     raster, q.start, q.destination, options, limits, then=q.then, **step
                 ),
             }
         return {
             "ok": True,
+            "scenario": scenario,
             **ops.resistance(
                 raster, q.start, q.destination, options, limits, search=search, **step
             ),

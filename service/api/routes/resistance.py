@@ -21,6 +21,7 @@ from service.api.routes.params import (
     points_of,
 )
 from service.api.routes.params import options as option_fields
+from service.api.schemas.common import current_scenario
 from service.api.schemas.resistance import ResistanceRequest, ResistanceResponse
 from service.errors import (
     EndpointNoGo,
@@ -73,7 +74,7 @@ async def post_resistance(
         "crs": body.crs,
     }
     if body.then:  # several legs: always a job for the worker pool
-        return json_response(
+        return _echo(
             await pool.run(
                 partial(
                     ops.resistance_along,
@@ -96,7 +97,12 @@ async def post_resistance(
         result = walk(search=False)
     except ops.SearchNeeded:
         result = await pool.run(walk)
-    return json_response(result)
+    return _echo(result)
+
+
+def _echo(result: dict) -> Response:
+    """The answer, with the scenario it ran on."""
+    return json_response({**result, "scenario": current_scenario()})
 
 
 @router.get(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextvars import ContextVar
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
@@ -10,6 +11,37 @@ from service.ops.options import RouteOptions
 from service.raster.coords import normalise_crs
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+#: Scenario and obstacle ids.
+ID_PATTERN = r"^[a-z0-9_-]{1,64}$"
+
+#: The scenario the current request runs on (set by the raster dependency), so that
+#: every answer echoes it without the operations knowing scenarios exist.
+CURRENT_SCENARIO: ContextVar[str | None] = ContextVar("scenario", default=None)
+
+
+def current_scenario() -> str | None:
+    return CURRENT_SCENARIO.get()
+
+
+ScenarioId = Annotated[
+    str | None,
+    Field(
+        description="answer on this scenario of the raster (its obstacles applied); "
+        "omit for the raster as loaded (404 scenario_not_found if unknown)",
+        pattern=ID_PATTERN,
+        examples=[None],
+    ),
+]
+
+#: The echo of the scenario in an answer.
+ScenarioEcho = Annotated[
+    str | None,
+    Field(
+        default_factory=current_scenario,
+        description="the scenario answered on (null: the raster as loaded)",
+    ),
+]
 
 
 Coordinate = Annotated[
@@ -88,6 +120,7 @@ class PointsRequest(BaseModel):
     start: Coordinate
     destination: Coordinate
     crs: CrsField = None
+    scenario: ScenarioId = None
 
 
 class RouteOptionFields(BaseModel):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field
 
 from service.api.examples import EXAMPLE
-from service.api.schemas.common import Cell, PointsRequest
+from service.api.schemas.common import Cell, PointsRequest, ScenarioEcho
 
 
 class LineRequest(PointsRequest):
@@ -14,6 +14,7 @@ class LineRequest(PointsRequest):
 
 class LineResponse(BaseModel):
     raster: str
+    scenario: ScenarioEcho
     crs: str
     cells: list[tuple[int, int]] = Field(description="[col, row] of each cell, in order")
     resistance: list[float]

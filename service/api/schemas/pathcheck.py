@@ -15,6 +15,8 @@ from service.api.schemas.common import (
     Finite,
     RouteFeature,
     RouteOptionFields,
+    ScenarioEcho,
+    ScenarioId,
     Speed,
 )
 
@@ -29,6 +31,7 @@ class PathCheckRequest(RouteOptionFields):
     )
     max_speed_mps: Speed
     crs: CrsField = None
+    scenario: ScenarioId = None
     epsilon_m: Finite = Field(12.5, ge=0, description="way-point tolerance of detours (m)")
     format: Literal["json", "geojson"] = "json"
 
@@ -74,6 +77,7 @@ class LegCheck(BaseModel):
 
 class PathCheckSummary(BaseModel):
     raster: str
+    scenario: ScenarioEcho
     crs: str
     corner_cutting: bool
     neighbours: int

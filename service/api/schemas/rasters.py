@@ -63,6 +63,11 @@ class RasterInfo(BaseModel):
     preprocessing: Preprocessing | None = None
     route_cache: RouteCache | None = None
     windowed: Windowed | None = Field(None, description="for lazily read rasters")
+    scenarios: dict[str, dict] = Field(
+        default_factory=dict,
+        description="per scenario: landmarks (base: the raster's tables still bound "
+        "exactly; none: plain A*), cells_changed, bytes held, stale",
+    )
 
 
 class Health(BaseModel):

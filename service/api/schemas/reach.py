@@ -13,6 +13,8 @@ from service.api.schemas.common import (
     CrsField,
     Finite,
     RouteOptionFields,
+    ScenarioEcho,
+    ScenarioId,
     Speed,
 )
 
@@ -39,6 +41,7 @@ class _Located(RouteOptionFields):
     model_config = ConfigDict(extra="forbid")
 
     crs: CrsField = None
+    scenario: ScenarioId = None
 
 
 class CostDistanceRequest(_Located):
@@ -125,6 +128,7 @@ class IsochroneCollection(BaseModel):
     type: Literal["FeatureCollection"]
     features: list[IsochroneFeature] = Field(description="one per budget, smallest first")
     raster: str
+    scenario: ScenarioEcho
     max_speed_mps: float
     generalize_m: float
     corner_cutting: bool

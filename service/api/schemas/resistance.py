@@ -15,6 +15,7 @@ from service.api.schemas.common import (
     Finite,
     PointsRequest,
     RouteOptionFields,
+    ScenarioEcho,
     Speed,
 )
 
@@ -37,6 +38,7 @@ class ResistanceRequest(PointsRequest, RouteOptionFields):
 
 class ResistanceResponse(BaseModel):
     raster: str
+    scenario: ScenarioEcho
     crs: str
     path: Literal["least_cost", "straight"]
     corner_cutting: bool

@@ -14,6 +14,7 @@ from service.api.schemas.common import (
     PointsRequest,
     RouteFeature,
     RouteOptionFields,
+    ScenarioEcho,
     Speed,
 )
 from service.ops.options import Alternatives, RouteOptions
@@ -74,6 +75,7 @@ class WaypointsRequest(RouteRequest):
 
 class RouteSummary(BaseModel):
     raster: str
+    scenario: ScenarioEcho
     crs: str
     corner_cutting: bool
     neighbours: int = Field(8, description="8 or 16 (with knight's moves)")

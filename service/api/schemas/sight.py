@@ -14,6 +14,8 @@ from service.api.schemas.common import (
     Finite,
     PointsRequest,
     RouteOptionFields,
+    ScenarioEcho,
+    ScenarioId,
     Speed,
 )
 from service.api.schemas.route import (
@@ -56,6 +58,7 @@ class ViewshedRequest(BaseModel):
 
     observers: list[ObserverSpec] = Field(min_length=1, max_length=MAX_OBSERVERS)
     crs: CrsField = None
+    scenario: ScenarioId = None
     format: Literal["json", "geotiff"] = "json"
 
     def observer_list(self) -> tuple[Observer, ...]:
@@ -102,6 +105,7 @@ class ViewshedWindow(BaseModel):
 
 class ViewshedResponse(BaseModel):
     raster: str
+    scenario: ScenarioEcho
     crs: str
     observers: list[ObserverEcho]
     visible_cells: int

@@ -1,0 +1,307 @@
+"""Scenarios: obstacles placed on a raster during an exercise, and the raster they make.
+
+An obstacle is a GeoJSON geometry (polygon; line with ``width_m``; point with
+``radius_m``) and an effect on the cells it touches. A cell is changed when the
+(buffered) geometry touches it at all (``rasterize(all_touched=True)``): a blown bridge
+or a minefield must close every cell it reaches, not only those whose centre it covers.
+
+Effects, applied obstacle after obstacle (later ones win where they overlap):
+
+* ``no_go``: the cell becomes NO-GO (value ``max_cost``);
+* ``go``: cost 0 (a bridge or ford: passable even over water or nodata);
+* ``set V``: value ``V`` (``V >= max_cost`` is NO-GO);
+* ``add V`` / ``multiply F``: the value changed and clipped to ``0..max_cost - 1``; a
+  NO-GO cell stays NO-GO.
+
+Integer rasters round the result to the nearest integer.
+
+The changed raster (:func:`derive`) keeps the base values in one file-backed array per
+base raster, mapped copy-on-write: a scenario holds privately only the 4 KiB pages its
+obstacles touch (plus its NO-GO mask and, once asked for, its component labels).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tempfile
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+import rasterio.features
+import rasterio.warp
+import shapely.geometry
+from affine import Affine
+
+from service.errors import InvalidInput, ObstacleTooLarge
+from service.raster.memory import CostRaster
+
+PAGE_BYTES = 4096
+ID_PATTERN = r"^[a-z0-9_-]{1,64}$"
+POLYGONS = ("Polygon", "MultiPolygon")
+LINES = ("LineString", "MultiLineString")
+POINTS = ("Point", "MultiPoint")
+
+
+@dataclass(frozen=True)
+class Effect:
+    """``kind`` one of no_go, go, set, add, multiply; ``value`` for the last three."""
+
+    kind: str
+    value: float = 0.0
+
+    def apply(self, values: np.ndarray, max_cost: int, no_go: np.ndarray) -> np.ndarray:
+        """The new values of cells ``values`` (their NO-GO flags ``no_go``)."""
+        out = values.astype(np.float64)
+        if self.kind == "no_go":
+            out[:] = max_cost
+        elif self.kind == "go":
+            out[:] = 0.0
+        elif self.kind == "set":
+            out[:] = min(self.value, max_cost)
+        else:
+            changed = out + self.value if self.kind == "add" else out * self.value
+            changed = np.clip(changed, 0.0, max_cost - 1)
+            out = np.where(no_go, max_cost, changed)
+        return out
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    id: str
+    geometry: dict
+    effect: Effect
+    crs: str | None = None
+    width_m: float | None = None
+    radius_m: float | None = None
+
+
+@dataclass(frozen=True)
+class Change:
+    """What one obstacle did: cells touched and their bounding window (rows, cols)."""
+
+    id: str
+    cells: int
+    window: tuple[int, int, int, int]
+    list: list[tuple[int, int]] | None = None
+
+
+def obstacle_mask(raster: CostRaster, obstacle: Obstacle, max_cells: int):
+    """``(mask, (row0, row1, col0, col1))``: the cells the obstacle touches, in their
+    bounding window (``None`` window if it touches none).
+
+    Raises
+    ------
+    InvalidInput
+        A geometry of the wrong kind, a line without ``width_m``, a point without
+        ``radius_m``, or a CRS that cannot be read.
+    ObstacleTooLarge
+        If it touches more than ``max_cells`` cells.
+    """
+    shape = _buffered(raster, obstacle)
+    rows, cols = raster.shape
+    minx, miny, maxx, maxy = shape.bounds
+    inverse = ~raster.transform
+    corners = [inverse @ (x, y) for x in (minx, maxx) for y in (miny, maxy)]
+    c0 = max(int(math.floor(min(c for c, _ in corners))) - 1, 0)
+    c1 = min(int(math.ceil(max(c for c, _ in corners))) + 1, cols)
+    r0 = max(int(math.floor(min(r for _, r in corners))) - 1, 0)
+    r1 = min(int(math.ceil(max(r for _, r in corners))) + 1, rows)
+    if r0 >= r1 or c0 >= c1:
+        return np.zeros((0, 0), dtype=bool), None
+    if (r1 - r0) * (c1 - c0) > 4 * max_cells + 64:
+        raise ObstacleTooLarge(_too_large(obstacle, (r1 - r0) * (c1 - c0), max_cells))
+    mask = rasterio.features.rasterize(
+        [(shapely.geometry.mapping(shape), 1)],
+        out_shape=(r1 - r0, c1 - c0),
+        transform=raster.transform @ Affine.translation(c0, r0),
+        all_touched=True,
+        fill=0,
+        dtype="uint8",
+    ).astype(bool)
+    count = int(mask.sum())
+    if count > max_cells:
+        raise ObstacleTooLarge(_too_large(obstacle, count, max_cells))
+    if count == 0:
+        return mask, None
+    return mask, (r0, r1, c0, c1)
+
+
+def _too_large(obstacle: Obstacle, cells: int, max_cells: int) -> str:
+    return (
+        f"obstacle {obstacle.id!r} touches about {cells} cells, more than the limit of "
+        f"{max_cells} (COSTRASTERKIT_MAX_OBSTACLE_CELLS); split it or make it smaller"
+    )
+
+
+def _buffered(raster: CostRaster, obstacle: Obstacle):
+    """The obstacle as a shapely geometry in the raster's CRS, lines and points buffered."""
+    geometry = obstacle.geometry
+    kind = geometry.get("type") if isinstance(geometry, dict) else None
+    if kind not in POLYGONS + LINES + POINTS:
+        raise InvalidInput(
+            f"obstacle {obstacle.id!r}: geometry type {kind!r} is not one of "
+            f"{', '.join(POLYGONS + LINES + POINTS)}"
+        )
+    if obstacle.crs is not None:
+        try:
+            geometry = rasterio.warp.transform_geom(obstacle.crs, raster.crs, geometry)
+        except Exception as exc:  # rasterio raises several kinds for a bad CRS or shape
+            raise InvalidInput(
+                f"obstacle {obstacle.id!r}: cannot reproject from {obstacle.crs!r}: {exc}"
+            ) from None
+    try:
+        shape = shapely.geometry.shape(geometry)
+    except Exception as exc:  # shapely's errors for malformed coordinates vary
+        raise InvalidInput(f"obstacle {obstacle.id!r}: bad geometry: {exc}") from None
+    if kind in LINES or kind in POINTS:
+        size = obstacle.width_m if kind in LINES else obstacle.radius_m
+        if size is None:
+            need = "width_m" if kind in LINES else "radius_m"
+            raise InvalidInput(f"obstacle {obstacle.id!r}: a {kind} needs {need} (metres)")
+        shape = shape.buffer(size / 2 if kind in LINES else size)
+    if shape.is_empty or not shape.is_valid:
+        raise InvalidInput(f"obstacle {obstacle.id!r}: the geometry is empty or invalid")
+    return shape
+
+
+def content_hash(raster: CostRaster) -> str:
+    """blake2b of the values, the transform and the CRS: which file a scenario was made on."""
+    digest = hashlib.blake2b(digest_size=16)
+    digest.update(np.ascontiguousarray(raster.values).tobytes())
+    digest.update(repr(tuple(raster.transform)).encode())
+    digest.update(str(raster.crs).encode())
+    digest.update(f"{raster.max_cost}:{raster.nodata}".encode())
+    return digest.hexdigest()
+
+
+@dataclass(eq=False)
+class Derived:
+    """A scenario applied: the changed raster and what each obstacle did."""
+
+    raster: CostRaster
+    changes: list[Change]
+    #: ``"base"``: every change raised cost, the base raster's landmark tables serve;
+    #: ``"none"``: some change lowered cost, plain octile A*.
+    landmarks: str
+    cells_changed: int
+    base: CostRaster = field(repr=False)
+
+    private_pages: int = 0
+
+    @property
+    def nbytes(self) -> int:
+        """Private bytes by construction: the copied pages of values, the NO-GO mask,
+        the codes when they are not the values, the component labels made so far."""
+        raster = self.raster
+        arrays = [raster.no_go, *raster.components_made()]
+        if not np.may_share_memory(raster.codes, raster.values):
+            arrays.append(raster.codes)
+        return self.private_pages * PAGE_BYTES + sum(int(a.nbytes) for a in arrays)
+
+    def sync_landmarks(self) -> None:
+        """Hand the base's landmark tables on once they are ready (``"base"`` only)."""
+        router = self.raster.router
+        if self.landmarks == "base" and router.landmarks is None:
+            router.landmarks = self.base.router.landmarks
+            if router.landmarks is not None:
+                router.preprocessing_state = "ready"
+
+
+class _Backing:
+    """One file per base raster holding its values, mapped copy-on-write by each scenario."""
+
+    _lock = threading.Lock()
+    _files: dict[int, tuple[CostRaster, object]] = {}
+
+    @classmethod
+    def values(cls, base: CostRaster) -> np.ndarray:
+        with cls._lock:
+            entry = cls._files.get(id(base))
+            if entry is None or entry[0] is not base:
+                # An unlinked temporary file: its pages are shared page cache, and each
+                # scenario's mapping copies only the pages it writes.
+                handle = tempfile.TemporaryFile(prefix="costrasterkit-scenario-")
+                handle.write(np.ascontiguousarray(base.values).tobytes())
+                handle.flush()
+                entry = (base, handle)
+                cls._files[id(base)] = entry
+        return np.memmap(entry[1], dtype=base.values.dtype, mode="c", shape=base.shape)
+
+    @classmethod
+    def forget(cls, base: CostRaster) -> None:
+        with cls._lock:
+            entry = cls._files.pop(id(base), None)
+        if entry is not None:
+            entry[1].close()
+
+
+def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Derived:
+    """The base raster with the obstacles applied in order (see the module docstring).
+
+    Raises
+    ------
+    InvalidInput, ObstacleTooLarge
+        As :func:`obstacle_mask`.
+    """
+    masks = [(o, *obstacle_mask(base, o, max_cells)) for o in obstacles]
+    values = _Backing.values(base)
+    changes: list[Change] = []
+    touched = []
+    integer = np.issubdtype(values.dtype, np.integer)
+    for obstacle, mask, window in masks:
+        if window is None:
+            changes.append(Change(obstacle.id, 0, (0, 0, 0, 0), []))
+            continue
+        r0, _, c0, _ = window
+        rows, cols = np.nonzero(mask)
+        rows, cols = rows + r0, cols + c0
+        old = np.asarray(values[rows, cols])
+        new = obstacle.effect.apply(
+            old, base.max_cost, np.asarray(no_go_now(base, values, rows, cols))
+        )
+        values[rows, cols] = (np.rint(new) if integer else new).astype(values.dtype)
+        touched.append(rows * base.shape[1] + cols)
+        listed = list(zip(rows.tolist(), cols.tolist())) if rows.size <= 100 else None
+        bounds = (int(rows.min()), int(rows.max()) + 1, int(cols.min()), int(cols.max()) + 1)
+        changes.append(Change(obstacle.id, int(rows.size), bounds, listed))
+    raster = CostRaster(
+        name=base.name,
+        values=values,
+        transform=base.transform,
+        crs=base.crs,
+        max_cost=base.max_cost,
+        nodata=base.nodata,
+        source=base.source,
+        elevation=base.elevation,
+        routing=base.routing,
+    )
+    flat = np.unique(np.concatenate(touched)) if touched else np.zeros(0, dtype=np.int64)
+    old_slowness = base.lut[base.codes.reshape(-1)[flat]]
+    new_slowness = raster.lut[raster.codes.reshape(-1)[flat]]
+    raised = bool(np.all(new_slowness >= old_slowness))
+    derived = Derived(
+        raster=raster,
+        changes=changes,
+        landmarks="base" if raised else "none",
+        cells_changed=int(flat.size),
+        base=base,
+        private_pages=int(np.unique(flat * values.itemsize // PAGE_BYTES).size),
+    )
+    # Raised costs only (or new NO-GO): every step costs at least what it did on the base
+    # raster, so the base's landmark potentials (1-Lipschitz on the base costs, hence
+    # lower bounds of base distances <= changed distances) stay admissible and
+    # consistent. A lowered cost would break that: plain octile A* then.
+    raster.router.preprocessing_state = "off"  # never built for a scenario itself
+    derived.sync_landmarks()
+    return derived
+
+
+def no_go_now(base: CostRaster, values: np.ndarray, rows: np.ndarray, cols: np.ndarray):
+    """NO-GO flags of cells as the values changed so far make them (value or nodata)."""
+    current = np.asarray(values[rows, cols])
+    flags = current >= base.max_cost
+    if base.nodata is not None and not np.isnan(base.nodata):
+        flags |= current == base.nodata
+    return flags
