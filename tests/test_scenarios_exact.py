@@ -1,0 +1,161 @@
+"""Scenarios are exact: random obstacles on random rasters, costs held to the reference
+Dijkstra on the raster the obstacles change by plain loops (ops level, no HTTP)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from affine import Affine
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from rasterio.crs import CRS
+
+from service.engine.reference import reference_route_cost
+from service.engine.router import RouterConfig
+from service.errors import NoRoute
+from service.raster.book import obstacle_of
+from service.raster.memory import CostRaster, encode_costs
+from service.raster.scenario import derive, obstacle_mask
+from tests.calls import route
+
+MAX_COST = 90
+RES = 10.0
+
+
+def plain_apply(base: CostRaster, specs: list[dict]) -> np.ndarray:
+    """The obstacles' effects applied cell by cell in Python (the reference)."""
+    values = base.values.astype(np.int64).copy()
+    for spec in specs:
+        obstacle = obstacle_of(spec)
+        mask, window = obstacle_mask(base, obstacle, 10**9)
+        if window is None:
+            continue
+        r0, c0 = window[0], window[2]
+        for r, c in zip(*np.nonzero(mask)):
+            r, c = r + r0, c + c0
+            v = int(values[r, c])
+            no_go = v >= MAX_COST
+            kind, amount = obstacle.effect.kind, obstacle.effect.value
+            if kind == "no_go":
+                new = MAX_COST
+            elif kind == "go":
+                new = 0
+            elif kind == "set":
+                new = min(amount, MAX_COST)
+            elif no_go:
+                new = MAX_COST
+            else:
+                new = v + amount if kind == "add" else v * amount
+                new = min(max(new, 0), MAX_COST - 1)
+            values[r, c] = int(round(new))
+    return values.astype(np.uint8)
+
+
+effects = st.one_of(
+    st.sampled_from(["no_go", "go"]),
+    st.builds(lambda v: {"set": v}, st.integers(0, 95)),
+    st.builds(lambda v: {"add": v}, st.integers(-60, 60)),
+    st.builds(lambda v: {"multiply": v}, st.sampled_from([0.0, 0.5, 1.5, 3.0])),
+)
+
+
+@st.composite
+def scenario_cases(draw):
+    rows, cols = draw(st.integers(3, 9)), draw(st.integers(3, 9))
+    cells = draw(
+        st.lists(
+            st.sampled_from([0, 10, 30, 60, 89, 90]), min_size=rows * cols, max_size=rows * cols
+        )
+    )
+    values = np.array(cells, dtype=np.uint8).reshape(rows, cols)
+    coord = st.floats(0, cols * RES), st.floats(-rows * RES, 0)
+    specs = []
+    for i in range(draw(st.integers(1, 4))):
+        kind = draw(st.sampled_from(["polygon", "line", "point"]))
+        x, y = draw(coord[0]), draw(coord[1])
+        if kind == "polygon":
+            w, h = draw(st.floats(1, 30)), draw(st.floats(1, 30))
+            ring = [[x, y], [x + w, y], [x + w, y + h], [x, y + h], [x, y]]
+            geometry, extra = {"type": "Polygon", "coordinates": [ring]}, {}
+        elif kind == "line":
+            x2, y2 = draw(coord[0]), draw(coord[1])
+            geometry = {"type": "LineString", "coordinates": [[x, y], [x2, y2]]}
+            extra = {"width_m": draw(st.floats(0.5, 15))}
+        else:
+            geometry = {"type": "Point", "coordinates": [x, y]}
+            extra = {"radius_m": draw(st.floats(0.5, 15))}
+        specs.append({"id": f"o{i}", "geometry": geometry, "effect": draw(effects), **extra})
+    start = (draw(st.integers(0, rows - 1)), draw(st.integers(0, cols - 1)))
+    dest = (draw(st.integers(0, rows - 1)), draw(st.integers(0, cols - 1)))
+    return values, specs, start, dest, draw(st.booleans())
+
+
+def make(values):
+    return CostRaster("r", values, Affine(RES, 0, 0, 0, -RES, 0), CRS.from_epsg(3006), MAX_COST)
+
+
+def pixel(cell):
+    return (cell[1] * RES + RES / 2, -cell[0] * RES - RES / 2)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenario_cases())
+def test_scenario_costs_match_the_reference(case):
+    values, specs, start, dest, corner_cutting = case
+    base = make(values)
+    derived = derive(base, [obstacle_of(s) for s in specs], 10**9)
+    changed = plain_apply(base, specs)
+    assert np.array_equal(np.asarray(derived.raster.values), changed)
+    assert np.array_equal(base.values, values)  # the base raster untouched
+    codes, lut = encode_costs(changed, MAX_COST, None)
+    slowness = lut[codes]
+    expected = reference_route_cost(slowness, start, dest, (RES, RES), corner_cutting)
+    if math.isinf(slowness[start]) or math.isinf(slowness[dest]) or math.isinf(expected):
+        with pytest.raises(Exception) as info:
+            route(derived.raster, pixel(start), pixel(dest), corner_cutting=corner_cutting)
+        assert isinstance(info.value, (NoRoute, ValueError))
+        return
+    answer = route(derived.raster, pixel(start), pixel(dest), corner_cutting=corner_cutting)
+    assert answer["cost_m"] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+    # Landmarks: "base" only if no cell got cheaper.
+    base_slowness = base.slowness
+    lowered = bool(np.any(slowness < base_slowness))
+    assert derived.landmarks == ("none" if lowered else "base")
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_raised_scenarios_reuse_the_base_landmarks_exactly(data):
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    values = rng.choice(np.array([0, 20, 50, 80, 90], dtype=np.uint8), size=(24, 24))
+    base = CostRaster(
+        "r",
+        values,
+        Affine(RES, 0, 0, 0, -RES, 0),
+        CRS.from_epsg(3006),
+        MAX_COST,
+        routing=RouterConfig(landmarks=4, landmark_min_cells=0, landmark_min_region=4),
+    )
+    base.router.preprocess()
+    specs = []
+    for i in range(data.draw(st.integers(1, 5))):
+        x, y = data.draw(st.floats(0, 240)), data.draw(st.floats(-240, 0))
+        effect = data.draw(st.sampled_from(["no_go", {"add": 25}, {"multiply": 2.0}]))
+        geometry = {"type": "Point", "coordinates": [x, y]}
+        specs.append({"id": f"o{i}", "geometry": geometry, "effect": effect, "radius_m": 20})
+    derived = derive(base, [obstacle_of(s) for s in specs], 10**9)
+    assert derived.landmarks == "base"
+    assert derived.raster.router.landmarks is base.router.landmarks is not None
+    changed = plain_apply(base, specs)
+    codes, lut = encode_costs(changed, MAX_COST, None)
+    slowness = lut[codes]
+    passable = np.argwhere(np.isfinite(slowness))
+    for _ in range(4):
+        start, dest = (tuple(passable[rng.integers(len(passable))]) for _ in range(2))
+        expected = reference_route_cost(slowness, start, dest, (RES, RES))
+        if math.isinf(expected):
+            continue
+        answer = route(derived.raster, pixel(start), pixel(dest))
+        assert answer["cost_m"] == pytest.approx(expected, rel=1e-9, abs=1e-9)
