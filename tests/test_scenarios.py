@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import httpx
 import pytest
+from conftest import ORIGIN, Server, corridor, served_folder
 
 from service.config import Settings
 from service.engine.reference import reference_route_cost
 from service.raster.memory import encode_costs
-from tests.conftest import ORIGIN, Server, corridor, served_folder
 
 X0, Y0 = ORIGIN
 

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 from affine import Affine
+from calls import route
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rasterio.crs import CRS
@@ -18,7 +19,6 @@ from service.errors import NoRoute
 from service.raster.book import obstacle_of
 from service.raster.memory import CostRaster, encode_costs
 from service.raster.scenario import derive, obstacle_mask
-from tests.calls import route
 
 MAX_COST = 90
 RES = 10.0
