@@ -1,0 +1,105 @@
+"""Routes on a scenario (10 obstacles) beside the base raster, and PUT-to-first-answer.
+
+    PYTHONPATH=. python bench/bench_scenarios.py [--queries 10]
+
+On the shipped goteborg raster (landmark tables built first, as the service does):
+the same cold route queries (fresh destinations: no reuse cache) on the base raster and
+on two scenarios of 10 obstacles each: one that only closes ground (``no_go``, the
+base's landmark tables still bound exactly) and one that opens some (``go``: plain A*).
+Prints medians, the ratios, the time from applying the scenario to its first answer
+(derive + component labels + one route) and the bytes each scenario holds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from service.engine.router import RouterConfig
+from service.raster.book import obstacle_of
+from service.raster.files import load_raster
+from service.raster.scenario import derive
+from tests.calls import route
+
+RASTER = Path(__file__).resolve().parents[1] / "rasters" / "goteborg.tif"
+START = (314575.0, 6405775.0)
+
+
+def obstacles(raster, effect: str, rng) -> list[dict]:
+    """10 polygons of ~200 m across, inside the raster."""
+    (x0, x1), (y0, y1) = (
+        sorted((raster.bounds[0], raster.bounds[2])),
+        sorted((raster.bounds[1], raster.bounds[3])),
+    )
+    found = []
+    for i in range(10):
+        x, y = rng.uniform(x0 + 2000, x1 - 2000), rng.uniform(y0 + 2000, y1 - 2000)
+        ring = [[x, y], [x + 200, y], [x + 200, y + 200], [x, y + 200], [x, y]]
+        found.append(
+            {
+                "id": f"o{i}",
+                "geometry": {"type": "Polygon", "coordinates": [ring]},
+                "effect": effect,
+            }
+        )
+    return found
+
+
+def timed_routes(raster, destinations) -> list[float]:
+    times = []
+    for dest in destinations:
+        began = time.perf_counter()
+        try:
+            route(raster, START, dest)
+        except ValueError:
+            pass  # an obstacle may close a destination off
+        times.append((time.perf_counter() - began) * 1000)
+    return times
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--queries", type=int, default=10)
+    count = parser.parse_args().queries
+    base = load_raster(RASTER, routing=RouterConfig())
+    began = time.perf_counter()
+    base.router.preprocess()
+    print(f"base landmark tables: {time.perf_counter() - began:.1f} s")
+    rng = np.random.default_rng(15)
+    labels = base.components(False)
+    start_cell = (~base.transform) @ START
+    home = labels[int(start_cell[1]), int(start_cell[0])]
+    passable = np.argwhere(labels == home)  # destinations the start reaches
+    picks = passable[rng.choice(len(passable), size=count * 4, replace=False)]
+    cells = [tuple(p) for p in picks]
+    as_xy = [base.transform @ (c + 0.5, r + 0.5) for r, c in cells]
+    route(base, START, as_xy[-1])  # compile and label once
+    base_ms = statistics.median(timed_routes(base, as_xy[:count]))
+    print(f"base raster: median {base_ms:.1f} ms over {count} cold routes")
+    for n, effect in enumerate(("no_go", "go")):
+        specs = obstacles(base, effect, rng)
+        began = time.perf_counter()
+        derived = derive(base, [obstacle_of(s) for s in specs], 10**7)
+        try:
+            route(derived.raster, START, as_xy[count * (n + 1)])
+        except ValueError:
+            pass
+        first_ms = (time.perf_counter() - began) * 1000
+        ms = statistics.median(
+            timed_routes(derived.raster, as_xy[count * (n + 2) : count * (n + 3)])
+        )
+        same = statistics.median(timed_routes(base, as_xy[count * (n + 2) : count * (n + 3)]))
+        print(
+            f"scenario {effect:5s} (landmarks {derived.landmarks}): median {ms:.1f} ms vs base "
+            f"{same:.1f} ms on the same queries (ratio {ms / same:.2f}); "
+            f"apply-to-first-answer {first_ms:.0f} ms; {derived.cells_changed} cells changed; "
+            f"{derived.nbytes / 1e6:.1f} MB held (raster values {base.values.nbytes / 1e6:.1f} MB)"
+        )
+
+
+if __name__ == "__main__":
+    main()
