@@ -9,6 +9,7 @@ from fastapi import APIRouter, Depends, Query
 from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
 from service.api.routes.params import CrsQ, CutQ, NeighboursQ, SlopeQ, options, points_of
 from service.api.routes.resistance import QUERY_ERRORS
+from service.api.schemas.common import with_scenario
 from service.api.schemas.pathcheck import (
     PathCheckFeatureCollection,
     PathCheckRequest,
@@ -31,16 +32,18 @@ async def post_path_check(
     """For each leg: passable on a straight line? Where does it first hit NO-GO, how long
     does it take, and (for a blocked leg) the least-cost detour with its way points.
     `format: geojson` gives a FeatureCollection of legs and detours (lon/lat)."""
-    return await pool.run(
-        path_check,
-        raster,
-        body.waypoints,
-        body.route_options(),
-        limits,
-        max_speed_mps=body.max_speed_mps,
-        crs=body.crs,
-        epsilon_m=body.epsilon_m,
-        geojson=body.format == "geojson",
+    return with_scenario(
+        await pool.run(
+            path_check,
+            raster,
+            body.waypoints,
+            body.route_options(),
+            limits,
+            max_speed_mps=body.max_speed_mps,
+            crs=body.crs,
+            epsilon_m=body.epsilon_m,
+            geojson=body.format == "geojson",
+        )
     )
 
 

@@ -26,7 +26,7 @@ from service.api.routes.params import (
 from service.api.routes.params import alternatives as alternative_fields
 from service.api.routes.pictures import PNG_RESPONSE, route_picture
 from service.api.routes.resistance import QUERY_ERRORS
-from service.api.schemas.common import RouteFeature
+from service.api.schemas.common import RouteFeature, with_scenario
 from service.api.schemas.route import (
     RouteAlternativesResponse,
     RouteFeatureCollection,
@@ -57,17 +57,19 @@ async def _answer(
                 "alternatives > 1 cannot be drawn as png; ask for json or geojson"
             )
         return await route_picture(raster, pool, limits, body, epsilon_m)
-    return await pool.run(
-        ops.route,
-        raster,
-        body.start,
-        body.destination,
-        options,
-        limits,
-        crs=body.crs,
-        max_speed_mps=body.max_speed_mps,
-        epsilon_m=epsilon_m,
-        geojson=body.format == "geojson",
+    return with_scenario(
+        await pool.run(
+            ops.route,
+            raster,
+            body.start,
+            body.destination,
+            options,
+            limits,
+            crs=body.crs,
+            max_speed_mps=body.max_speed_mps,
+            epsilon_m=epsilon_m,
+            geojson=body.format == "geojson",
+        )
     )
 
 

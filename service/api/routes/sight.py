@@ -9,7 +9,7 @@ from fastapi import APIRouter, Depends, Query, Response
 from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
 from service.api.errors import error_responses
 from service.api.routes.resistance import QUERY_ERRORS
-from service.api.schemas.common import RouteFeature
+from service.api.schemas.common import RouteFeature, with_scenario
 from service.api.schemas.route import RouteFeatureCollection
 from service.api.schemas.sight import (
     ConcealedAlternativesResponse,
@@ -116,15 +116,17 @@ async def post_concealed(
     """Minimises `time + exposure_weight × exposed time` (exposed: in a cell some observer
     sees); cost, time and exposure are reported on the real raster. Takes every route
     option (neighbours, corner cutting, slope distance, alternatives)."""
-    return await pool.run(
-        concealed_route,
-        raster,
-        body.start,
-        body.destination,
-        body.route_options(),
-        limits,
-        crs=body.crs,
-        max_speed_mps=body.max_speed_mps,
-        epsilon_m=body.epsilon_m,
-        geojson=body.format == "geojson",
+    return with_scenario(
+        await pool.run(
+            concealed_route,
+            raster,
+            body.start,
+            body.destination,
+            body.route_options(),
+            limits,
+            crs=body.crs,
+            max_speed_mps=body.max_speed_mps,
+            epsilon_m=body.epsilon_m,
+            geojson=body.format == "geojson",
+        )
     )

@@ -24,6 +24,14 @@ def current_scenario() -> str | None:
     return CURRENT_SCENARIO.get()
 
 
+def with_scenario(answer):
+    """A GeoJSON answer with the scenario in its properties (JSON answers get it from
+    their models' defaults)."""
+    if isinstance(answer, dict) and answer.get("type") in ("Feature", "FeatureCollection"):
+        answer["properties"] = {**answer.get("properties", {}), "scenario": current_scenario()}
+    return answer
+
+
 ScenarioId = Annotated[
     str | None,
     Field(
