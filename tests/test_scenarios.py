@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import httpx
+import numpy as np
 import pytest
 from conftest import ORIGIN, Server, corridor, served_folder
+from test_scenarios_exact import plain_apply
 
 from service.config import Settings
 from service.engine.reference import reference_route_cost
@@ -171,3 +173,94 @@ def test_scenarios_do_not_leak_into_each_other(served):
         assert costs[name].pop() == pytest.approx(expected, rel=1e-9)
     assert client.delete("/rasters/corridor/scenarios/fast").json()["deleted"] is True
     assert route_cost(client, "fast").status_code == 404
+
+
+def _endpoints():
+    a, b = centre(5, 0), centre(5, 11)
+    q = {"start": f"{a[0]},{a[1]}", "destination": f"{b[0]},{b[1]}"}
+    ends = {"start": a, "destination": b}
+    step = {**ends, "time_step_s": 30, "max_speed_mps": 2}
+    observer = {"point": centre(0, 11), "range_m": 500}
+    return {
+        "resistance": ("POST", "/resistance", step),
+        "resistance-get": ("GET", "/resistance", {**q, "time_step_s": 30, "max_speed_mps": 2}),
+        "route": ("POST", "/route", ends),
+        "route-get": ("GET", "/route", q),
+        "route-geojson": ("POST", "/route", {**ends, "format": "geojson"}),
+        "route-png": ("POST", "/route", {**ends, "format": "png"}),
+        "alternatives": ("POST", "/route", {**ends, "alternatives": 2, "max_stretch": 3}),
+        "waypoints": ("POST", "/waypoints", ends),
+        "waypoints-get": ("GET", "/waypoints", q),
+        "line": ("POST", "/line", ends),
+        "line-get": ("GET", "/line", q),
+        "concealed": ("POST", "/route/concealed", {**ends, "observers": [observer]}),
+        "path-check": ("POST", "/path/check", {"waypoints": [a, b], "max_speed_mps": 2}),
+        "isochrone": ("POST", "/isochrone", {"point": a, "max_speed_mps": 2, "times_s": [60]}),
+        "cost-distance": ("POST", "/cost-distance", {"sources": [a]}),
+        "preview": ("GET", "/preview.png", {}),
+    }
+
+
+def _call(client, method, path, payload, scenario):
+    url = "/rasters/corridor" + path
+    if method == "GET":
+        params = dict(payload, **({"scenario": scenario} if scenario else {}))
+        return client.get(url, params=params)
+    return client.post(url, json=dict(payload, **({"scenario": scenario} if scenario else {})))
+
+
+@pytest.mark.parametrize("endpoint", sorted(_endpoints()))
+def test_every_query_endpoint_takes_a_scenario(served, endpoint):
+    _, client = served
+    method, path, payload = _endpoints()[endpoint]
+    slow = {"id": "row", "geometry": cell_box(5, 6, 1, 8), "effect": {"multiply": 1.5}}
+    blocked = {"id": "line", "geometry": cell_box(5, 6, 3, 4), "effect": {"set": 50}}
+    r = client.put("/rasters/corridor/scenarios/every", json={"obstacles": [slow, blocked]})
+    assert r.status_code == 200
+    missing = _call(client, method, path, payload, "nope")
+    assert missing.status_code == 404 and missing.json()["code"] == "scenario_not_found"
+    base = _call(client, method, path, payload, None)
+    changed = _call(client, method, path, payload, "every")
+    assert base.status_code == changed.status_code == 200, changed.text
+    assert base.content != changed.content  # the answer comes from the changed raster
+    if changed.headers["content-type"].startswith("application/json"):
+        body, plain = changed.json(), base.json()
+        echo = body.get("properties", body).get("scenario")
+        assert echo == "every" and plain.get("properties", plain).get("scenario") is None
+
+
+def test_random_scenarios_through_the_api_match_the_reference(served):
+    """A few random scenarios through real HTTP, held to the reference Dijkstra on the
+    raster changed cell by cell (the hypothesis run does many more at the ops level)."""
+
+    server, client = served
+    base = server.app.state.service.registry.get("corridor")
+    rng = np.random.default_rng(15)
+    effects = ["no_go", "go", {"set": 30}, {"add": 25}, {"add": -40}, {"multiply": 0.5}]
+    for n in range(8):
+        specs = []
+        for i in range(int(rng.integers(1, 5))):
+            row, col = int(rng.integers(0, 10)), int(rng.integers(0, 12))
+            h, w = int(rng.integers(1, 4)), int(rng.integers(1, 4))
+            effect = effects[int(rng.integers(len(effects)))]
+            specs.append(
+                {"id": f"o{i}", "geometry": cell_box(row, row + h, col, col + w), "effect": effect}
+            )
+        assert (
+            client.put(
+                f"/rasters/corridor/scenarios/random-{n}", json={"obstacles": specs}
+            ).status_code
+            == 200
+        )
+        changed = plain_apply(base, specs)
+        for _ in range(3):
+            start = (int(rng.integers(0, 10)), int(rng.integers(0, 12)))
+            dest = (int(rng.integers(0, 10)), int(rng.integers(0, 12)))
+            expected = reference_route_cost(slowness(changed), start, dest, (10.0, 10.0))
+            r = route_cost(client, f"random-{n}", start, dest)
+            if np.isinf(expected):
+                assert r.status_code == 422
+            else:
+                assert r.status_code == 200, r.text
+                assert r.json()["cost_m"] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+        client.delete(f"/rasters/corridor/scenarios/random-{n}")
