@@ -4,8 +4,9 @@
 
 On the shipped goteborg raster (landmark tables built first, as the service does):
 the same cold route queries (fresh destinations: no reuse cache) on the base raster and
-on two scenarios of 10 obstacles each: one that only closes ground (``no_go``, the
-base's landmark tables still bound exactly) and one that opens some (``go``: plain A*).
+on three scenarios of 10 obstacles each: one that only closes ground (``no_go``, the
+base's landmark tables still bound exactly), one that opens some (``go``: plain A*),
+and one that slows ground (``add 20``: landmarks and component labels of the base).
 Prints medians, the ratios, the time from applying the scenario to its first answer
 (derive + component labels + one route) and the bytes each scenario holds.
 """
@@ -24,6 +25,7 @@ from service.raster.book import obstacle_of
 from service.raster.files import load_raster
 from service.raster.scenario import derive
 from tests.calls import route
+from tests.test_scenarios_memory import private_kib
 
 RASTER = Path(__file__).resolve().parents[1] / "rasters" / "goteborg.tif"
 START = (314575.0, 6405775.0)
@@ -74,13 +76,13 @@ def main() -> None:
     start_cell = (~base.transform) @ START
     home = labels[int(start_cell[1]), int(start_cell[0])]
     passable = np.argwhere(labels == home)  # destinations the start reaches
-    picks = passable[rng.choice(len(passable), size=count * 4, replace=False)]
+    picks = passable[rng.choice(len(passable), size=count * 6, replace=False)]
     cells = [tuple(p) for p in picks]
     as_xy = [base.transform @ (c + 0.5, r + 0.5) for r, c in cells]
     route(base, START, as_xy[-1])  # compile and label once
     base_ms = statistics.median(timed_routes(base, as_xy[:count]))
     print(f"base raster: median {base_ms:.1f} ms over {count} cold routes")
-    for n, effect in enumerate(("no_go", "go")):
+    for n, effect in enumerate(("no_go", "go", {"add": 20})):
         specs = obstacles(base, effect, rng)
         began = time.perf_counter()
         derived = derive(base, [obstacle_of(s) for s in specs], 10**7)
@@ -94,10 +96,15 @@ def main() -> None:
         )
         same = statistics.median(timed_routes(base, as_xy[count * (n + 2) : count * (n + 3)]))
         print(
-            f"scenario {effect:5s} (landmarks {derived.landmarks}): median {ms:.1f} ms vs base "
+            f"scenario {str(effect):11s} (landmarks {derived.landmarks}): median {ms:.1f} ms "
+            "vs base "
             f"{same:.1f} ms on the same queries (ratio {ms / same:.2f}); "
             f"apply-to-first-answer {first_ms:.0f} ms; {derived.cells_changed} cells changed; "
-            f"{derived.nbytes / 1e6:.1f} MB held (raster values {base.values.nbytes / 1e6:.1f} MB)"
+            f"{derived.nbytes / 1e6:.2f} MB held by construction (copied pages "
+            f"{derived.private_pages * 4} KiB, measured copied "
+            f"{private_kib(derived.raster.values) + private_kib(derived.raster.no_go)} KiB; "
+            f"labels shared: {derived.shares_labels}); raster values "
+            f"{base.values.nbytes / 1e6:.1f} MB"
         )
 
 

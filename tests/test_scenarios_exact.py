@@ -112,6 +112,12 @@ def test_scenario_costs_match_the_reference(case):
     codes, lut = encode_costs(changed, MAX_COST, None)
     slowness = lut[codes]
     expected = reference_route_cost(slowness, start, dest, (RES, RES), corner_cutting)
+    # The copy-on-write NO-GO mask and the (maybe shared) labels are those of a raster
+    # made from the changed values afresh.
+    fresh = make(changed)
+    assert np.array_equal(np.asarray(derived.raster.no_go), fresh.no_go)
+    for mode in (False, True):
+        assert np.array_equal(derived.raster.components(mode), fresh.components(mode))
     if math.isinf(slowness[start]) or math.isinf(slowness[dest]) or math.isinf(expected):
         with pytest.raises(Exception) as info:
             route(derived.raster, pixel(start), pixel(dest), corner_cutting=corner_cutting)

@@ -28,7 +28,7 @@ from service.errors import (
     UnsupportedCombination,
 )
 from service.raster.memory import CostRaster
-from service.raster.scenario import Derived, Effect, Obstacle, content_hash, derive
+from service.raster.scenario import Derived, Effect, Obstacle, content_hash, derive, release
 
 log = logging.getLogger("costrasterkit")
 
@@ -145,7 +145,11 @@ class ScenarioBook:
     def bind(self, rasters) -> None:
         """Apply every stored scenario to ``rasters`` (at start-up and after a reload)."""
         with self._lock:
-            self._rasters = {r.name: r for r in rasters if isinstance(r, CostRaster)}
+            fresh = {r.name: r for r in rasters if isinstance(r, CostRaster)}
+            for old in self._rasters.values():
+                if fresh.get(old.name) is not old:
+                    release(old)
+            self._rasters = fresh
             self._entries = {}
             for row in self._rows():
                 self._entries[(row[0], row[1])] = self._apply(*row)

@@ -132,6 +132,11 @@ class CostRaster(Georeferenced):
                     self._labels[corner_cutting] = labels
         return labels
 
+    def share_components(self, other: CostRaster) -> None:
+        """Use ``other``'s component labels: for a raster with the same NO-GO mask."""
+        self._labels = other._labels
+        self._lock = other._lock
+
     def components_made(self) -> list[np.ndarray]:
         """The component label arrays computed so far (for memory accounting)."""
         return list(self._labels.values())

@@ -189,13 +189,15 @@ class Derived:
     base: CostRaster = field(repr=False)
 
     private_pages: int = 0
+    #: No cell turned NO-GO or passable: the base's component labels serve.
+    shares_labels: bool = False
 
     @property
     def nbytes(self) -> int:
-        """Private bytes by construction: the copied pages of values, the NO-GO mask,
-        the codes when they are not the values, the component labels made so far."""
+        """Private bytes by construction: the copied 4 KiB pages of values and NO-GO
+        mask, the codes when they are not the values, the component labels of its own."""
         raster = self.raster
-        arrays = [raster.no_go, *raster.components_made()]
+        arrays = [] if self.shares_labels else raster.components_made()
         if not np.may_share_memory(raster.codes, raster.values):
             arrays.append(raster.codes)
         return self.private_pages * PAGE_BYTES + sum(int(a.nbytes) for a in arrays)
@@ -210,31 +212,42 @@ class Derived:
 
 
 class _Backing:
-    """One file per base raster holding its values, mapped copy-on-write by each scenario."""
+    """One file per base raster holding its values and NO-GO mask, mapped copy-on-write
+    by each scenario: an unlinked temporary file whose pages are shared page cache, and
+    each scenario's mappings copy only the pages it writes."""
 
     _lock = threading.Lock()
     _files: dict[int, tuple[CostRaster, object]] = {}
 
     @classmethod
-    def values(cls, base: CostRaster) -> np.ndarray:
+    def maps(cls, base: CostRaster) -> tuple[np.ndarray, np.ndarray]:
         with cls._lock:
             entry = cls._files.get(id(base))
             if entry is None or entry[0] is not base:
-                # An unlinked temporary file: its pages are shared page cache, and each
-                # scenario's mapping copies only the pages it writes.
                 handle = tempfile.TemporaryFile(prefix="costrasterkit-scenario-")
                 handle.write(np.ascontiguousarray(base.values).tobytes())
+                handle.write(np.ascontiguousarray(base.no_go).tobytes())
                 handle.flush()
                 entry = (base, handle)
                 cls._files[id(base)] = entry
-        return np.memmap(entry[1], dtype=base.values.dtype, mode="c", shape=base.shape)
+        handle = entry[1]
+        values = np.memmap(handle, dtype=base.values.dtype, mode="c", shape=base.shape)
+        no_go = np.memmap(
+            handle, dtype=np.bool_, mode="c", shape=base.shape, offset=base.values.nbytes
+        )
+        return values, no_go
 
     @classmethod
-    def forget(cls, base: CostRaster) -> None:
+    def release(cls, base: CostRaster) -> None:
         with cls._lock:
             entry = cls._files.pop(id(base), None)
         if entry is not None:
             entry[1].close()
+
+
+def release(base: CostRaster) -> None:
+    """Drop the backing file of a raster no longer served (its scenarios keep their maps)."""
+    _Backing.release(base)
 
 
 def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Derived:
@@ -246,7 +259,7 @@ def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Deriv
         As :func:`obstacle_mask`.
     """
     masks = [(o, *obstacle_mask(base, o, max_cells)) for o in obstacles]
-    values = _Backing.values(base)
+    values, no_go = _Backing.maps(base)
     changes: list[Change] = []
     touched = []
     integer = np.issubdtype(values.dtype, np.integer)
@@ -281,13 +294,25 @@ def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Deriv
     old_slowness = base.lut[base.codes.reshape(-1)[flat]]
     new_slowness = raster.lut[raster.codes.reshape(-1)[flat]]
     raised = bool(np.all(new_slowness >= old_slowness))
+    # The NO-GO mask: the base's, mapped copy-on-write, with the changed cells set as the
+    # raster's own rule (an infinite slowness) makes them; the full mask just computed
+    # is dropped. Where no cell turned NO-GO or passable, connectivity is the base's:
+    # its component labels serve (they are the bulk of a scenario's memory otherwise).
+    rows, cols = np.divmod(flat, base.shape[1])
+    no_go[rows, cols] = raster.no_go[rows, cols]
+    raster.no_go = no_go
+    same_regions = bool(np.array_equal(no_go[rows, cols], base.no_go[rows, cols]))
+    if same_regions:
+        raster.share_components(base)
+    pages = np.concatenate((flat * values.itemsize, values.nbytes + flat)) // PAGE_BYTES
     derived = Derived(
         raster=raster,
         changes=changes,
         landmarks="base" if raised else "none",
         cells_changed=int(flat.size),
         base=base,
-        private_pages=int(np.unique(flat * values.itemsize // PAGE_BYTES).size),
+        private_pages=int(np.unique(pages).size),
+        shares_labels=same_regions,
     )
     # Raised costs only (or new NO-GO): every step costs at least what it did on the base
     # raster, so the base's landmark potentials (1-Lipschitz on the base costs, hence
