@@ -143,3 +143,23 @@ def test_sigkill_during_puts_leaves_one_whole_scenario(tmp_path):
         finally:
             proc.terminate()
             proc.wait(timeout=15)
+
+
+def test_a_second_process_sees_a_put_before_its_next_answer(tmp_path):
+    """Two services on one state folder (as worker processes would be): a PUT or DELETE
+    on one is seen by the other's next query (SQLite's data_version, checked per lookup)."""
+    folder = served_folder(tmp_path / "rasters")
+    settings = Settings(rasters=folder, state_dir=tmp_path / "state", warm_kernels=False)
+    body = {"obstacles": [{"id": "gap", "geometry": box(5, 8), "effect": "no_go"}]}
+    route = {"start": [X0 + 5, Y0 - 55], "destination": [X0 + 115, Y0 - 55], "scenario": "s"}
+    with Server(settings) as one, Server(settings) as two:
+        assert httpx.post(f"{two.url}/rasters/corridor/route", json=route).status_code == 404
+        assert httpx.put(f"{one.url}/rasters/corridor/scenarios/s", json=body).status_code == 200
+        assert (
+            httpx.post(f"{two.url}/rasters/corridor/route", json=route).json()["code"] == "no_route"
+        )
+        body["obstacles"][0]["effect"] = {"add": 1}
+        assert httpx.put(f"{one.url}/rasters/corridor/scenarios/s", json=body).status_code == 200
+        assert httpx.post(f"{two.url}/rasters/corridor/route", json=route).status_code == 200
+        assert httpx.delete(f"{two.url}/rasters/corridor/scenarios/s").status_code == 200
+        assert httpx.post(f"{one.url}/rasters/corridor/route", json=route).status_code == 404
