@@ -378,6 +378,21 @@ def _raster_path(name):
     return "/rasters/" + quote(name, safe="")
 
 
+def _scenario(value, what="scenario"):
+    """A scenario (or obstacle) id, or None: the service checks its form."""
+    if value is None:
+        return None
+    if not isinstance(value, _TEXT) or not value:
+        raise TypeError("%s must be a non-empty string, got %r" % (what, value))
+    return str(value) if PY2 else value
+
+
+def _scenario_path(raster, scenario):
+    if scenario is None:
+        raise TypeError("the scenario id must be a string, got None")
+    return _raster_path(raster) + "/scenarios/" + quote(_scenario(scenario), safe="")
+
+
 def _observers(observers):
     """Observers as the service takes them: each a dict with ``point``."""
     if isinstance(observers, dict) or not isinstance(observers, (list, tuple)) \
@@ -521,7 +536,7 @@ class Client(object):
 
     def resistance(self, raster, start, destination, time_step_s, max_speed_mps,
                    path=None, crs=None, corner_cutting=None, then=None, neighbours=None,
-                   slope_distance=None):
+                   slope_distance=None, scenario=None):
         """``POST /rasters/{raster}/resistance``: one time step along ``path``.
 
         ``path``: ``"least_cost"`` (the service's default) or ``"straight"``; ``then``:
@@ -533,10 +548,11 @@ class Client(object):
         body = _resistance_query(start, destination, time_step_s, max_speed_mps, path=path,
                                  crs=crs, corner_cutting=corner_cutting, then=then,
                                  neighbours=neighbours, slope_distance=slope_distance)
+        _put(body, scenario=_scenario(scenario))
         return self._call(_raster_path(raster) + "/resistance", body)
 
     def resistance_batch(self, raster, queries, path=None, crs=None, corner_cutting=None,
-                         neighbours=None, slope_distance=None):
+                         neighbours=None, slope_distance=None, scenario=None):
         """``POST /rasters/{raster}/resistance/batch``: many time steps in one request.
 
         ``queries``: dicts with the keywords of :meth:`resistance` (``start``,
@@ -557,7 +573,8 @@ class Client(object):
         defaults = {"path": path, "crs": crs, "corner_cutting": corner_cutting,
                     "neighbours": neighbours, "slope_distance": slope_distance}
         listed = _sequence(queries, "queries", "a list of dicts")
-        body = {"queries": [_batch_query(i, q, defaults) for i, q in enumerate(listed)]}
+        body = _put({"queries": [_batch_query(i, q, defaults) for i, q in enumerate(listed)]},
+                    scenario=_scenario(scenario))
         path_ = _raster_path(raster) + "/resistance/batch"
         answer = self._call(path_, body)
         results = _field(answer, "results", self.url)
@@ -580,7 +597,8 @@ class Client(object):
 
     def route(self, raster, start, destination, max_speed_mps=None, crs=None,
               corner_cutting=None, format=None, alternatives=None, max_stretch=None,
-              max_shared=None, corridor_cells=None, neighbours=None, slope_distance=None):
+              max_shared=None, corridor_cells=None, neighbours=None, slope_distance=None,
+              scenario=None):
         """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``;
         ``neighbours=16`` adds knight's moves; ``slope_distance=True``: 3-D lengths).
 
@@ -590,37 +608,39 @@ class Client(object):
         options = _route_options(max_speed_mps, corner_cutting, format, neighbours,
                                  slope_distance, alternatives, max_stretch, max_shared,
                                  corridor_cells)
-        return self._query(raster, "route", start, destination, crs, **options)
+        return self._query(raster, "route", start, destination, crs, scenario=scenario,
+                           **options)
 
     def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
                   crs=None, corner_cutting=None, format=None, alternatives=None,
                   max_stretch=None, max_shared=None, corridor_cells=None, neighbours=None,
-                  slope_distance=None):
+                  slope_distance=None, scenario=None):
         """``POST /rasters/{raster}/waypoints``: the route's way points and its summary
         (``alternatives``, ``neighbours`` and ``slope_distance`` as in :meth:`route`)."""
         options = _route_options(max_speed_mps, corner_cutting, format, neighbours,
                                  slope_distance, alternatives, max_stretch, max_shared,
                                  corridor_cells)
         options["epsilon_m"] = _optional_number(epsilon_m, "epsilon_m", minimum=0)
-        return self._query(raster, "waypoints", start, destination, crs, **options)
+        return self._query(raster, "waypoints", start, destination, crs, scenario=scenario,
+                           **options)
 
     def path_check(self, raster, waypoints, max_speed_mps, crs=None, corner_cutting=None,
-                   epsilon_m=None, format=None):
+                   epsilon_m=None, format=None, scenario=None):
         """``POST /rasters/{raster}/path/check``: each leg's straight passability, first
         NO-GO point, straight time, and the least-cost detour of a blocked leg."""
         body = {"waypoints": _points(waypoints),
                 "max_speed_mps": _number(max_speed_mps, "max_speed_mps", above=0)}
         _put(body, crs=_word(crs, "crs"), corner_cutting=_flag(corner_cutting, "corner_cutting"),
              epsilon_m=_optional_number(epsilon_m, "epsilon_m", minimum=0),
-             format=_word(format, "format"))
+             format=_word(format, "format"), scenario=_scenario(scenario))
         return self._call(_raster_path(raster) + "/path/check", body)
 
-    def line(self, raster, start, destination, crs=None):
+    def line(self, raster, start, destination, crs=None, scenario=None):
         """``POST /rasters/{raster}/line``: the straight line's cells and their resistance."""
-        return self._query(raster, "line", start, destination, crs)
+        return self._query(raster, "line", start, destination, crs, scenario=scenario)
 
     def cost_distance(self, raster, sources, max_cost_m=None, corner_cutting=None,
-                      output=None, crs=None):
+                      output=None, crs=None, scenario=None):
         """``POST /rasters/{raster}/cost-distance``: the GeoTIFF's bytes.
 
         ``sources``: one or more points; ``output``: ``"cost"`` (float32 accumulated cost,
@@ -630,11 +650,12 @@ class Client(object):
         body = {"sources": _points(sources, "source")}
         _put(body, max_cost_m=_optional_number(max_cost_m, "max_cost_m", minimum=0),
              corner_cutting=_flag(corner_cutting, "corner_cutting"),
-             output=_word(output, "output"), crs=_word(crs, "crs"))
+             output=_word(output, "output"), crs=_word(crs, "crs"),
+             scenario=_scenario(scenario))
         return self._call(_raster_path(raster) + "/cost-distance", body, tiff=True)
 
     def isochrone(self, raster, point, max_speed_mps, times_s, generalize_m=None,
-                  corner_cutting=None, format=None, crs=None, coordinates=None):
+                  corner_cutting=None, format=None, crs=None, coordinates=None, scenario=None):
         """``POST /rasters/{raster}/isochrone``: a GeoJSON FeatureCollection (one polygon per
         budget in ``times_s``), or with ``format="geotiff"`` the travel-time GeoTIFF's bytes.
 
@@ -649,23 +670,67 @@ class Client(object):
         _put(body, generalize_m=_optional_number(generalize_m, "generalize_m", minimum=0),
              corner_cutting=_flag(corner_cutting, "corner_cutting"),
              format=_word(format, "format"), crs=_word(crs, "crs"),
-             coordinates=_word(coordinates, "coordinates"))
+             coordinates=_word(coordinates, "coordinates"), scenario=_scenario(scenario))
         return self._call(_raster_path(raster) + "/isochrone", body, tiff=format == "geotiff")
+
+    # -- scenarios -----------------------------------------------------------------------
+
+    def put_scenario(self, raster, scenario, obstacles):
+        """``PUT /rasters/{raster}/scenarios/{scenario}``: replace the scenario's obstacles.
+
+        ``obstacles``: dicts ``{"id": "bridge-1", "geometry": <GeoJSON geometry>,
+        "effect": "no_go"}`` (optional ``crs``, ``width_m`` for lines, ``radius_m`` for
+        points; effects ``"no_go"``, ``"go"``, ``{"set": v}``, ``{"add": v}``,
+        ``{"multiply": f}``). Returns the stored scenario with the cells each changed;
+        it is on disk when this returns.
+        """
+        listed = _sequence(obstacles, "obstacles", "a list of dicts")
+        for i, obstacle in enumerate(listed):
+            if not isinstance(obstacle, dict):
+                raise TypeError("obstacles[%d] must be a dict, got %r" % (i, obstacle))
+        return self._call(_scenario_path(raster, scenario), {"obstacles": listed},
+                          method="PUT")
+
+    def scenario(self, raster, scenario):
+        """``GET /rasters/{raster}/scenarios/{scenario}``: its obstacles and their cells."""
+        return self._call(_scenario_path(raster, scenario))
+
+    def scenarios(self, raster):
+        """``GET /rasters/{raster}/scenarios``: a summary of each scenario of the raster."""
+        return self._call(_raster_path(raster) + "/scenarios")
+
+    def delete_scenario(self, raster, scenario):
+        """``DELETE /rasters/{raster}/scenarios/{scenario}``."""
+        return self._call(_scenario_path(raster, scenario), method="DELETE")
+
+    def put_obstacle(self, raster, scenario, obstacle):
+        """``PUT .../scenarios/{scenario}/obstacles/{id}``: add or replace one obstacle."""
+        if not isinstance(obstacle, dict) or not isinstance(obstacle.get("id"), _TEXT):
+            raise TypeError("obstacle must be a dict with a string id, got %r" % (obstacle,))
+        path = _scenario_path(raster, scenario) + "/obstacles/" + quote(obstacle["id"], safe="")
+        return self._call(path, obstacle, method="PUT")
+
+    def delete_obstacle(self, raster, scenario, obstacle_id):
+        """``DELETE .../scenarios/{scenario}/obstacles/{id}``: remove one obstacle."""
+        path = (_scenario_path(raster, scenario) + "/obstacles/"
+                + quote(_scenario(obstacle_id, "obstacle_id"), safe=""))
+        return self._call(path, method="DELETE")
 
     # -- sight ---------------------------------------------------------------------------
 
-    def viewshed(self, raster, observers, crs=None):
+    def viewshed(self, raster, observers, crs=None, scenario=None):
         """``POST /rasters/{raster}/viewshed``: what the observers see (a summary).
 
         ``observers``: points ``(x, y)`` or dicts ``{"point": (x, y), "eye_height_m": 2,
         "target_height_m": 2, "range_m": 3000}`` (omitted keys: the service's defaults).
         """
-        body = _put({"observers": _observers(observers)}, crs=_word(crs, "crs"))
+        body = _put({"observers": _observers(observers)}, crs=_word(crs, "crs"),
+                    scenario=_scenario(scenario))
         return self._call(_raster_path(raster) + "/viewshed", body)
 
     def concealed_route(self, raster, start, destination, observers, exposure_weight=None,
                         max_speed_mps=None, crs=None, corner_cutting=None,
-                        slope_distance=None, epsilon_m=None, format=None):
+                        slope_distance=None, epsilon_m=None, format=None, scenario=None):
         """``POST /rasters/{raster}/route/concealed``: the route minimising ``time +
         exposure_weight * exposed time``, with its exposed time and share (and, with
         ``epsilon_m``, its way points)."""
@@ -677,17 +742,18 @@ class Client(object):
             corner_cutting=_flag(corner_cutting, "corner_cutting"),
             slope_distance=_flag(slope_distance, "slope_distance"),
             epsilon_m=_optional_number(epsilon_m, "epsilon_m", minimum=0),
-            format=_word(format, "format"))
+            format=_word(format, "format"), scenario=scenario)
 
     # -- HTTP ---------------------------------------------------------------------------
 
-    def _query(self, raster, endpoint, start, destination, crs, **options):
+    def _query(self, raster, endpoint, start, destination, crs, scenario=None, **options):
         body = {"start": _point(start, "start"),
                 "destination": _point(destination, "destination")}
         options["crs"] = _word(crs, "crs")
+        options["scenario"] = _scenario(scenario)
         return self._call(_raster_path(raster) + "/" + endpoint, _put(body, **options))
 
-    def _call(self, path, body=None, tiff=False):
+    def _call(self, path, body=None, tiff=False, method=None):
         """Send one request, again after a transient failure as ``retries`` allows; the
         decoded JSON answer (with ``tiff``: the GeoTIFF's bytes), or one of this module's
         errors."""
@@ -699,11 +765,12 @@ class Client(object):
         if body is not None:
             data = json.dumps(body).encode("utf-8")
             headers["Content-Type"] = "application/json"
-        where = "%s %s" % ("GET" if data is None else "POST", url)
+        method = method or ("GET" if data is None else "POST")
+        where = "%s %s" % (method, url)
         attempt = 1
         while True:
             try:
-                return self._send(url, data, headers, where, tiff)
+                return self._send(url, data, headers, where, tiff, method)
             except ServiceUnavailable as exc:
                 wait = self._wait_before_retry(exc, attempt)
                 if wait is None:
@@ -727,11 +794,14 @@ class Client(object):
             wait = max(wait, exc.retry_after)
         return wait
 
-    def _send(self, url, data, headers, where, tiff):
+    def _send(self, url, data, headers, where, tiff, method="GET"):
         """One request: the answer, or raises one of this module's errors."""
         error = None  # raised after the except blocks, so Python 3 shows no chained trace
+        request = Request(url, data, headers)
+        if method in ("PUT", "DELETE"):  # urllib2's Request takes no method argument
+            request.get_method = lambda: method
         try:
-            response = self._opener.open(Request(url, data, headers), timeout=self.timeout)
+            response = self._opener.open(request, timeout=self.timeout)
             kind = response.info().get("Content-Type", "")
             raw = _read(response, where, url)
         except HTTPError as exc:
@@ -901,13 +971,16 @@ class costRaster(object):  # the thesis' name
     ``epsilon``: way-point tolerance in metres (>= 0); ``coordinates``: ``"map"`` (x, y in
     the raster's CRS) or ``"pixel"`` (col, row); ``url``, ``timeout``, ``retries``,
     ``backoff_s``, ``max_wait_s``: as for :class:`Client` (retries are off by default;
-    every request is a query, safe to retry). Arguments are checked first (TypeError,
-    ValueError), then the service is contacted at once, so a wrong name, URL or max cost
-    fails here rather than during the simulation.
+    every request is a query, safe to retry); ``scenario``: the id of a scenario of the
+    raster (obstacles an instructor put) every call answers on, None for the raster as
+    loaded (the attribute ``scenario`` may be changed between calls). Arguments are
+    checked first (TypeError, ValueError), then the service is contacted at once, so a
+    wrong name, URL, max cost or scenario fails here rather than during the simulation.
     """
 
     def __init__(self, filename, maxCost, epsilon, url=None, timeout=None,
-                 coordinates="map", retries=0, backoff_s=0.5, max_wait_s=30.0):
+                 coordinates="map", retries=0, backoff_s=0.5, max_wait_s=30.0,
+                 scenario=None):
         if hasattr(filename, "__fspath__"):  # a pathlib.Path on Python 3
             filename = filename.__fspath__()
         if not isinstance(filename, _TEXT):
@@ -921,6 +994,7 @@ class costRaster(object):  # the thesis' name
         self.epsilon = _number(epsilon, "epsilon (the way-point tolerance in metres)",
                                minimum=0)
         _crs_of(coordinates)  # refuses anything but "map" and "pixel" before any request
+        scenario = _scenario(scenario)
         self.coordinates = coordinates
         self.client = Client(url, timeout, retries, backoff_s, max_wait_s)
         self.filename = filename
@@ -934,6 +1008,10 @@ class costRaster(object):  # the thesis' name
                 u"the raster" % (_text("%g" % maxCost), _text(self.name), _text(self.client.url),
                                  service_max, service_max), self.client.url)
         self.maxCost = service_max
+        #: The scenario every call answers on (None: the raster as loaded); may be changed.
+        self.scenario = scenario
+        if self.scenario is not None:  # an unknown one fails here: APIError scenario_not_found
+            self.client.scenario(self.name, self.scenario)
 
     def __repr__(self):
         return "costRaster(%r, %r, %r, url=%r)" % (self.name, self.maxCost, self.epsilon,
@@ -946,7 +1024,8 @@ class costRaster(object):  # the thesis' name
         (``neighbours=16``: knight's moves too; ``slope_distance=True``: 3-D lengths)."""
         answer = self.client.resistance(
             self.name, start, dest, time, unitRawSpeed, path=_path_of(shpath),
-            crs=self._crs(coordinates), neighbours=neighbours, slope_distance=slope_distance)
+            crs=self._crs(coordinates), neighbours=neighbours, slope_distance=slope_distance,
+            scenario=self.scenario)
         return self._resistance_of(answer)
 
     def timeslicesResistance(self, steps, shpath=True, coordinates=None, neighbours=None,
@@ -983,7 +1062,7 @@ class costRaster(object):  # the thesis' name
             return []
         results = self.client.resistance_batch(
             self.name, queries, path=path, crs=crs, neighbours=neighbours,
-            slope_distance=slope_distance)
+            slope_distance=slope_distance, scenario=self.scenario)
         return [r if isinstance(r, CostRasterError) else self._resistance_of(r)
                 for r in results]
 
@@ -1000,7 +1079,7 @@ class costRaster(object):  # the thesis' name
         crs = self._crs(coordinates)
         answer = self.client.waypoints(self.name, start, dest, epsilon_m=self.epsilon,
                                        crs=crs, neighbours=neighbours,
-                                       slope_distance=slope_distance)
+                                       slope_distance=slope_distance, scenario=self.scenario)
         return self._waypoints_of(answer, answer, crs)
 
     def concealed_waypoints(self, start, dest, observers, exposureWeight=None,
@@ -1013,7 +1092,8 @@ class costRaster(object):  # the thesis' name
         answer = self.client.concealed_route(self.name, start, dest, observers,
                                              exposure_weight=exposureWeight,
                                              epsilon_m=self.epsilon, crs=crs,
-                                             slope_distance=slope_distance)
+                                             slope_distance=slope_distance,
+                                             scenario=self.scenario)
         return self._waypoints_of(answer, answer, crs)
 
     def alternative_routes(self, start, dest, k, coordinates=None, neighbours=None,
@@ -1024,7 +1104,7 @@ class costRaster(object):  # the thesis' name
         crs = self._crs(coordinates)
         answer = self.client.waypoints(self.name, start, dest, epsilon_m=self.epsilon,
                                        crs=crs, alternatives=k, neighbours=neighbours,
-                                       slope_distance=slope_distance)
+                                       slope_distance=slope_distance, scenario=self.scenario)
         routes = _field(answer, "alternatives", self.client.url) if k > 1 else [answer]
         return [self._waypoints_of(route, answer, crs) for route in routes]
 
@@ -1033,7 +1113,8 @@ class costRaster(object):  # the thesis' name
         a dict with ``all_passable``, ``straight_time_s``, ``total_time_s`` and ``legs``,
         each with ``passable``, ``first_no_go`` and, if blocked, ``detour`` way points."""
         return self.client.path_check(self.name, waypoints, unitRawSpeed,
-                                      crs=self._crs(coordinates), epsilon_m=self.epsilon)
+                                      crs=self._crs(coordinates), epsilon_m=self.epsilon,
+                                      scenario=self.scenario)
 
     def _crs(self, coordinates):
         return _crs_of(self.coordinates if coordinates is None else coordinates)

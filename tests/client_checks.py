@@ -321,6 +321,43 @@ def check_resistance_then(urls):
     close(short["distance_m"], 45.0)
 
 
+def check_scenarios(urls):
+    client = ck.Client(urls["server"])
+    sid = "client-%s" % uuid.uuid4().hex[:8]
+    x, y = centre(3, 5)
+    ring = [[x - 3, y - 3], [x + 3, y - 3], [x + 3, y + 3], [x - 3, y + 3], [x - 3, y - 3]]
+    block = {"id": "block", "geometry": {"type": "Polygon", "coordinates": [ring]},
+             "effect": "no_go"}
+    stored = client.put_scenario("corridor", sid, [block])
+    assert stored["scenario"] == sid and stored["cells_changed"] == 1, stored
+    assert stored["obstacles"][0]["changed"]["cell_list"] == [[3, 5]], stored
+    base = client.route("corridor", centre(0, 5), centre(7, 5))
+    changed = client.route("corridor", centre(0, 5), centre(7, 5), scenario=sid)
+    assert changed["scenario"] == sid and base["scenario"] is None, changed
+    assert changed["cost_m"] > base["cost_m"] == 70.0, (changed, base)
+    step = client.resistance("corridor", centre(0, 5), centre(7, 5), 20, 4, scenario=sid)
+    assert step["resistance"] > 0 and step["scenario"] == sid, step
+    assert sid in [s["scenario"] for s in client.scenarios("corridor")]
+    assert client.scenario("corridor", sid)["obstacle_count"] == 1
+    terrain = ck.costRaster("corridor", 90, 12.5, url=urls["server"], scenario=sid)
+    assert terrain.timesliceResistance(centre(0, 5), centre(7, 5), 20, 4) == step["resistance"]
+    batch = terrain.timeslicesResistance([(centre(0, 5), centre(7, 5), 20, 4)])
+    assert batch == [step["resistance"]], batch
+    terrain.scenario = None
+    assert terrain.timesliceResistance(centre(0, 5), centre(7, 5), 20, 4) == 0.0
+    # One obstacle more, then removed again.
+    ford = dict(block, id="ford", effect="go")
+    assert client.put_obstacle("corridor", sid, ford)["obstacle_count"] == 2
+    assert client.delete_obstacle("corridor", sid, "ford")["obstacle_count"] == 1
+    assert client.delete_scenario("corridor", sid)["deleted"] is True
+    error = raises(ck.APIError, client.route, "corridor", centre(0, 5), centre(7, 5),
+                   scenario=sid)
+    assert error.code == "scenario_not_found" and error.status == 404, error
+    raises(ck.APIError, ck.costRaster, "corridor", 90, 12.5, url=urls["server"],
+           scenario=sid)
+    raises(TypeError, client.route, "corridor", centre(0, 5), centre(7, 5), scenario=5)
+
+
 def check_path_check(urls):
     client = ck.Client(urls["server"])
     out = client.path_check("corridor", [(6, 2), (10, 2), (10, 5)], 2, crs="pixel")

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
+import os
 import socket
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -19,6 +21,12 @@ from affine import Affine
 
 from service.api.app import create_app
 from service.config import Settings
+
+# Scenarios a test puts (the fuzzer does) go to a folder of this run, never to the
+# user's state folder: every Settings() made here reads COSTRASTERKIT_STATE_DIR.
+os.environ.setdefault(
+    "COSTRASTERKIT_STATE_DIR", tempfile.mkdtemp(prefix="costrasterkit-test-state-")
+)
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_RASTERS = REPO / "rasters"
