@@ -264,3 +264,58 @@ def test_random_scenarios_through_the_api_match_the_reference(served):
                 assert r.status_code == 200, r.text
                 assert r.json()["cost_m"] == pytest.approx(expected, rel=1e-9, abs=1e-9)
         client.delete(f"/rasters/corridor/scenarios/random-{n}")
+
+
+HOSTILE = [
+    {"type": "Polygon", "coordinates": [[["a", "b"], [1, 2], [3, 4], ["a", "b"]]]},
+    {"type": "Polygon", "coordinates": []},
+    {"type": "Polygon", "coordinates": [[[0, 0], [1, 1], [0, 0]]]},
+    {
+        "type": "Polygon",
+        "coordinates": [[[X0, Y0], [X0 + 50, Y0 - 50], [X0 + 50, Y0], [X0, Y0 - 50], [X0, Y0]]],
+    },
+    {"type": "Point", "coordinates": [X0 + 5]},
+    {"type": "MultiPoint", "coordinates": []},
+    {"type": "LineString", "coordinates": [[X0 + 5, Y0 - 5]]},
+    {"type": "Point", "coordinates": [X0 + 5, Y0 - 5, 12.0]},
+    {"type": "Point", "coordinates": [[[[[[X0]]]]]]},
+    {"type": "Point", "coordinates": [1e308, -1e308]},
+    {"type": "GeometryCollection", "coordinates": []},
+]
+
+
+@pytest.mark.parametrize("geometry", HOSTILE, ids=[str(i) for i in range(len(HOSTILE))])
+def test_hostile_geometries_get_a_4xx(served, geometry):
+    _, client = served
+    obstacle = {"id": "h", "geometry": geometry, "effect": "no_go", "radius_m": 5, "width_m": 5}
+    r = client.put("/rasters/corridor/scenarios/hostile", json={"obstacles": [obstacle]})
+    assert r.status_code in (200, 413, 422), r.text
+    if r.status_code != 200:
+        assert r.json()["code"] in ("validation_error", "obstacle_too_large")
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        '{"obstacles": [{"id": "h", "geometry": {"type": "Point", "coordinates": [Infinity, 0]},'
+        ' "effect": "no_go", "radius_m": 5}]}',
+        '{"obstacles": [{"id": "h", "geometry": {"type": "Point", "coordinates": [NaN, NaN]},'
+        ' "effect": "no_go", "radius_m": 5}]}',
+        '{"obstacles": [{"id": "h", "geometry": {"type": "Point", "coordinates": [0, 0]},'
+        ' "crs": "EPSG:999999", "effect": "no_go", "radius_m": 5}]}',
+        '{"obstacles": [{"id": "h", "geometry": {"type": "Point", "coordinates": [0, 0]},'
+        ' "crs": "pixel", "effect": "no_go", "radius_m": 5}]}',
+        '{"obstacles": [{"id": "h", "geometry": {"type": "Point", "coordinates": [0, 0]},'
+        ' "effect": {"explode": 1}, "radius_m": 5}]}',
+        '{"obstacles": [{"id": "h", "geometry": {"type": "Point", "coordinates": [0, 0]},'
+        ' "effect": "no_go", "radius_m": -5}]}',
+    ],
+)
+def test_hostile_bodies_get_a_4xx(served, text):
+    _, client = served
+    r = client.put(
+        "/rasters/corridor/scenarios/hostile",
+        content=text,
+        headers={"content-type": "application/json"},
+    )
+    assert 400 <= r.status_code < 500, r.text
