@@ -22,6 +22,7 @@ obstacles touch (plus its NO-GO mask and, once asked for, its component labels).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 import tempfile
@@ -38,6 +39,9 @@ from service.errors import InvalidInput, ObstacleTooLarge
 from service.raster.memory import CostRaster
 
 PAGE_BYTES = 4096
+#: A scenario's own reuse cache of search trees (the raster's is 256 MiB by default):
+#: fifty scenarios must not each hold as much as the raster.
+SCENARIO_CACHE_BYTES = 32 << 20
 ID_PATTERN = r"^[a-z0-9_-]{1,64}$"
 POLYGONS = ("Polygon", "MultiPolygon")
 LINES = ("LineString", "MultiLineString")
@@ -195,12 +199,15 @@ class Derived:
     @property
     def nbytes(self) -> int:
         """Private bytes by construction: the copied 4 KiB pages of values and NO-GO
-        mask, the codes when they are not the values, the component labels of its own."""
+        mask, the codes when they are not the values, the component labels of its own,
+        the search trees its reuse cache holds (search workspaces, paged in as searches
+        touch them, are not counted)."""
         raster = self.raster
         arrays = [] if self.shares_labels else raster.components_made()
         if not np.may_share_memory(raster.codes, raster.values):
             arrays.append(raster.codes)
-        return self.private_pages * PAGE_BYTES + sum(int(a.nbytes) for a in arrays)
+        cached = int(raster.router.cache.stats()["bytes"])
+        return self.private_pages * PAGE_BYTES + sum(int(a.nbytes) for a in arrays) + cached
 
     def sync_landmarks(self) -> None:
         """Hand the base's landmark tables on once they are ready (``"base"`` only)."""
@@ -288,7 +295,9 @@ def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Deriv
         nodata=base.nodata,
         source=base.source,
         elevation=base.elevation,
-        routing=base.routing,
+        routing=dataclasses.replace(
+            base.routing, cache_bytes=min(base.routing.cache_bytes, SCENARIO_CACHE_BYTES)
+        ),
     )
     flat = np.unique(np.concatenate(touched)) if touched else np.zeros(0, dtype=np.int64)
     old_slowness = base.lut[base.codes.reshape(-1)[flat]]
