@@ -12,6 +12,7 @@ from service.engine.router import RouterConfig
 from service.ops.options import Limits
 from service.raster.book import ScenarioBook, ScenarioLimits
 from service.raster.registry import LoadOptions
+from service.raster.store import open_store
 
 MIB = 1 << 20
 
@@ -96,6 +97,11 @@ class Settings(BaseSettings):
         description="folder of the SQLite database the scenarios persist in "
         "(made on the first PUT)",
     )
+    state_url: str | None = Field(
+        None,
+        description="postgresql://... to keep the scenarios in PostgreSQL (several hosts) "
+        "instead of SQLite under state_dir",
+    )
     max_obstacles: int = Field(100, ge=1, description="most obstacles one scenario may hold")
     max_scenarios: int = Field(50, ge=1, description="most scenarios one raster may hold")
     max_obstacle_cells: int = Field(
@@ -105,7 +111,7 @@ class Settings(BaseSettings):
     def scenario_book(self) -> ScenarioBook:
         """The scenarios' store (bound to the rasters by the service state)."""
         return ScenarioBook(
-            self.state_dir,
+            open_store(self.state_dir, self.state_url),
             ScenarioLimits(self.max_obstacles, self.max_scenarios, self.max_obstacle_cells),
         )
 

@@ -1,23 +1,23 @@
-"""The scenarios of the loaded rasters, kept in an embedded SQLite database.
+"""The scenarios of the loaded rasters, kept in a store (:mod:`.store`): an embedded
+SQLite database, or PostgreSQL for several hosts.
 
 One row per scenario: its obstacles (as JSON, exactly as put), the content hash of the
 raster it was made on, and when. A PUT writes its row in one transaction before it
 answers, so a crash leaves the old row or the new one, never a mix; at start-up and on
 reload every row is applied again. A row whose hash differs from the raster now loaded
 is *stale*: reported, and refused for queries (its cells may no longer mean the same
-ground). Another process writing the database is noticed through SQLite's
-``data_version`` before the next scenario is looked up.
+ground). Another process writing the database is noticed through the store's version
+(SQLite's ``data_version``, a counter in PostgreSQL) before the next scenario is looked
+up.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import sqlite3
 import threading
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 from service.errors import (
     InvalidInput,
@@ -31,11 +31,6 @@ from service.raster.memory import CostRaster
 from service.raster.scenario import Derived, Effect, Obstacle, content_hash, derive, release
 
 log = logging.getLogger("costrasterkit")
-
-DATABASE = "scenarios.sqlite3"
-SCHEMA = """CREATE TABLE IF NOT EXISTS scenarios (
-    raster TEXT NOT NULL, scenario TEXT NOT NULL, obstacles TEXT NOT NULL,
-    raster_hash TEXT NOT NULL, updated REAL NOT NULL, PRIMARY KEY (raster, scenario))"""
 
 
 @dataclass(frozen=True)
@@ -81,64 +76,27 @@ def obstacle_of(spec: dict) -> Obstacle:
 class ScenarioBook:
     """Scenarios by (raster, scenario) for one registry; persisted under ``state_dir``."""
 
-    def __init__(self, state_dir: Path, limits: ScenarioLimits | None = None) -> None:
-        self.path = Path(state_dir).expanduser() / DATABASE
+    def __init__(self, store, limits: ScenarioLimits | None = None) -> None:
+        #: A :class:`~service.raster.store.SqliteStore` or ``PostgresStore``.
+        self.store = store
         self.limits = limits or ScenarioLimits()
         self._entries: dict[tuple[str, str], Entry] = {}
         self._rasters: dict[str, CostRaster] = {}
         self._hashes: dict[str, tuple[CostRaster, str]] = {}
         self._lock = threading.RLock()
-        self._db: sqlite3.Connection | None = None
-        self._version: int | None = None
+        self._version = None
 
     # -- the database ----------------------------------------------------------------
 
-    def _connect(self, create: bool) -> sqlite3.Connection | None:
-        if self._db is None:
-            if not create and not self.path.exists():
-                return None
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            db = sqlite3.connect(
-                self.path, timeout=30.0, isolation_level=None, check_same_thread=False
-            )
-            db.execute("PRAGMA synchronous=FULL")
-            db.execute(SCHEMA)
-            self._db = db
-        return self._db
-
     def _rows(self) -> list[tuple]:
-        db = self._connect(create=False)
-        if db is None:
-            return []
-        self._version = db.execute("PRAGMA data_version").fetchone()[0]
-        return db.execute(
-            "SELECT raster, scenario, obstacles, raster_hash, updated FROM scenarios"
-        ).fetchall()
+        self._version = self.store.version()
+        return self.store.rows()
 
     def _write(self, raster: str, scenario: str, entry: Entry | None) -> None:
-        db = self._connect(create=True)
-        assert db is not None
-        db.execute("BEGIN IMMEDIATE")
-        try:
-            if entry is None:
-                db.execute(
-                    "DELETE FROM scenarios WHERE raster = ? AND scenario = ?", (raster, scenario)
-                )
-            else:
-                db.execute(
-                    "INSERT OR REPLACE INTO scenarios VALUES (?, ?, ?, ?, ?)",
-                    (
-                        raster,
-                        scenario,
-                        json.dumps(entry.obstacles),
-                        entry.raster_hash,
-                        entry.updated,
-                    ),
-                )
-            db.execute("COMMIT")
-        except BaseException:
-            db.execute("ROLLBACK")
-            raise
+        row = None
+        if entry is not None:
+            row = (raster, scenario, json.dumps(entry.obstacles), entry.raster_hash, entry.updated)
+        self.store.write(raster, scenario, row)
 
     # -- binding to the loaded rasters -----------------------------------------------
 
@@ -156,11 +114,8 @@ class ScenarioBook:
 
     def refresh(self) -> None:
         """Pick up what another process committed since we last read."""
-        db = self._db if self._db is not None else self._connect(create=False)
-        if db is None:
-            return
         with self._lock:
-            version = db.execute("PRAGMA data_version").fetchone()[0]
+            version = self.store.version()
             if version == self._version:
                 return
             fresh = {}
