@@ -11,12 +11,22 @@ import time
 
 import httpx
 import numpy as np
+import pytest
 from conftest import ORIGIN, Server, served_folder, write_raster
+from postgres import postgres_server, postgres_url  # noqa: F401 - fixtures
 from test_cli import CLI, env, free_port, wait_healthy
 
 from service.config import Settings
 
 X0, Y0 = ORIGIN
+
+
+@pytest.fixture(params=["sqlite", "postgres"])
+def state(request, tmp_path) -> dict:
+    """The store settings of one backend: SQLite under a folder, or a real PostgreSQL."""
+    if request.param == "sqlite":
+        return {"state_dir": tmp_path / "state"}
+    return {"state_dir": tmp_path / "unused", "state_url": request.getfixturevalue("postgres_url")}
 
 
 def box(row, col):
@@ -33,9 +43,9 @@ def obstacles(tag: int, count: int) -> list[dict]:
     ]
 
 
-def test_restart_and_reload_keep_scenarios(tmp_path):
+def test_restart_and_reload_keep_scenarios(tmp_path, state):
     folder = served_folder(tmp_path / "rasters")
-    settings = Settings(rasters=folder, state_dir=tmp_path / "state", warm_kernels=False)
+    settings = Settings(rasters=folder, warm_kernels=False, **state)
     body = {"obstacles": [{"id": "gap", "geometry": box(5, 8), "effect": "no_go"}]}
     route = {
         "start": [X0 + 5, Y0 - 55],
@@ -69,14 +79,13 @@ def test_restart_and_reload_keep_scenarios(tmp_path):
         assert httpx.post(f"{s.url}/rasters/corridor/route", json=route).status_code == 200
 
 
-def test_sigkill_during_puts_leaves_one_whole_scenario(tmp_path):
+def test_sigkill_during_puts_leaves_one_whole_scenario(tmp_path, state):
     folder = tmp_path / "rasters"
     folder.mkdir()
     write_raster(folder / "field.tif", np.full((400, 400), 20, dtype=np.uint8))
-    state = tmp_path / "state"
     environ = env(
         COSTRASTERKIT_RASTERS=str(folder),
-        COSTRASTERKIT_STATE_DIR=str(state),
+        **{f"COSTRASTERKIT_{k.upper()}": str(v) for k, v in state.items()},
         COSTRASTERKIT_WARM_KERNELS="false",
         COSTRASTERKIT_ACCESS_LOG="false",
     )
@@ -145,11 +154,11 @@ def test_sigkill_during_puts_leaves_one_whole_scenario(tmp_path):
             proc.wait(timeout=15)
 
 
-def test_a_second_process_sees_a_put_before_its_next_answer(tmp_path):
+def test_a_second_process_sees_a_put_before_its_next_answer(tmp_path, state):
     """Two services on one state folder (as worker processes would be): a PUT or DELETE
     on one is seen by the other's next query (SQLite's data_version, checked per lookup)."""
     folder = served_folder(tmp_path / "rasters")
-    settings = Settings(rasters=folder, state_dir=tmp_path / "state", warm_kernels=False)
+    settings = Settings(rasters=folder, warm_kernels=False, **state)
     body = {"obstacles": [{"id": "gap", "geometry": box(5, 8), "effect": "no_go"}]}
     route = {"start": [X0 + 5, Y0 - 55], "destination": [X0 + 115, Y0 - 55], "scenario": "s"}
     with Server(settings) as one, Server(settings) as two:
