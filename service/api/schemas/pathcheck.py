@@ -14,6 +14,8 @@ from service.api.schemas.common import (
     CrsField,
     Finite,
     RouteFeature,
+    ScenarioEcho,
+    ScenarioId,
     SnapEcho,
     SnapFields,
     Speed,
@@ -30,6 +32,7 @@ class PathCheckRequest(SnapFields):
     )
     max_speed_mps: Speed
     crs: CrsField = None
+    scenario: ScenarioId = None
     epsilon_m: Finite = Field(12.5, ge=0, description="way-point tolerance of detours (m)")
     format: Literal["json", "geojson"] = "json"
 
@@ -75,6 +78,7 @@ class LegCheck(BaseModel):
 
 class PathCheckSummary(BaseModel):
     raster: str
+    scenario: ScenarioEcho
     crs: str
     corner_cutting: bool
     neighbours: int

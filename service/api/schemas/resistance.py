@@ -14,6 +14,7 @@ from service.api.schemas.common import (
     Coordinate,
     Finite,
     PointsRequest,
+    ScenarioEcho,
     SnapEcho,
     SnapFields,
     Speed,
@@ -38,6 +39,7 @@ class ResistanceRequest(PointsRequest, SnapFields):
 
 class ResistanceResponse(SnapEcho):
     raster: str
+    scenario: ScenarioEcho
     crs: str
     path: Literal["least_cost", "straight"]
     corner_cutting: bool

@@ -13,6 +13,7 @@ from service.api.schemas.common import (
     Format,
     PointsRequest,
     RouteFeature,
+    ScenarioEcho,
     SnapEcho,
     SnapFields,
     Speed,
@@ -70,6 +71,7 @@ class WaypointsRequest(RouteRequest):
 
 class RouteSummary(SnapEcho):
     raster: str
+    scenario: ScenarioEcho
     crs: str
     corner_cutting: bool
     neighbours: int = Field(8, description="8 or 16 (with knight's moves)")

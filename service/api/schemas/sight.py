@@ -13,6 +13,8 @@ from service.api.schemas.common import (
     CrsField,
     Finite,
     PointsRequest,
+    ScenarioEcho,
+    ScenarioId,
     SnapFields,
     Speed,
 )
@@ -56,6 +58,7 @@ class ViewshedRequest(BaseModel):
 
     observers: list[ObserverSpec] = Field(min_length=1, max_length=MAX_OBSERVERS)
     crs: CrsField = None
+    scenario: ScenarioId = None
     format: Literal["json", "geotiff"] = "json"
 
     def observer_list(self) -> tuple[Observer, ...]:
@@ -100,6 +103,7 @@ class ViewshedWindow(BaseModel):
 
 class ViewshedResponse(BaseModel):
     raster: str
+    scenario: ScenarioEcho
     crs: str
     observers: list[ObserverEcho]
     visible_cells: int
