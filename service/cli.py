@@ -22,6 +22,7 @@ def _settings(args: argparse.Namespace):
             ("profiles", args.profiles),
             ("host", args.host),
             ("port", args.port),
+            ("workers", args.workers),
         )
         if v is not None
     }
@@ -42,6 +43,8 @@ def serve(args: argparse.Namespace) -> int:
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("%(message)s"))
     access.addHandler(handler)
+    for note in settings.deprecations():
+        logging.getLogger("costrasterkit").warning("deprecated setting: %s", note)
     try:
         registry = read_rasters(settings)
     except RasterLoadError as exc:
@@ -57,6 +60,10 @@ def serve(args: argparse.Namespace) -> int:
     for name, reason in registry.problems.items():
         print(f"skipped {name}: {reason}", file=sys.stderr)
     _warn_if_exposed(settings)
+    if settings.workers > 1:
+        from service.api.prefork import serve_workers
+
+        return serve_workers(settings, registry)
     app = create_app(settings, registry=registry)
     uvicorn.run(
         app,
@@ -139,6 +146,12 @@ def parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--host", help="bind address, default 127.0.0.1 (COSTRASTERKIT_HOST)")
     s.add_argument("--port", type=int, help="port, default 8000 (COSTRASTERKIT_PORT)")
+    s.add_argument(
+        "--workers",
+        type=int,
+        help="worker processes on the one port, forked after loading so they share the "
+        "rasters; default 1 (COSTRASTERKIT_WORKERS)",
+    )
     s.set_defaults(func=serve)
 
     b = sub.add_parser(

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr
+from pydantic import Field, PrivateAttr, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from service.engine.router import RouterConfig
@@ -36,8 +38,12 @@ class Settings(BaseSettings):
         5_000_000, ge=1, description="longest path (in cells) a response may list"
     )
     warm_kernels: bool = Field(True, description="compile numba kernels at start-up")
-    search_workers: int = Field(
-        2, ge=1, le=64, description="route searches run at once per raster (one workspace each)"
+    search_threads: int = Field(
+        2,
+        ge=1,
+        le=64,
+        description="route searches run at once per raster (one workspace each), and "
+        "threads running the searches of one batch (was COSTRASTERKIT_SEARCH_WORKERS)",
     )
     route_cache_bytes: int = Field(
         256 * MIB,
@@ -91,12 +97,13 @@ class Settings(BaseSettings):
         """How the raster folder is read and each raster's router made (plain values:
         the layers below know nothing of pydantic)."""
         routing = RouterConfig(
-            workspaces=self.search_workers,
+            workspaces=self.search_threads,
             cache_bytes=self.route_cache_bytes,
             landmarks=self.landmarks,
             landmark_max_bytes=self.landmark_max_bytes,
             landmark_min_cells=self.landmark_min_cells,
             landmark_min_region=self.landmark_min_region,
+            cache_dir=str(self.cache_dir / "tables"),
         )
         return LoadOptions(
             default_max_cost=self.default_max_cost,
@@ -134,9 +141,26 @@ class Settings(BaseSettings):
     )
 
     # -- work and limits --------------------------------------------------------------
-    workers: int = Field(2, ge=1, le=64, description="threads doing route searches")
+    workers: int = Field(
+        1,
+        ge=1,
+        le=64,
+        description="worker processes serving one port, forked after the rasters are "
+        "loaded so they share them (`serve --workers`)",
+    )
+    request_threads: int = Field(
+        2,
+        ge=1,
+        le=64,
+        description="threads per process running requests' work (was COSTRASTERKIT_WORKERS)",
+    )
+    cache_dir: Path = Field(
+        default_factory=lambda: default_cache_dir(),
+        description="folder for landmark tables (memory-mapped, shared by every process "
+        "of a host) and, when the package folder is read-only, numba's compiled kernels",
+    )
     queue_limit: int = Field(
-        16, ge=0, description="requests that may wait for a worker; beyond: 503 overloaded"
+        16, ge=0, description="requests that may wait for a thread; beyond: 503 overloaded"
     )
     request_timeout_s: float = Field(
         30.0, gt=0, description="longest a request may take; beyond: 504 timeout"
@@ -146,3 +170,39 @@ class Settings(BaseSettings):
         10.0, ge=0, description="how long in-flight requests may finish after SIGTERM"
     )
     access_log: bool = Field(True, description="one JSON line per request on stderr")
+
+    _deprecations: list[str] = PrivateAttr(default_factory=list)
+
+    def __init__(self, **values) -> None:
+        notes = []
+        old = os.environ.get("COSTRASTERKIT_SEARCH_WORKERS")
+        if old is not None and "COSTRASTERKIT_SEARCH_THREADS" not in os.environ:
+            values.setdefault("search_threads", old)
+            notes.append(
+                "COSTRASTERKIT_SEARCH_WORKERS is deprecated and will be removed in the next "
+                "release: use COSTRASTERKIT_SEARCH_THREADS"
+            )
+        if "COSTRASTERKIT_WORKERS" in os.environ and "COSTRASTERKIT_REQUEST_THREADS" not in (
+            os.environ
+        ):
+            notes.append(
+                "COSTRASTERKIT_WORKERS now counts worker processes; the threads it used to "
+                "count are COSTRASTERKIT_REQUEST_THREADS (set that to silence this warning)"
+            )
+        super().__init__(**values)
+        self._deprecations = notes
+
+    def deprecations(self) -> list[str]:
+        """Warnings about renamed settings, for the log once logging is set up."""
+        return list(self._deprecations)
+
+
+def default_cache_dir() -> Path:
+    """``$XDG_CACHE_HOME/costrasterkit`` (``~/.cache``) when writable, else one in the
+    temporary folder (a read-only home in a container)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = Path(base) / "costrasterkit"
+    probe = folder if folder.exists() else Path(base) if Path(base).exists() else None
+    if probe is not None and os.access(probe, os.W_OK | os.X_OK):
+        return folder
+    return Path(tempfile.gettempdir()) / f"costrasterkit-{os.getuid()}"

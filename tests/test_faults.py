@@ -81,7 +81,7 @@ def test_client_hanging_up_mid_route_leaks_no_work(folder):
         b"POST /rasters/field/route HTTP/1.1\r\nHost: t\r\nContent-Type: "
         b"application/json\r\nContent-Length: " + str(len(body)).encode() + b"\r\n\r\n" + body
     )
-    with Server(Settings(rasters=folder, workers=1, queue_limit=4)) as server:
+    with Server(Settings(rasters=folder, request_threads=1, queue_limit=4)) as server:
         for _ in range(20):
             with socket.create_connection(("127.0.0.1", server.port)) as sock:
                 sock.sendall(request)

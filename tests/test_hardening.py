@@ -206,7 +206,7 @@ def test_abandoned_requests_still_count_until_their_work_ends():
 def test_overload_over_http(folder):
     release = threading.Event()
     with (
-        serve(folder, workers=1, queue_limit=0) as s,
+        serve(folder, request_threads=1, queue_limit=0) as s,
         httpx.Client(base_url=s.url, timeout=10) as c,
     ):
         busy = s.call_soon(s.app.state.pool.run(release.wait, 30))
@@ -224,7 +224,7 @@ def test_overload_over_http(folder):
 def test_timeout_over_http(folder):
     release = threading.Event()
     with (
-        serve(folder, workers=1, queue_limit=1, request_timeout_s=0.3) as s,
+        serve(folder, request_threads=1, queue_limit=1, request_timeout_s=0.3) as s,
         httpx.Client(base_url=s.url, timeout=10) as c,
     ):
         busy = s.call_soon(s.app.state.pool.run(release.wait, 30))

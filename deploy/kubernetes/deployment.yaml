@@ -81,7 +81,9 @@ spec:
             # tables); the reuse cache is per raster, so 8 rasters x 128 MiB adds at most
             # 1 GiB more, within the 3 GiB limit. Scale both with your rasters.
             - {name: COSTRASTERKIT_ROUTE_CACHE_BYTES, value: "134217728"}
-            - {name: COSTRASTERKIT_WORKERS, value: "2"}  # = the CPU limit
+            # One process, two threads (= the CPU limit): the pod's reuse cache stays in
+            # one process, so the routing key still finds its tree (see deploy/README.md).
+            - {name: COSTRASTERKIT_REQUEST_THREADS, value: "2"}
             - {name: NUMBA_CACHE_DIR, value: /var/cache/costrasterkit/numba}
             # -- Alternative: rasters from object storage instead of the volume --------
             # (being built separately; not available in this version: do not use yet)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import signal
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 
@@ -51,8 +52,16 @@ Every error is `{"detail": "...", "code": "..."}`.
 """
 
 
-def create_app(settings: Settings | None = None, registry: Registry | None = None) -> FastAPI:
-    """Build the app; the rasters load in the lifespan (or ``registry`` is used as given)."""
+def create_app(
+    settings: Settings | None = None,
+    registry: Registry | None = None,
+    reloader: Callable[[], dict] | None = None,
+) -> FastAPI:
+    """Build the app; the rasters load in the lifespan (or ``registry`` is used as given).
+
+    ``reloader`` (in a worker of ``serve --workers``) replaces the process's own reload:
+    it asks the supervisor to reload every worker and returns what they serve.
+    """
     settings = settings or Settings()
 
     @asynccontextmanager
@@ -61,9 +70,10 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
             state = ServiceState(settings, registry, settings.limits())
         else:
             state = await asyncio.to_thread(ServiceState.load, settings)
+        state.reloader = reloader
         app.state.service = state
         app.state.pool = WorkerPool(
-            settings.workers, settings.queue_limit, settings.request_timeout_s
+            settings.request_threads, settings.queue_limit, settings.request_timeout_s
         )
         if settings.warm_kernels:
             from service.engine.warm import warm_up
@@ -72,7 +82,7 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
         state.start_routing()  # landmark tables build in the background; plain A* until then
         # Searches inside one batch run side by side here (compiled, the GIL released).
         app.state.search_pool = ThreadPoolExecutor(
-            settings.search_workers, thread_name_prefix="costrasterkit-search"
+            settings.search_threads, thread_name_prefix="costrasterkit-search"
         )
         _reload_on_sighup(state)
         log.info("serving rasters: %s", ", ".join(state.registry.names()))
@@ -133,7 +143,7 @@ def _reload_on_sighup(state: ServiceState) -> None:
 
     def reload_quietly() -> None:
         try:
-            state.reload()
+            (state.reloader or state.reload)()
         except ReloadFailed as exc:
             log.error("SIGHUP reload: %s", exc.detail)
 

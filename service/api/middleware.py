@@ -9,6 +9,7 @@ from __future__ import annotations
 import hmac
 import json
 import logging
+import os
 import re
 import time
 import uuid
@@ -59,6 +60,7 @@ class RequestContext:
                 message["headers"] = [
                     *message.get("headers", ()),
                     (b"x-request-id", request_id.encode()),
+                    (b"x-costrasterkit-worker", str(os.getpid()).encode()),
                 ]
             elif message["type"] == "http.response.body" and seen["status"] >= 400:
                 seen["code"] = seen["code"] or _error_code(message.get("body", b""))

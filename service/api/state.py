@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from service.config import Settings
@@ -44,6 +45,8 @@ class ServiceState:
     started_at: float = field(default_factory=time.time)
     last_reload: ReloadStatus = field(default_factory=ReloadStatus)
     preprocessor: Preprocessor | None = field(default=None, repr=False)
+    #: In a worker process: asks the supervisor to reload every worker (see prefork).
+    reloader: Callable[[], dict] | None = field(default=None, repr=False)
     _reload_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
 
     @classmethod

@@ -28,6 +28,7 @@ from service.engine import route as engine_route
 from service.engine.grid import Grid
 from service.engine.landmarks import Landmarks, build_landmarks, plan, table_bytes
 from service.engine.reuse import SearchTree, TreeCache
+from service.engine.tables import TableStore, table_key
 
 log = logging.getLogger("costrasterkit")
 
@@ -44,6 +45,8 @@ class RouterConfig:
     landmark_max_bytes: int = 1024 * MIB
     landmark_min_cells: int = 1_000_000
     landmark_min_region: int = 1000
+    #: Folder of landmark tables shared by the processes of a host (None: in memory only).
+    cache_dir: str | None = None
 
 
 class SearchNeeded(Exception):
@@ -187,6 +190,43 @@ class Router:
             return
         self.preprocessing_state = "running"
         began = time.perf_counter()
+        opts = self.config
+        if opts.cache_dir is None:
+            landmarks = self._build(should_stop)
+            shared = None
+        else:
+            key = table_key(
+                self.grid,
+                self.sampling,
+                landmarks=opts.landmarks,
+                min_region=opts.landmark_min_region,
+                max_bytes=opts.landmark_max_bytes,
+            )
+            try:
+                landmarks, built = TableStore(opts.cache_dir).load_or_build(
+                    key, lambda: self._build(should_stop), should_stop
+                )
+                shared = "built" if built else "mapped"
+            except OSError as exc:  # no usable cache folder: tables of our own
+                log.warning("landmark cache %s unusable (%s): building in memory", key, exc)
+                landmarks, shared = self._build(should_stop), None
+        if self.preprocessing_state != "running":  # _build said why there are none
+            return
+        if landmarks is None:
+            self.preprocessing_state = "queued"  # stopped before the tables were ready
+            return
+        self.landmarks = landmarks
+        self._preprocessing_info = {
+            "seconds": round(time.perf_counter() - began, 3),
+            "kappa": landmarks.kappa,
+            "compact": landmarks.row_of.size > 0,
+        }
+        if shared is not None:
+            self._preprocessing_info["cache"] = shared
+        self.preprocessing_state = "ready"
+
+    def _build(self, should_stop: Callable[[], bool]) -> Landmarks | None:
+        """Compute the tables here; ``None`` (and the state says why) when there are none."""
         labels = self._labels(True)  # tables on the corner-cutting graph serve both modes
         opts = self.config
         count, compact = plan(
@@ -195,7 +235,7 @@ class Router:
         if count < 1:
             self.preprocessing_state = "off"
             self._preprocessing_info = {"reason": "landmark_max_bytes is below one table"}
-            return
+            return None
         landmarks = build_landmarks(
             self.grid,
             self.sampling,
@@ -206,21 +246,13 @@ class Router:
             self._set_progress,
             compact,
         )
-        if landmarks is None:
-            self.preprocessing_state = "queued" if should_stop() else "off"
-            if not should_stop():
-                self._preprocessing_info = {
-                    "reason": f"no region of {self.config.landmark_min_region} passable "
-                    "cells or more (smaller ones are searched with the octile bound)"
-                }
-            return
-        self.landmarks = landmarks
-        self._preprocessing_info = {
-            "seconds": round(time.perf_counter() - began, 3),
-            "kappa": landmarks.kappa,
-            "compact": landmarks.row_of.size > 0,
-        }
-        self.preprocessing_state = "ready"
+        if landmarks is None and not should_stop():
+            self.preprocessing_state = "off"
+            self._preprocessing_info = {
+                "reason": f"no region of {self.config.landmark_min_region} passable "
+                "cells or more (smaller ones are searched with the octile bound)"
+            }
+        return landmarks
 
     def _set_progress(self, done: int) -> None:
         self._progress = done

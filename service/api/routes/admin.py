@@ -62,5 +62,8 @@ def require_admin(request: Request) -> None:
 async def reload(request: Request) -> JSONResponse:
     """Read the folder again; on success swap it in whole, on failure keep the old set."""
     state = request.app.state.service
+    if state.reloader is not None:  # one of several workers: the supervisor reloads all
+        body = await asyncio.to_thread(state.reloader)
+        return JSONResponse({"status": "reloaded", **body})
     await asyncio.to_thread(state.reload)
     return JSONResponse({"status": "reloaded", **_describe(state)})
