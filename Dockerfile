@@ -15,12 +15,14 @@ COPY rasters /app/rasters
 ENV PATH=/opt/venv/bin:$PATH \
     COSTRASTERKIT_RASTERS=/app/rasters \
     COSTRASTERKIT_HOST=0.0.0.0 \
-    COSTRASTERKIT_PORT=8000 \
-    NUMBA_CACHE_DIR=/opt/numba-cache
-# Compile the numba kernels once into the image, so a container's first start and first
-# request do not wait for the compiler (a cold cache costs tens of seconds).
-RUN python -c "from service.engine.warm import warm_up; warm_up()" \
-    && chown -R costrasterkit /opt/numba-cache
+    COSTRASTERKIT_PORT=8000
+# Compile the numba kernels once into the image (the package's engine/__pycache__), so a
+# container's first start and first request do not wait for the compiler (a cold cache
+# costs tens of seconds). At run time the package is read-only (non-root user, and
+# `docker run --read-only --tmpfs /tmp` works): the service then copies these kernels to
+# COSTRASTERKIT_CACHE_DIR/numba (default /tmp/costrasterkit-<uid>) and points
+# NUMBA_CACHE_DIR there, since numba needs a writable folder even to read its cache.
+RUN python -c "from service.engine.warm import warm_up; warm_up()"
 WORKDIR /app
 USER costrasterkit
 EXPOSE 8000

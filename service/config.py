@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Literal
 
 from pydantic import Field, PrivateAttr, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from service import default_cache_dir
 from service.engine.router import RouterConfig
 from service.ops.options import Limits
 from service.raster.registry import LoadOptions
@@ -155,7 +155,7 @@ class Settings(BaseSettings):
         description="threads per process running requests' work (was COSTRASTERKIT_WORKERS)",
     )
     cache_dir: Path = Field(
-        default_factory=lambda: default_cache_dir(),
+        default_factory=default_cache_dir,
         description="folder for landmark tables (memory-mapped, shared by every process "
         "of a host) and, when the package folder is read-only, numba's compiled kernels",
     )
@@ -195,14 +195,3 @@ class Settings(BaseSettings):
     def deprecations(self) -> list[str]:
         """Warnings about renamed settings, for the log once logging is set up."""
         return list(self._deprecations)
-
-
-def default_cache_dir() -> Path:
-    """``$XDG_CACHE_HOME/costrasterkit`` (``~/.cache``) when writable, else one in the
-    temporary folder (a read-only home in a container)."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    folder = Path(base) / "costrasterkit"
-    probe = folder if folder.exists() else Path(base) if Path(base).exists() else None
-    if probe is not None and os.access(probe, os.W_OK | os.X_OK):
-        return folder
-    return Path(tempfile.gettempdir()) / f"costrasterkit-{os.getuid()}"

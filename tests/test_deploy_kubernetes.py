@@ -88,7 +88,7 @@ def test_probes_point_at_the_service_health_endpoints(container):
 
 
 def test_every_container_has_requests_and_limits(pod):
-    for c in pod["initContainers"] + pod["containers"]:
+    for c in pod.get("initContainers", []) + pod["containers"]:
         for kind in ("requests", "limits"):
             assert {"cpu", "memory"} <= set(c["resources"][kind]), (c["name"], kind)
 
@@ -98,22 +98,17 @@ def test_runs_non_root_on_a_read_only_root_with_writable_tmp_and_cache(pod, cont
     assert pod["securityContext"]["runAsUser"] != 0
     assert pod["automountServiceAccountToken"] is False
     volumes = {v["name"]: v for v in pod["volumes"]}
-    for c in pod["initContainers"] + pod["containers"]:
+    for c in pod.get("initContainers", []) + pod["containers"]:
         assert c["securityContext"]["readOnlyRootFilesystem"] is True
         assert c["securityContext"]["allowPrivilegeEscalation"] is False
         assert c["securityContext"]["capabilities"]["drop"] == ["ALL"]
     mounts = {m["mountPath"]: m for m in container["volumeMounts"]}
     assert "emptyDir" in volumes[mounts["/tmp"]["name"]]
-    # numba must be able to write its cache folder, even to read the kernels from it.
-    numba_cache = env_of(container)["NUMBA_CACHE_DIR"]
-    writable = [
-        path
-        for path, m in mounts.items()
-        if "emptyDir" in volumes[m["name"]] and numba_cache.startswith(path + "/")
-    ]
-    assert writable, f"NUMBA_CACHE_DIR {numba_cache} is on no emptyDir"
-    (init,) = pod["initContainers"]
-    assert numba_cache in " ".join(init["command"])
+    # The cache folder (landmark tables; numba's kernels, which numba must be able to
+    # write even to read them, the package being read-only) is on a writable emptyDir.
+    cache = env_of(container)["COSTRASTERKIT_CACHE_DIR"]
+    assert "emptyDir" in volumes[mounts[cache]["name"]], f"{cache} is on no emptyDir"
+    assert "NUMBA_CACHE_DIR" not in env_of(container)  # the service chooses it
 
 
 def test_environment_is_the_service_settings(container):

@@ -202,3 +202,22 @@ def test_landmark_tables_are_built_once_and_mapped(tmp_path):
     assert table_key(other, (1.0, 1.0), a=1) != table_key(grid, (1.0, 1.0), a=1)
     assert TableStore(tmp_path).load("0" * 32) is None
     assert build_landmarks(grid, (1.0, 1.0), labels, 4, 1) is not None
+
+
+def test_old_thread_setting_names_still_work_with_a_warning(monkeypatch):
+    from service.config import Settings
+
+    assert Settings().deprecations() == [] or "COSTRASTERKIT_WORKERS" in os.environ
+    monkeypatch.delenv("COSTRASTERKIT_SEARCH_THREADS", raising=False)
+    monkeypatch.delenv("COSTRASTERKIT_REQUEST_THREADS", raising=False)
+    monkeypatch.setenv("COSTRASTERKIT_SEARCH_WORKERS", "5")
+    monkeypatch.setenv("COSTRASTERKIT_WORKERS", "3")
+    settings = Settings()
+    assert settings.search_threads == 5 and settings.load_options().routing.workspaces == 5
+    assert settings.workers == 3 and settings.request_threads == 2
+    notes = " ".join(settings.deprecations())
+    assert "COSTRASTERKIT_SEARCH_THREADS" in notes and "COSTRASTERKIT_REQUEST_THREADS" in notes
+    monkeypatch.setenv("COSTRASTERKIT_SEARCH_THREADS", "7")
+    monkeypatch.setenv("COSTRASTERKIT_REQUEST_THREADS", "4")
+    settings = Settings()
+    assert settings.search_threads == 7 and settings.deprecations() == []

@@ -45,29 +45,15 @@ spec:
             matchLabels:
               app.kubernetes.io/name: costrasterkit
               app.kubernetes.io/component: api
-      initContainers:
-        # The image has the numba kernels compiled into /opt/numba-cache, but numba needs a
-        # *writable* cache folder even to read it, and the root filesystem is read-only.
-        # So the compiled kernels are copied into an emptyDir first: a pod starts in seconds.
-        # (On a node whose CPU differs from the build machine's, numba compiles again at
-        # start-up, tens of seconds: the startup probe below allows for it.)
-        - name: numba-cache
-          image: costrasterkit
-          command: ["sh", "-c", "mkdir -p /var/cache/costrasterkit/numba && cp -R /opt/numba-cache/. /var/cache/costrasterkit/numba/"]
-          securityContext: &container-security
-            allowPrivilegeEscalation: false
-            readOnlyRootFilesystem: true
-            capabilities:
-              drop: ["ALL"]
-          resources:
-            requests: {cpu: 100m, memory: 64Mi}
-            limits: {cpu: 500m, memory: 128Mi}
-          volumeMounts:
-            - {name: cache, mountPath: /var/cache/costrasterkit}
       containers:
         - name: costrasterkit
           image: costrasterkit
           imagePullPolicy: IfNotPresent
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities:
+              drop: ["ALL"]
           ports:
             - {name: http, containerPort: 8000, protocol: TCP}
           env:
@@ -84,7 +70,10 @@ spec:
             # One process, two threads (= the CPU limit): the pod's reuse cache stays in
             # one process, so the routing key still finds its tree (see deploy/README.md).
             - {name: COSTRASTERKIT_REQUEST_THREADS, value: "2"}
-            - {name: NUMBA_CACHE_DIR, value: /var/cache/costrasterkit/numba}
+            # Landmark tables (memory-mapped) and, because the package folder is read-only,
+            # numba's kernels: the service copies those compiled into the image here at
+            # start-up (numba needs a writable cache folder even to read them).
+            - {name: COSTRASTERKIT_CACHE_DIR, value: /var/cache/costrasterkit}
             # -- Alternative: rasters from object storage instead of the volume --------
             # (being built separately; not available in this version: do not use yet)
             # - {name: COSTRASTERKIT_RASTERS, value: "s3://bucket/prefix"}
@@ -127,7 +116,6 @@ spec:
             preStop:  # let the Service drop this pod before it stops taking connections
               exec:
                 command: ["sleep", "5"]
-          securityContext: *container-security
           volumeMounts:
             - {name: rasters, mountPath: /rasters, readOnly: true}
             - {name: tmp, mountPath: /tmp}

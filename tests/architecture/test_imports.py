@@ -22,7 +22,14 @@ MAY_IMPORT = {
     "service.ops": {"service.errors", "service.engine", "service.raster"},
     "service.render": {"service.errors", "service.engine", "service.raster", "service.ops"},
     "service.build": {"service.errors", "service"},
-    "service.config": {"service.errors", "service.engine", "service.raster", "service.ops"},
+    # ``service`` itself: the version and the process-wide cache folder.
+    "service.config": {
+        "service",
+        "service.errors",
+        "service.engine",
+        "service.raster",
+        "service.ops",
+    },
     "service.api": {
         "service",
         "service.errors",
