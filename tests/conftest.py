@@ -142,6 +142,11 @@ class Server:
             if time.monotonic() > deadline or not self.thread.is_alive():
                 raise RuntimeError("uvicorn did not start")
             time.sleep(0.02)
+        # The kernels compile in the background (/healthz answers meanwhile): tests start
+        # once they are warm, as a load balancer waits for /readyz.
+        while not self.app.state.service.warm.wait(0.1):
+            if time.monotonic() > deadline or not self.thread.is_alive():
+                raise RuntimeError("the kernels did not warm up")
         return self
 
     def __exit__(self, *exc) -> None:

@@ -45,6 +45,9 @@ def _settle(served: Served, workers: int, timeout: float = 300.0) -> None:
     began = time.monotonic()
     while time.monotonic() - began < timeout:
         r = _get(served.url + "/readyz")
+        if r.status_code != 200:  # one process warms its kernels after /healthz answers
+            time.sleep(0.1)
+            continue
         states = set(r.json()["preprocessing"].values())
         done[r.headers["x-costrasterkit-worker"]] = not states & {"queued", "running"}
         if len(done) >= workers and all(done.values()):

@@ -75,10 +75,8 @@ def create_app(
         app.state.pool = WorkerPool(
             settings.request_threads, settings.queue_limit, settings.request_timeout_s
         )
-        if settings.warm_kernels:
-            from service.engine.warm import warm_up
-
-            await asyncio.to_thread(warm_up)
+        # Liveness at once; readiness (/readyz) once the kernels are compiled.
+        state.warm_up(settings.warm_kernels)
         state.start_routing()  # landmark tables build in the background; plain A* until then
         # Searches inside one batch run side by side here (compiled, the GIL released).
         app.state.search_pool = ThreadPoolExecutor(

@@ -34,10 +34,9 @@ from collections.abc import Callable
 
 import uvicorn
 
-from service.api.state import read_rasters
+from service.api.state import read_rasters, share
 from service.config import Settings
 from service.errors import RasterLoadError, ReloadFailed
-from service.raster.memory import CostRaster
 from service.raster.registry import Registry
 
 log = logging.getLogger("costrasterkit")
@@ -46,16 +45,6 @@ log = logging.getLogger("costrasterkit")
 START_TIMEOUT_S = 120.0
 #: Longest a worker waits for the supervisor to answer a reload.
 RELOAD_TIMEOUT_S = 600.0
-
-
-def share(registry: Registry) -> None:
-    """Compute, before the fork, the derived arrays every request reads, so the workers
-    share them instead of each making its own."""
-    for raster in registry:
-        if isinstance(raster, CostRaster):
-            raster.grid.min_slowness  # noqa: B018 - cached on first use
-            raster.components(False)
-            raster.components(True)
 
 
 def listening_socket(host: str, port: int) -> socket.socket:

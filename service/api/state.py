@@ -23,6 +23,16 @@ def read_rasters(settings: Settings) -> Registry:
     return Registry.from_folder(settings.rasters, settings.load_options())
 
 
+def share(registry: Registry) -> None:
+    """Compute the derived arrays every route reads (grids, region labels) now, not on a
+    raster's first request; before a fork, so that the workers share them."""
+    for raster in registry:
+        if isinstance(raster, CostRaster):
+            raster.grid.min_slowness  # noqa: B018 - cached on first use
+            raster.components(False)
+            raster.components(True)
+
+
 @dataclass
 class ReloadStatus:
     at: float | None = None
@@ -45,6 +55,8 @@ class ServiceState:
     started_at: float = field(default_factory=time.time)
     last_reload: ReloadStatus = field(default_factory=ReloadStatus)
     preprocessor: Preprocessor | None = field(default=None, repr=False)
+    #: Set once the numba kernels are compiled (or loaded): until then /readyz says 503.
+    warm: threading.Event = field(default_factory=threading.Event, repr=False)
     #: In a worker process: asks the supervisor to reload every worker (see prefork).
     reloader: Callable[[], dict] | None = field(default=None, repr=False)
     _reload_lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
@@ -58,6 +70,27 @@ class ServiceState:
         return Preprocessor(
             (r.name, r.router) for r in registry if isinstance(r, CostRaster)
         ).start()
+
+    def warm_up(self, enabled: bool) -> None:
+        """Compile the kernels and label the regions in the background (the port answers
+        /healthz meanwhile; /readyz once this is done)."""
+        if not enabled:
+            self.warm.set()
+            return
+
+        def run() -> None:
+            from service.engine.warm import warm_up
+
+            began = time.perf_counter()
+            try:
+                warm_up()
+                share(self.registry)
+            except Exception:  # a failed warm-up leaves the work to the first requests
+                log.exception("warm-up failed")
+            log.info("kernels and region labels ready in %.1f s", time.perf_counter() - began)
+            self.warm.set()
+
+        threading.Thread(target=run, name="costrasterkit-warm-up", daemon=True).start()
 
     def start_routing(self) -> None:
         self.preprocessor = self._prepare(self.registry)
@@ -90,6 +123,7 @@ class ServiceState:
                 raise ReloadFailed(
                     f"reload failed, still serving the previous rasters: {exc.detail}"
                 ) from None
+            share(fresh)
             preprocessor = self._prepare(fresh)
             old, self.preprocessor = self.preprocessor, preprocessor
             self.registry = fresh

@@ -1,50 +1,99 @@
-"""Compile (or load from numba's on-disk cache) every kernel before the first request."""
+"""Compile (or load from numba's on-disk cache) every kernel before the first request.
+
+numba compiles one specialisation per argument type signature, so warming a kernel
+once is not enough: each must run with every type a request can hand it. What varies:
+
+* the code dtype: uint8 and uint16 rasters, uint16 or uint32 penalised grids of the
+  alternatives, uint32 corridor grids of their polish;
+* elevation: float32, read-only as loaded, or a writable copy of a window;
+* landmark tables: none (the empty ``NO_BOUNDS``), dense or compact, and a search that
+  resumes a cached tree (``restore``) besides a fresh one;
+* the graph: 8 or 16 neighbours, planar or 3-D; corner cutting is a runtime flag.
+
+``bench/bench_first_request.py --signatures`` lists what a request still compiles after
+this (nothing, for every request kind it sends).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from service.engine import astar
+from service.engine.alternatives import alternative_paths
 from service.engine.costdistance import cost_distance
 from service.engine.grid import Grid
-from service.engine.knight import find_path16
 from service.engine.landmarks import build_landmarks
+from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
 from service.engine.resistance import time_step_walk
-from service.engine.reuse import SearchTree
-from service.engine.route import find_path
-from service.engine.slope import find_path_3d
+from service.engine.router import Router, RouterConfig
 from service.engine.viewshed import add_viewshed
 from service.engine.waypoints import safe_waypoints
 
+SIDE = 12
+SAMPLING = (1.0, 1.0)
+
+
+def _grid(dtype) -> tuple[Grid, np.ndarray]:
+    """A small grid with a NO-GO wall (so searches go around it) and its labels."""
+    codes = np.zeros((SIDE, SIDE), dtype=dtype)
+    codes[::3, :] = 1
+    codes[2:10, 6] = 2
+    lut = np.array([1.0, 2.0, np.inf])
+    return Grid(codes, lut), (codes != 2).astype(np.int32)
+
+
+def _heights(writable: bool) -> np.ndarray:
+    heights = np.linspace(0.0, 30.0, SIDE * SIDE, dtype=np.float32).reshape(SIDE, SIDE)
+    heights.setflags(write=writable)  # as loaded rasters hold them: read-only
+    return heights
+
+
+def _routers(grid: Grid, labels: np.ndarray) -> None:
+    """Fresh searches, reuse-cache reads and resumed searches, with and without tables."""
+    dense = build_landmarks(grid, SAMPLING, labels, 2, 1)
+    compact = build_landmarks(grid, SAMPLING, labels, 2, 1, compact=True)
+    assert dense is not None and compact is not None
+    for landmarks in (None, dense, compact):
+        router = Router(grid, SAMPLING, lambda _cc: labels, RouterConfig(1, landmarks=0))
+        router.landmarks = landmarks
+        for corner_cutting in (False, True):
+            dest = (SIDE - 1, SIDE - 1)
+            router.path((SIDE - 2, SIDE - 2), dest, corner_cutting)  # a short search
+            router.path((0, 0), dest, corner_cutting)  # resumes the tree toward dest
+            router.path((1, 0), dest, corner_cutting)  # read off the tree
+
+
+def _graphs(corner_cutting: bool) -> list[Graph]:
+    graphs = [Graph(corner_cutting, 8), Graph(corner_cutting, 16)]
+    for writable in (False, True):
+        heights = _heights(writable)
+        graphs += [Graph(corner_cutting, 8, heights), Graph(corner_cutting, 16, heights)]
+    return graphs
+
 
 def warm_up() -> None:
-    """Run each kernel once on tiny grids, for the code dtypes rasters use (uint8, uint16)."""
-    for dtype in (np.uint8, np.uint16):
-        codes = np.zeros((4, 4), dtype=dtype)
-        codes[1, 1] = 2
-        lut = np.array([1.0, 2.0, np.inf])
-        grid = Grid(codes, lut)
-        labels = (codes != 2).astype(np.int32)
-        marks = build_landmarks(grid, (1.0, 1.0), labels, 2, 1)
-        assert marks is not None
-        compact = build_landmarks(grid, (1.0, 1.0), labels, 2, 1, compact=True)
-        for landmarks in (None, marks, compact):
-            ws = astar.Workspace(codes.size)
-            found = find_path(
-                grid, (0, 0), (3, 3), (1.0, 1.0), False, landmarks=landmarks, workspace=ws
-            )
-            ids = astar.trace_ids(ws, 0, 4)
-            tree = SearchTree(15, *ws.saved(), ids, found.cells, ws.g[ids])
-            tree.path_from(tree.settled_index(0), 4)
-        time_step_walk(found.cells, grid, (1.0, 1.0), 1.0, 2.0)
-        cost_distance(grid, [(0, 0)], (1.0, 1.0), False, 3.0)
-        knight = find_path16(grid, (0, 0), (3, 2), (1.0, 1.0), False)
-        time_step_walk(np.array([[0, 0], [1, 2]]), grid, (1.0, 1.0), 1.0, 2.0)
-        assert len(knight.cells) >= 2
-        heights = np.zeros((4, 4), dtype=np.float32)
-        find_path_3d(grid, heights, (0, 0), (3, 3), (1.0, 1.0), False)
-        find_path16(grid, (0, 0), (3, 2), (1.0, 1.0), False, heights)
-        time_step_walk(np.array([[0, 0], [1, 2]]), grid, (1.0, 1.0), 1.0, 2.0, elevation=heights)
-    add_viewshed(np.zeros((4, 4), dtype=bool), heights, (0, 0), (1.0, 1.0), 1.0, 1.0, 9.0)
+    """Run each kernel on tiny grids with every argument type the service uses."""
+    start, dest = (0, 0), (SIDE - 1, SIDE - 1)
+    for dtype in (np.uint8, np.uint16, np.uint32):
+        grid, labels = _grid(dtype)
+        if dtype != np.uint32:  # rasters' codes; uint32 only in the alternatives' grids
+            _routers(grid, labels)
+            for corner_cutting in (False, True):
+                cost_distance(grid, [start], SAMPLING, corner_cutting, 30.0)
+                cost_distance(grid, [start, dest], SAMPLING, corner_cutting)
+        for corner_cutting in (False, True):
+            for graph in _graphs(corner_cutting):
+                found = shortest_path(grid, start, dest, SAMPLING, graph)
+                path_cost(found.cells, grid, SAMPLING, graph)
+                step_lengths(found.cells, SAMPLING, graph)
+                time_step_walk(
+                    found.cells, grid, SAMPLING, 1.0, 4.0, corner_cutting, graph.elevation
+                )
+                if dtype != np.uint32:
+                    alternative_paths(grid, start, dest, SAMPLING, graph, 3, max_searches=3)
+    for writable in (False, True):
+        visible = np.zeros((SIDE, SIDE), dtype=bool)
+        add_viewshed(visible, _heights(writable), (0, 0), SAMPLING, 1.0, 1.0, 9.0)
+    grid, _labels = _grid(np.uint8)
+    found = shortest_path(grid, start, dest, SAMPLING, Graph())
     xy = found.cells[:, ::-1].astype(np.float64)
-    safe_waypoints(found.cells, xy, 0.5, np.isinf(lut)[codes])
+    safe_waypoints(found.cells, xy, 0.5, np.isinf(grid.lut)[grid.codes])

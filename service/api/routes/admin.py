@@ -41,6 +41,8 @@ def readyz(request: Request):
     state = getattr(request.app.state, "service", None)
     if state is None or len(state.registry) == 0:
         return error_response(NotReady("the rasters are not loaded yet"))
+    if not state.warm.is_set():
+        return error_response(NotReady("warming up: the numba kernels are being compiled"))
     return {"status": "ready", **_describe(state)}
 
 
