@@ -167,7 +167,7 @@ def test_pool_refuses_at_once_when_full():
     import asyncio
 
     async def scenario():
-        pool = WorkerPool(workers=1, queue_limit=1)
+        pool = WorkerPool(threads=1, queue_limit=1)
         release = threading.Event()
         first = asyncio.ensure_future(pool.run(release.wait, 10))
         second = asyncio.ensure_future(pool.run(release.wait, 10))
@@ -188,7 +188,7 @@ def test_abandoned_requests_still_count_until_their_work_ends():
     import asyncio
 
     async def scenario():
-        pool = WorkerPool(workers=1, queue_limit=0, timeout_s=0.05)
+        pool = WorkerPool(threads=1, queue_limit=0, timeout_s=0.05)
         release = threading.Event()
         with pytest.raises(RequestTimeout):
             await pool.run(release.wait, 10)

@@ -224,3 +224,26 @@ def test_old_thread_setting_names_still_work_with_a_warning(monkeypatch):
     monkeypatch.setenv("COSTRASTERKIT_REQUEST_THREADS", "4")
     settings = Settings()
     assert settings.search_threads == 7 and settings.deprecations() == []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state not in ("Z", "X")
+
+
+def test_workers_stop_with_the_supervisor_even_when_it_is_killed(tmp_path):
+    folder = _folder(tmp_path, "alpha")
+    env = {"COSTRASTERKIT_CACHE_DIR": str(tmp_path / "cache"), "COSTRASTERKIT_RASTERS": str(folder)}
+    with Served("--workers", "2", env=env) as served:
+        served.wait_up()
+        workers = served.pids()[1:]
+        assert len(workers) == 2
+        served.proc.kill()  # SIGKILL: no chance to stop them itself
+        served.proc.wait(10)
+        began = time.monotonic()
+        while any(map(_alive, workers)) and time.monotonic() - began < 30:
+            time.sleep(0.1)
+        assert not any(map(_alive, workers))

@@ -16,13 +16,17 @@ from service.errors import Overloaded, RequestTimeout
 
 
 class WorkerPool:
-    """``workers`` threads plus room for ``queue_limit`` waiting jobs; beyond: Overloaded."""
+    """``threads`` threads plus room for ``queue_limit`` waiting jobs; beyond: Overloaded.
 
-    def __init__(self, workers: int, queue_limit: int, timeout_s: float | None = None) -> None:
-        self.workers = workers
-        self.capacity = workers + queue_limit
+    (The threads of one process, ``COSTRASTERKIT_REQUEST_THREADS``; not the worker
+    processes of ``serve --workers``.)
+    """
+
+    def __init__(self, threads: int, queue_limit: int, timeout_s: float | None = None) -> None:
+        self.threads = threads
+        self.capacity = threads + queue_limit
         self.timeout_s = timeout_s
-        self._executor = ThreadPoolExecutor(workers, thread_name_prefix="costrasterkit-work")
+        self._executor = ThreadPoolExecutor(threads, thread_name_prefix="costrasterkit-work")
         self._lock = threading.Lock()
         self._admitted = 0
         self.rejected = 0
@@ -34,15 +38,16 @@ class WorkerPool:
 
     @property
     def queue_depth(self) -> int:
-        """Jobs admitted but not yet running on a worker."""
-        return max(0, self._admitted - self.workers)
+        """Jobs admitted but not yet running on a thread."""
+        return max(0, self._admitted - self.threads)
 
     def _admit(self) -> None:
         with self._lock:
             if self._admitted >= self.capacity:
                 self.rejected += 1
                 raise Overloaded(
-                    f"all {self.workers} workers are busy and {self.capacity - self.workers} "
+                    f"all {self.threads} request threads are busy and "
+                    f"{self.capacity - self.threads} "
                     "requests are already waiting; retry shortly",
                     retry_after_s=1,
                 )

@@ -122,6 +122,7 @@ class Supervisor:
     def _run_worker(self, ready_fd: int) -> int:
         from service.api.app import create_app
 
+        _die_with_parent()
         signal.set_wakeup_fd(-1)
         for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGCHLD):
             signal.signal(sig, signal.SIG_DFL)
@@ -280,6 +281,18 @@ class _ReadyServer(uvicorn.Server):
         if self.started:
             os.write(self.ready_fd, b"r")
         os.close(self.ready_fd)
+
+
+def _die_with_parent() -> None:
+    """SIGTERM this worker when the supervisor dies, even by SIGKILL (Linux prctl)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass  # elsewhere a worker outlives a killed supervisor until it is stopped
+    if os.getppid() == 1:  # the supervisor died before prctl took effect
+        os._exit(1)
 
 
 def _wait_readable(fd: int, timeout: float) -> bool:

@@ -80,6 +80,7 @@ class TableStore:
                     os.fsync(out.fileno())
             meta = {"kappa": landmarks.kappa, "seconds": landmarks.seconds, "format": FORMAT}
             (temp / "meta.json").write_text(json.dumps(meta))
+            os.chmod(temp, 0o755)  # mkdtemp's 0700 would hide it from other users
             os.rename(temp, self.folder / key)
         except OSError:
             shutil.rmtree(temp, ignore_errors=True)
