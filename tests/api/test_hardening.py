@@ -167,7 +167,7 @@ def test_pool_refuses_at_once_when_full():
     import asyncio
 
     async def scenario():
-        pool = WorkerPool(workers=1, queue_limit=1)
+        pool = WorkerPool(threads=1, queue_limit=1)
         release = threading.Event()
         first = asyncio.ensure_future(pool.run(release.wait, 10))
         second = asyncio.ensure_future(pool.run(release.wait, 10))
@@ -188,7 +188,7 @@ def test_abandoned_requests_still_count_until_their_work_ends():
     import asyncio
 
     async def scenario():
-        pool = WorkerPool(workers=1, queue_limit=0, timeout_s=0.05)
+        pool = WorkerPool(threads=1, queue_limit=0, timeout_s=0.05)
         release = threading.Event()
         with pytest.raises(RequestTimeout):
             await pool.run(release.wait, 10)
@@ -206,7 +206,7 @@ def test_abandoned_requests_still_count_until_their_work_ends():
 def test_overload_over_http(folder):
     release = threading.Event()
     with (
-        serve(folder, workers=1, queue_limit=0) as s,
+        serve(folder, request_threads=1, queue_limit=0) as s,
         httpx.Client(base_url=s.url, timeout=10) as c,
     ):
         busy = s.call_soon(s.app.state.pool.run(release.wait, 30))
@@ -224,7 +224,7 @@ def test_overload_over_http(folder):
 def test_timeout_over_http(folder):
     release = threading.Event()
     with (
-        serve(folder, workers=1, queue_limit=1, request_timeout_s=0.3) as s,
+        serve(folder, request_threads=1, queue_limit=1, request_timeout_s=0.3) as s,
         httpx.Client(base_url=s.url, timeout=10) as c,
     ):
         busy = s.call_soon(s.app.state.pool.run(release.wait, 30))

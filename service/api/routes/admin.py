@@ -41,6 +41,8 @@ def readyz(request: Request):
     state = getattr(request.app.state, "service", None)
     if state is None or len(state.registry) == 0:
         return error_response(NotReady("the rasters are not loaded yet"))
+    if not state.warm.is_set():
+        return error_response(NotReady("warming up: the numba kernels are being compiled"))
     return {"status": "ready", **_describe(state)}
 
 
@@ -62,5 +64,8 @@ def require_admin(request: Request) -> None:
 async def reload(request: Request) -> JSONResponse:
     """Read the folder again; on success swap it in whole, on failure keep the old set."""
     state = request.app.state.service
+    if state.reloader is not None:  # one of several workers: the supervisor reloads all
+        body = await asyncio.to_thread(state.reloader)
+        return JSONResponse({"status": "reloaded", **body})
     await asyncio.to_thread(state.reload)
     return JSONResponse({"status": "reloaded", **_describe(state)})
