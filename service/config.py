@@ -146,3 +146,8 @@ class Settings(BaseSettings):
         10.0, ge=0, description="how long in-flight requests may finish after SIGTERM"
     )
     access_log: bool = Field(True, description="one JSON line per request on stderr")
+    fast_lane: bool = Field(
+        True,
+        description="answer the common single time step (POST .../resistance, no then, "
+        "route cached) without FastAPI's routing; off: every request takes the route",
+    )

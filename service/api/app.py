@@ -13,6 +13,7 @@ from starlette.middleware.cors import CORSMiddleware
 
 from service import __version__
 from service.api import docs, errors, openapi
+from service.api.fastlane import ResistanceFastLane, standing_in_for
 from service.api.middleware import BearerAuth, BodyLimit, RequestContext
 from service.api.pool import WorkerPool
 from service.api.routes import (
@@ -111,7 +112,10 @@ def create_app(settings: Settings | None = None, registry: Registry | None = Non
 
 
 def _install_middleware(app: FastAPI, settings: Settings) -> None:
-    """Innermost first: error catching, body limit, token, CORS, request context."""
+    """Innermost first: the fast lane, error catching, body limit, token, CORS, request
+    context (so the fast lane's answers are logged, counted and guarded as any other)."""
+    if settings.fast_lane:
+        app.add_middleware(ResistanceFastLane, route=standing_in_for(resistance.router))
     errors.install(app)
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     if settings.token is not None:

@@ -9,9 +9,9 @@ from __future__ import annotations
 import hmac
 import json
 import logging
+import os
 import re
 import time
-import uuid
 from typing import Any
 
 from service.api.errors import error_response
@@ -48,7 +48,7 @@ class RequestContext:
             await self.app(scope, receive, send)
             return
         given = _header(scope, b"x-request-id")
-        request_id = given if given and _REQUEST_ID.match(given) else uuid.uuid4().hex
+        request_id = given if given and _REQUEST_ID.match(given) else new_request_id()
         scope.setdefault("state", {})["request_id"] = request_id
         started = time.perf_counter()
         seen: dict[str, Any] = {"status": 500, "code": None}
@@ -74,23 +74,38 @@ class RequestContext:
         endpoint = getattr(route, "path", None) or "unmatched"
         if self.metrics is not None:
             self.metrics.observe(scope["method"], endpoint, seen["status"], seconds)
-        if self.log_requests:
+        if self.log_requests and access_log.isEnabledFor(logging.INFO):
             client = scope.get("client") or ("", 0)
-            access_log.info(
-                json.dumps(
-                    {
-                        "request_id": request_id,
-                        "method": scope["method"],
-                        "path": scope["path"],
-                        "endpoint": endpoint,
-                        "status": seen["status"],
-                        "code": seen["code"],
-                        "latency_ms": round(seconds * 1000, 3),
-                        "client": client[0],
-                    },
-                    separators=(",", ":"),
-                )
+            line = _LINE.encode(
+                {
+                    "request_id": request_id,
+                    "method": scope["method"],
+                    "path": scope["path"],
+                    "endpoint": endpoint,
+                    "status": seen["status"],
+                    "code": seen["code"],
+                    "latency_ms": round(seconds * 1000, 3),
+                    "client": client[0],
+                }
             )
+            # What ``access_log.info(line)`` does, less the walk up the stack for the
+            # caller's file and line (a third of its cost; the line names its endpoint).
+            access_log.handle(
+                logging.LogRecord(access_log.name, logging.INFO, __file__, 0, line, None, None)
+            )
+
+
+#: One encoder for every access-log line (``json.dumps`` with separators makes one a call).
+_LINE = json.JSONEncoder(separators=(",", ":"))
+
+
+def new_request_id() -> str:
+    """A random version-4 UUID as 32 hex digits (``uuid.uuid4().hex``, without the
+    ``UUID`` object)."""
+    b = bytearray(os.urandom(16))
+    b[6] = (b[6] & 0x0F) | 0x40
+    b[8] = (b[8] & 0x3F) | 0x80
+    return b.hex()
 
 
 def _error_code(body: bytes) -> str | None:

@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from service.engine.grid import Grid, as_grid
-from service.engine.slope import step_lengths
+from service.engine.slope import king_step_lengths, step_lengths
 
 NO_GO_CELL = "no_go_cell"
 DIAGONAL_SQUEEZE = "diagonal_squeeze"
@@ -90,11 +90,13 @@ def time_step_walk(
     if not np.isfinite(start_slowness):
         return _stuck_at_start(start, time_step_s)
     vmax, limit = float(max_speed_mps), float(time_step_s)
-    lengths = step_lengths(cells, sampling, elevation)
-    if len(cells) > 1 and np.abs(np.diff(cells, axis=0)).max() > 1:
-        return _walk_with_knight_steps(
-            cells, grid, lengths, vmax, limit, corner_cutting, start_slowness
-        )
+    lengths = None if elevation is not None else king_step_lengths(cells, sampling)
+    if lengths is None:  # 3-D lengths, or a path with knight's moves
+        lengths = step_lengths(cells, sampling, elevation)
+        if len(cells) > 1 and np.abs(np.diff(cells, axis=0)).max() > 1:
+            return _walk_with_knight_steps(
+                cells, grid, lengths, vmax, limit, corner_cutting, start_slowness
+            )
     kind, distance, time_used, half, fraction = _walk(
         cells, grid.codes, grid.lut, lengths, vmax, limit, bool(corner_cutting)
     )

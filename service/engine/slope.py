@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from functools import lru_cache
 
 import numba
 import numpy as np
@@ -37,6 +38,38 @@ def step_lengths(
     z = elevation[cells[:, 0], cells[:, 1]].astype(np.float64)
     dz = np.nan_to_num(np.diff(z), nan=0.0)
     return np.sqrt(planar * planar + dz * dz)
+
+
+def king_step_lengths(cells: np.ndarray, sampling: tuple[float, float]) -> np.ndarray | None:
+    """:func:`step_lengths` of a planar path of king's moves, or ``None`` if the path has
+    a longer step; ``cells`` int64 and C-contiguous.
+
+    The same numbers bit for bit (each length is looked up in a 3 x 3 table that
+    ``np.hypot`` made as :func:`step_lengths` does), without the five NumPy calls, each
+    a microsecond or more, that a walk of a time step would otherwise make.
+    """
+    ok, lengths = _king_lengths(cells, _king_table(float(sampling[0]), float(sampling[1])))
+    return lengths if ok else None
+
+
+@lru_cache(maxsize=64)
+def _king_table(res_y: float, res_x: float) -> np.ndarray:
+    """``table[dr + 1, dc + 1]``: the planar length of the step ``(dr, dc)``."""
+    d = np.array([(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)], dtype=np.float64)
+    return np.hypot(d[:, 0] * res_y, d[:, 1] * res_x).reshape(3, 3)
+
+
+@numba.njit(cache=True, nogil=True)
+def _king_lengths(cells, table):  # pragma: no cover - compiled
+    n = cells.shape[0]
+    out = np.empty(max(n - 1, 0), dtype=np.float64)
+    for i in range(n - 1):
+        dr = cells[i + 1, 0] - cells[i, 0]
+        dc = cells[i + 1, 1] - cells[i, 1]
+        if dr < -1 or dr > 1 or dc < -1 or dc > 1:
+            return False, out
+        out[i] = table[dr + 1, dc + 1]
+    return True, out
 
 
 def find_path_3d(

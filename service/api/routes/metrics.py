@@ -31,10 +31,21 @@ class Metrics:
             registry=self.registry,
         )
         self.registry.register(_StateCollector(app))
+        self._children: dict[tuple[str, str, int], tuple] = {}
 
     def observe(self, method: str, endpoint: str, status: int, seconds: float) -> None:
-        self.requests.labels(method, endpoint, str(status)).inc()
-        self.latency.labels(endpoint).observe(seconds)
+        # ``labels()`` looks the child up under a lock each time; the set of
+        # (method, endpoint, status) is small, so keep the children at hand.
+        key = (method, endpoint, status)
+        children = self._children.get(key)
+        if children is None:
+            children = (
+                self.requests.labels(method, endpoint, str(status)),
+                self.latency.labels(endpoint),
+            )
+            self._children[key] = children
+        children[0].inc()
+        children[1].observe(seconds)
 
 
 class _StateCollector:
