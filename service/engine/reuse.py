@@ -64,16 +64,9 @@ class SearchTree:
     def _on_path(self, cell_id: int) -> int:
         """Where ``cell_id`` is on the saved path (``-1`` if it is not): looked for just
         after the last hit first, where a unit walking the path will be."""
-        near = self.path_ids[self._hint : self._hint + 256]
-        found = np.flatnonzero(near == cell_id)
-        if found.size:
-            k = self._hint + int(found[0])
-        else:
-            found = np.flatnonzero(self.path_ids == cell_id)
-            if not found.size:
-                return -1
-            k = int(found[0])
-        self._hint = k
+        k = _find_on_path(self.path_ids, self._hint, cell_id)
+        if k >= 0:
+            self._hint = k
         return k
 
     def settled_index(self, cell_id: int) -> int:
@@ -102,6 +95,20 @@ class SearchTree:
             self.path_cost,
             resumable=False,
         )
+
+
+@numba.njit(cache=True, nogil=True)
+def _find_on_path(path_ids, hint, cell_id):  # pragma: no cover - compiled
+    """The first ``k`` with ``path_ids[k] == cell_id`` in the 256 after ``hint``, else in
+    the whole path, else ``-1`` (two NumPy scans cost microseconds; this, a few loads)."""
+    n = path_ids.size
+    for k in range(hint, min(hint + 256, n)):
+        if path_ids[k] == cell_id:
+            return k
+    for k in range(n):
+        if path_ids[k] == cell_id:
+            return k
+    return -1
 
 
 @numba.njit(cache=True, nogil=True)

@@ -36,6 +36,7 @@ def warm_up() -> None:
             ids = astar.trace_ids(ws, 0, 4)
             tree = SearchTree(15, *ws.saved(), ids, found.cells, ws.g[ids])
             tree.path_from(tree.settled_index(0), 4)
+            tree.lookup(0, 4)
         time_step_walk(found.cells, grid, (1.0, 1.0), 1.0, 2.0)
         cost_distance(grid, [(0, 0)], (1.0, 1.0), False, 3.0)
         knight = find_path16(grid, (0, 0), (3, 2), (1.0, 1.0), False)
