@@ -129,7 +129,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--rasters",
         type=Path,
-        help="folder of *.tif and *.layers stacks (env COSTRASTERKIT_RASTERS)",
+        help="folder of *.tif and *.layers stacks, or s3://bucket/prefix of *.tif "
+        "(env COSTRASTERKIT_RASTERS; AWS_* variables configure S3)",
     )
     s.add_argument(
         "--profiles",

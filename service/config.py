@@ -23,7 +23,11 @@ class Settings(BaseSettings):
 
     model_config = SettingsConfigDict(env_prefix="COSTRASTERKIT_", extra="ignore")
 
-    rasters: Path = Field(REPO_RASTERS, description="folder whose *.tif files are loaded")
+    rasters: Path = Field(
+        REPO_RASTERS,
+        description="folder whose *.tif files are loaded, or s3://bucket/prefix "
+        "(service/raster/objectstore.py)",
+    )
     profiles: Path | None = Field(
         None,
         description="unit-class profiles for the folder's *.layers stacks "

@@ -84,7 +84,7 @@ spec:
             - {name: COSTRASTERKIT_WORKERS, value: "2"}  # = the CPU limit
             - {name: NUMBA_CACHE_DIR, value: /var/cache/costrasterkit/numba}
             # -- Alternative: rasters from object storage instead of the volume --------
-            # (being built separately; not available in this version: do not use yet)
+            # (*.tif right under the prefix; see deploy/README.md, "Rasters from object storage")
             # - {name: COSTRASTERKIT_RASTERS, value: "s3://bucket/prefix"}
             # - name: AWS_ACCESS_KEY_ID
             #   valueFrom: {secretKeyRef: {name: costrasterkit-s3, key: AWS_ACCESS_KEY_ID}}

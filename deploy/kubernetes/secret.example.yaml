@@ -11,7 +11,7 @@ type: Opaque
 stringData:
   token: replace-me-with-a-long-random-value
 ---
-# EXAMPLE ONLY, for the object-storage alternative in deployment.yaml (not available yet).
+# EXAMPLE ONLY, for the object-storage alternative in deployment.yaml.
 apiVersion: v1
 kind: Secret
 metadata:

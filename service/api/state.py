@@ -18,8 +18,9 @@ log = logging.getLogger("costrasterkit")
 
 
 def read_rasters(settings: Settings) -> Registry:
-    """The registry of the settings' raster folder (raises ``RasterLoadError``)."""
-    return Registry.from_folder(settings.rasters, settings.load_options())
+    """The registry of the settings' raster folder or ``s3://`` location (raises
+    ``RasterLoadError``)."""
+    return Registry.from_location(settings.rasters, settings.load_options())
 
 
 @dataclass

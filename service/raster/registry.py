@@ -7,6 +7,7 @@ from pathlib import Path
 
 from service.engine.router import RouterConfig
 from service.errors import RasterLoadError, RasterNotFound
+from service.raster import objectstore
 from service.raster.files import (
     ELEVATION_SUFFIX,
     AnyRaster,
@@ -129,6 +130,56 @@ class Registry:
             raise RasterLoadError(
                 f"raster folder {str(folder)!r}: no usable raster; " + "; ".join(problems.values())
             )
+        return cls(rasters, problems)
+
+    @classmethod
+    def from_location(cls, location, options: LoadOptions | None = None) -> Registry:
+        """:meth:`from_s3` for ``s3://bucket/prefix``, else :meth:`from_folder`."""
+        s3 = objectstore.s3_location(location)
+        if s3 is None:
+            return cls.from_folder(location, options)
+        return cls.from_s3(*s3, options)
+
+    @classmethod
+    def from_s3(cls, bucket: str, prefix: str, options: LoadOptions | None = None) -> Registry:
+        """Every ``*.tif`` right under ``s3://bucket/prefix``, through GDAL's ``/vsis3/``.
+
+        Small ones are read whole, once; from ``lazy_min_cells`` cells on (tiled, uint8 or
+        uint16) they are read window by window, tile by tile, as a search needs them.
+        Elevation sidecars and layer stacks are not read from object storage.
+
+        Raises
+        ------
+        RasterLoadError
+            The listing fails, the prefix holds no ``*.tif``, a bad file (refuse), or
+            nothing loadable (skip).
+        """
+        opts = options or LoadOptions()
+        where = f"raster folder s3://{bucket}/{prefix}"
+        objectstore.configure_gdal()
+        keys = [
+            k for k in objectstore.list_keys(bucket, prefix) if not k.endswith(ELEVATION_SUFFIX)
+        ]
+        if not keys:
+            raise RasterLoadError(f"{where} holds no *.tif file")
+        rasters: dict[str, AnyRaster] = {}
+        problems: dict[str, str] = {}
+        for key in keys:
+            path = objectstore.vsi_path(bucket, key)
+            try:
+                rasters[path.stem] = open_raster(
+                    path,
+                    opts.default_max_cost,
+                    opts.lazy_min_cells,
+                    opts.routing,
+                    opts.window_max_cells,
+                )
+            except RasterLoadError as exc:
+                if opts.on_bad != "skip":
+                    raise
+                problems[path.name] = exc.detail
+        if not rasters:
+            raise RasterLoadError(f"{where}: no usable raster; " + "; ".join(problems.values()))
         return cls(rasters, problems)
 
     def names(self) -> list[str]:
