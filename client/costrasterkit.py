@@ -29,8 +29,8 @@ position, and when a way point is reached ask towards the next one. ``resistance
 Points are map coordinates ``(x, y)`` in the raster's CRS; ``coordinates="pixel"`` (on
 the constructor or per call) takes ``(col, row)`` and gives way points as ``(col, row)``.
 
-``Client(url=None, timeout=None, retries=0, backoff_s=0.5, max_wait_s=30)`` is the plain
-API for new code: one method per endpoint, returning the service's JSON as dicts and
+``Client(url=None, timeout=None, retries=0, backoff_s=0.5, max_wait_s=30, token=None)``
+is the plain API for new code: one method per endpoint, returning the service's JSON as dicts and
 lists (see its docstring).
 
 Arguments are checked before anything is sent: ``TypeError`` for a wrong type or shape
@@ -112,6 +112,10 @@ __all__ = [
 DEFAULT_URL = "http://127.0.0.1:8000"
 DEFAULT_TIMEOUT_S = 5.0
 URL_ENV = "COSTRASTERKIT_URL"
+TOKEN_ENV = "COSTRASTERKIT_TOKEN"
+#: Sent with every time step: deploy/nginx/costrasterkit.conf sends the steps toward one
+#: way point to the replica that holds that destination's search tree.
+ROUTE_KEY_HEADER = "X-Costrasterkit-Route-Key"
 START_HINT = ("start it with `make serve` in the costrasterkit folder (or `costrasterkit "
               "serve --rasters DIR --port PORT`), or point the client at a running one "
               "with url=... or the environment variable " + URL_ENV)
@@ -470,6 +474,8 @@ class Client(object):
 
     ``url``: the service (default: env ``COSTRASTERKIT_URL``, else ``DEFAULT_URL``);
     ``timeout``: seconds for connecting and for each read (default ``DEFAULT_TIMEOUT_S``).
+    ``token``: the service's bearer token, sent as ``Authorization: Bearer <token>``
+    (default: env ``COSTRASTERKIT_TOKEN``, else none).
     Optional arguments left as ``None`` are not sent, so the service's defaults apply.
     ``crs``: omit for the raster's own CRS, ``"EPSG:4326"`` for (lon, lat), ``"pixel"``
     for (col, row).
@@ -483,8 +489,13 @@ class Client(object):
     that changes nothing in the service, so asking twice gives the same answer.
     """
 
-    def __init__(self, url=None, timeout=None, retries=0, backoff_s=0.5, max_wait_s=30.0):
+    def __init__(self, url=None, timeout=None, retries=0, backoff_s=0.5, max_wait_s=30.0,
+                 token=None):
         url = url or os.environ.get(URL_ENV) or DEFAULT_URL
+        token = token or os.environ.get(TOKEN_ENV) or None
+        if token is not None and (not isinstance(token, _TEXT) or not token.strip()):
+            raise TypeError("token must be a non-empty string, got %r" % (type(token),))
+        self._token = None if token is None else _native(_text(token).strip())
         if not isinstance(url, _TEXT):
             raise TypeError("url must be a string such as http://HOST:PORT, got %r" % (url,))
         parts = urlsplit(url)
@@ -533,7 +544,9 @@ class Client(object):
         body = _resistance_query(start, destination, time_step_s, max_speed_mps, path=path,
                                  crs=crs, corner_cutting=corner_cutting, then=then,
                                  neighbours=neighbours, slope_distance=slope_distance)
-        return self._call(_raster_path(raster) + "/resistance", body)
+        where = _raster_path(raster)
+        key = "%s/%.15g,%.15g" % ((where[len("/rasters/"):],) + tuple(body["destination"]))
+        return self._call(where + "/resistance", body, headers={ROUTE_KEY_HEADER: key})
 
     def resistance_batch(self, raster, queries, path=None, crs=None, corner_cutting=None,
                          neighbours=None, slope_distance=None):
@@ -687,14 +700,18 @@ class Client(object):
         options["crs"] = _word(crs, "crs")
         return self._call(_raster_path(raster) + "/" + endpoint, _put(body, **options))
 
-    def _call(self, path, body=None, tiff=False):
+    def _call(self, path, body=None, tiff=False, headers=None):
         """Send one request, again after a transient failure as ``retries`` allows; the
         decoded JSON answer (with ``tiff``: the GeoTIFF's bytes), or one of this module's
         errors."""
         url = self.url + path
+        extra = headers or {}
         headers = {"Accept": "image/tiff, application/json" if tiff else "application/json",
                    "User-Agent": "costrasterkit-client/%s (Python %s)"
                                  % (__version__, sys.version.split()[0])}
+        headers.update(extra)
+        if self._token is not None:
+            headers["Authorization"] = "Bearer " + self._token
         data = None
         if body is not None:
             data = json.dumps(body).encode("utf-8")
@@ -900,14 +917,14 @@ class costRaster(object):  # the thesis' name
     ``maxCost``: must equal the service's ``max_cost`` for it (else ``MaxCostMismatch``);
     ``epsilon``: way-point tolerance in metres (>= 0); ``coordinates``: ``"map"`` (x, y in
     the raster's CRS) or ``"pixel"`` (col, row); ``url``, ``timeout``, ``retries``,
-    ``backoff_s``, ``max_wait_s``: as for :class:`Client` (retries are off by default;
-    every request is a query, safe to retry). Arguments are checked first (TypeError,
-    ValueError), then the service is contacted at once, so a wrong name, URL or max cost
-    fails here rather than during the simulation.
+    ``backoff_s``, ``max_wait_s``, ``token``: as for :class:`Client` (retries are off by
+    default; every request is a query, safe to retry). Arguments are checked first
+    (TypeError, ValueError), then the service is contacted at once, so a wrong name, URL
+    or max cost fails here rather than during the simulation.
     """
 
     def __init__(self, filename, maxCost, epsilon, url=None, timeout=None,
-                 coordinates="map", retries=0, backoff_s=0.5, max_wait_s=30.0):
+                 coordinates="map", retries=0, backoff_s=0.5, max_wait_s=30.0, token=None):
         if hasattr(filename, "__fspath__"):  # a pathlib.Path on Python 3
             filename = filename.__fspath__()
         if not isinstance(filename, _TEXT):
@@ -922,7 +939,7 @@ class costRaster(object):  # the thesis' name
                                minimum=0)
         _crs_of(coordinates)  # refuses anything but "map" and "pixel" before any request
         self.coordinates = coordinates
-        self.client = Client(url, timeout, retries, backoff_s, max_wait_s)
+        self.client = Client(url, timeout, retries, backoff_s, max_wait_s, token)
         self.filename = filename
         self.name = name
         self.info = self.client.raster(self.name)

@@ -38,6 +38,9 @@ import costrasterkit as ck  # noqa: E402
 X0, Y0, RES = 600000.0, 6700000.0, 10.0
 NAMES = ["corridor", "diagonal", "oblong", "tagged", "walled"]
 
+#: The bearer token of the ``secured`` server (test_client.py starts it with this one).
+TOKEN = "client-checks-token"
+
 #: Modules of the Python 2.7 standard library the client may import.
 STDLIB_27 = frozenset("""
     __future__ base64 binascii calendar codecs collections contextlib copy datetime email.utils
@@ -1018,6 +1021,61 @@ def check_imports_only_the_27_stdlib(urls):
     with open(CLIENT_FILE, "rb") as handle:
         found = assert_stdlib_27_only(handle.read())
     assert ("urllib2", False) in found and ("urllib.request", True) in found, found
+
+
+def seen_headers(urls, key):
+    """The headers of the last request the flaky server saw for ``key`` (lower-case)."""
+    opener = build_opener(ProxyHandler({}))
+    raw = opener.open(urls["flaky"] + "/headers/" + key, timeout=10).read()
+    return json.loads(raw.decode("utf-8"))
+
+
+def check_resistance_sends_the_route_key(urls):
+    dest = centre(11, 5)
+    want = "corridor/600115,6699945"
+    assert want == "corridor/%.15g,%.15g" % dest
+    url, key = flaky(urls, "proxy-0")
+    ck.Client(url).resistance("corridor", centre(0, 5), dest, 5, 4)
+    assert seen_headers(urls, key)["x-costrasterkit-route-key"] == want
+    url, key = flaky(urls, "proxy-0")
+    terrain = ck.costRaster("corridor", 90, 0, url=url)
+    terrain.timesliceResistance(centre(0, 5), (600115, 6699945), 5, 4)  # ints: same key
+    assert seen_headers(urls, key)["x-costrasterkit-route-key"] == want
+    url, key = flaky(urls, "proxy-0")
+    ck.Client(url).route("corridor", centre(0, 5), dest)
+    assert "x-costrasterkit-route-key" not in seen_headers(urls, key)
+
+
+def check_token_is_sent_as_a_bearer_header(urls):
+    url, key = flaky(urls, "proxy-0")
+    ck.Client(url, token="abc").healthz()
+    assert seen_headers(urls, key)["authorization"] == "Bearer abc"
+    saved = os.environ.pop(ck.TOKEN_ENV, None)
+    try:
+        url, key = flaky(urls, "proxy-0")
+        ck.Client(url).healthz()
+        assert "authorization" not in seen_headers(urls, key)
+        os.environ[ck.TOKEN_ENV] = "from-env"
+        url, key = flaky(urls, "proxy-0")
+        ck.Client(url).healthz()
+        assert seen_headers(urls, key)["authorization"] == "Bearer from-env"
+        assert "from-env" not in repr(ck.Client(url))
+    finally:
+        os.environ.pop(ck.TOKEN_ENV, None)
+        if saved is not None:
+            os.environ[ck.TOKEN_ENV] = saved
+    raises(TypeError, ck.Client, url, token=42)
+    raises(TypeError, ck.Client, url, token=" ")
+
+
+def check_token_opens_a_secured_service(urls):
+    refused = raises(ck.APIError, ck.Client(urls["secured"]).raster, "corridor")
+    assert refused.status == 401 and refused.code == "unauthorized", refused
+    client = ck.Client(urls["secured"], token=TOKEN)
+    assert client.raster("corridor")["name"] == "corridor"
+    terrain = ck.costRaster("corridor", 90, 0, url=urls["secured"], token=TOKEN)
+    resistance = terrain.timesliceResistance(centre(0, 5), centre(11, 5), 5, 4)
+    assert 0 <= resistance <= 1, resistance
 
 
 CHECKS = sorted((name, check) for name, check in globals().items()

@@ -24,7 +24,9 @@ import client_checks
 import httpx
 import numpy as np
 import pytest
-from conftest import REPO, Server, _free_port
+from conftest import REPO, Server, _free_port, served_folder
+
+from service.config import Settings
 
 CLIENT = REPO / "client" / "costrasterkit.py"
 CHECKS = dict(client_checks.CHECKS)
@@ -163,8 +165,11 @@ class _Flaky(http.server.BaseHTTPRequestHandler):
         _, scenario, key, *rest = self.path.split("/")
         if scenario == "count":
             return self._send(200, {"count": self.server.counts.get(key, 0)})
+        if scenario == "headers":
+            return self._send(200, self.server.headers.get(key, {}))
         with self.server.lock:
             seen = self.server.counts[key] = self.server.counts.get(key, 0) + 1
+            self.server.headers[key] = {k.lower(): v for k, v in self.headers.items()}
         kind, fails, *args = scenario.split("-")
         if seen > int(fails):
             return self._forward("/" + "/".join(rest), body)
@@ -250,6 +255,7 @@ class Flaky(http.server.ThreadingHTTPServer):
         super().__init__(("127.0.0.1", 0), _Flaky)
         self.target_port = target_port
         self.counts: dict[str, int] = {}
+        self.headers: dict[str, dict] = {}  # the last request's headers, by key
         self.lock = threading.Lock()
         self.url = f"http://127.0.0.1:{self.server_address[1]}"
         self.thread = threading.Thread(target=self.serve_forever, args=(0.05,), daemon=True)
@@ -265,10 +271,17 @@ class Flaky(http.server.ThreadingHTTPServer):
 
 
 @pytest.fixture(scope="module")
-def urls(server: Server) -> Iterator[dict]:
-    with Silent() as silent, Canned() as canned, Flaky(server.port) as flaky:
+def urls(server: Server, tmp_path_factory) -> Iterator[dict]:
+    folder = served_folder(tmp_path_factory.mktemp("secured") / "rasters")
+    with (
+        Silent() as silent,
+        Canned() as canned,
+        Flaky(server.port) as flaky,
+        Server(Settings(rasters=folder, token=client_checks.TOKEN)) as secured,
+    ):
         yield {
             "server": server.url,
+            "secured": secured.url,
             "silent": silent.url,
             "canned": canned.url,
             "refused": f"http://127.0.0.1:{_free_port()}",
