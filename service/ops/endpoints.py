@@ -26,6 +26,8 @@ class Endpoints:
     def within(self, view) -> Endpoints:
         """The same cells in the coordinates of a window ``view``."""
         r, c = view.offset
+        if r == 0 and c == 0:  # a raster held whole: the same cells (and they are frozen)
+            return self
         return Endpoints(
             (self.start[0] - r, self.start[1] - c), (self.dest[0] - r, self.dest[1] - c)
         )
