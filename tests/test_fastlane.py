@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from service.api.fastlane import ResistanceFastLane
-from service.api.middleware import new_request_id
+from service.api.middleware import access_line, new_request_id
 from service.config import Settings
 from service.engine.slope import king_step_lengths, step_lengths
 from tests.conftest import ORIGIN, Server, served_folder
@@ -194,3 +194,19 @@ def test_king_step_lengths_equal_step_lengths_bit_for_bit(steps, sampling):
         assert fast is None
     else:
         assert fast.tobytes() == step_lengths(cells, sampling).tobytes()
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    text=st.lists(st.text(), min_size=5, max_size=5),
+    status=st.integers(100, 599),
+    code=st.none() | st.text(),
+    latency_ms=st.floats(0, 1e7, allow_nan=False),
+)
+def test_the_access_line_is_what_json_dumps_writes(text, status, code, latency_ms):
+    request_id, method, path, endpoint, client = text
+    latency_ms = round(latency_ms, 3)
+    fields = (request_id, method, path, endpoint, status, code, latency_ms, client)
+    keys = ("request_id", "method", "path", "endpoint", "status", "code", "latency_ms", "client")
+    expected = json.dumps(dict(zip(keys, fields)), separators=(",", ":"))
+    assert access_line(*fields) == expected

@@ -12,6 +12,7 @@ import logging
 import os
 import re
 import time
+from json.encoder import encode_basestring_ascii
 from typing import Any
 
 from service.api.errors import error_response
@@ -76,17 +77,15 @@ class RequestContext:
             self.metrics.observe(scope["method"], endpoint, seen["status"], seconds)
         if self.log_requests and access_log.isEnabledFor(logging.INFO):
             client = scope.get("client") or ("", 0)
-            line = _LINE.encode(
-                {
-                    "request_id": request_id,
-                    "method": scope["method"],
-                    "path": scope["path"],
-                    "endpoint": endpoint,
-                    "status": seen["status"],
-                    "code": seen["code"],
-                    "latency_ms": round(seconds * 1000, 3),
-                    "client": client[0],
-                }
+            line = access_line(
+                request_id,
+                scope["method"],
+                scope["path"],
+                endpoint,
+                seen["status"],
+                seen["code"],
+                round(seconds * 1000, 3),
+                client[0],
             )
             # What ``access_log.info(line)`` does, less the walk up the stack for the
             # caller's file and line (a third of its cost; the line names its endpoint).
@@ -95,8 +94,22 @@ class RequestContext:
             )
 
 
-#: One encoder for every access-log line (``json.dumps`` with separators makes one a call).
-_LINE = json.JSONEncoder(separators=(",", ":"))
+def access_line(request_id, method, path, endpoint, status, code, latency_ms, client) -> str:
+    """The access-log JSON object exactly as ``json.dumps(..., separators=(",", ":"))``
+    writes it (tests/test_fastlane.py holds them equal), at a third of its cost: each
+    string is quoted by the function ``json.dumps`` itself uses, and nothing else is built."""
+    q = _quoted
+    return (
+        f'{{"request_id":{q(request_id)},"method":{q(method)},"path":{q(path)},'
+        f'"endpoint":{q(endpoint)},"status":{int(status)},"code":{q(code)},'
+        f'"latency_ms":{float(latency_ms)!r},"client":{q(client)}}}'
+    )
+
+
+def _quoted(value) -> str:
+    if type(value) is str:
+        return encode_basestring_ascii(value)
+    return json.dumps(value)  # None, and anything unexpected
 
 
 def new_request_id() -> str:

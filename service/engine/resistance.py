@@ -16,6 +16,7 @@ The walk is a compiled loop over the path that stops where the time step ends, s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -87,7 +88,7 @@ def time_step_walk(
     cells = np.ascontiguousarray(cells, dtype=np.int64)
     start = (int(cells[0, 0]), int(cells[0, 1]))
     start_slowness = float(grid.lut[grid.codes[start[0], start[1]]])
-    if not np.isfinite(start_slowness):
+    if not math.isfinite(start_slowness):  # a Python float: math, not a NumPy call
         return _stuck_at_start(start, time_step_s)
     vmax, limit = float(max_speed_mps), float(time_step_s)
     lengths = None if elevation is not None else king_step_lengths(cells, sampling)
