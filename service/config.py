@@ -31,7 +31,11 @@ class Settings(BaseSettings):
 
     model_config = SettingsConfigDict(env_prefix="COSTRASTERKIT_", extra="ignore")
 
-    rasters: Path = Field(REPO_RASTERS, description="folder whose *.tif files are loaded")
+    rasters: Path = Field(
+        REPO_RASTERS,
+        description="folder whose *.tif files are loaded, or s3://bucket/prefix "
+        "(service/raster/objectstore.py)",
+    )
     profiles: Path | None = Field(
         None,
         description="unit-class profiles for the folder's *.layers stacks "
@@ -198,6 +202,11 @@ class Settings(BaseSettings):
         10.0, ge=0, description="how long in-flight requests may finish after SIGTERM"
     )
     access_log: bool = Field(True, description="one JSON line per request on stderr")
+    fast_lane: bool = Field(
+        True,
+        description="answer the common single time step (POST .../resistance, no then, "
+        "route cached) without FastAPI's routing; off: every request takes the route",
+    )
 
     _deprecations: list[str] = PrivateAttr(default_factory=list)
 

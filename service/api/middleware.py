@@ -12,7 +12,7 @@ import logging
 import os
 import re
 import time
-import uuid
+from json.encoder import encode_basestring_ascii
 from typing import Any
 
 from service.api.errors import error_response
@@ -49,7 +49,7 @@ class RequestContext:
             await self.app(scope, receive, send)
             return
         given = _header(scope, b"x-request-id")
-        request_id = given if given and _REQUEST_ID.match(given) else uuid.uuid4().hex
+        request_id = given if given and _REQUEST_ID.match(given) else new_request_id()
         scope.setdefault("state", {})["request_id"] = request_id
         started = time.perf_counter()
         seen: dict[str, Any] = {"status": 500, "code": None}
@@ -76,23 +76,50 @@ class RequestContext:
         endpoint = getattr(route, "path", None) or "unmatched"
         if self.metrics is not None:
             self.metrics.observe(scope["method"], endpoint, seen["status"], seconds)
-        if self.log_requests:
+        if self.log_requests and access_log.isEnabledFor(logging.INFO):
             client = scope.get("client") or ("", 0)
-            access_log.info(
-                json.dumps(
-                    {
-                        "request_id": request_id,
-                        "method": scope["method"],
-                        "path": scope["path"],
-                        "endpoint": endpoint,
-                        "status": seen["status"],
-                        "code": seen["code"],
-                        "latency_ms": round(seconds * 1000, 3),
-                        "client": client[0],
-                    },
-                    separators=(",", ":"),
-                )
+            line = access_line(
+                request_id,
+                scope["method"],
+                scope["path"],
+                endpoint,
+                seen["status"],
+                seen["code"],
+                round(seconds * 1000, 3),
+                client[0],
             )
+            # What ``access_log.info(line)`` does, less the walk up the stack for the
+            # caller's file and line (a third of its cost; the line names its endpoint).
+            access_log.handle(
+                logging.LogRecord(access_log.name, logging.INFO, __file__, 0, line, None, None)
+            )
+
+
+def access_line(request_id, method, path, endpoint, status, code, latency_ms, client) -> str:
+    """The access-log JSON object exactly as ``json.dumps(..., separators=(",", ":"))``
+    writes it (tests/test_fastlane.py holds them equal), at a third of its cost: each
+    string is quoted by the function ``json.dumps`` itself uses, and nothing else is built."""
+    q = _quoted
+    return (
+        f'{{"request_id":{q(request_id)},"method":{q(method)},"path":{q(path)},'
+        f'"endpoint":{q(endpoint)},"status":{int(status)},"code":{q(code)},'
+        f'"latency_ms":{float(latency_ms)!r},"client":{q(client)}}}'
+    )
+
+
+def _quoted(value) -> str:
+    if type(value) is str:
+        return encode_basestring_ascii(value)
+    return json.dumps(value)  # None, and anything unexpected
+
+
+def new_request_id() -> str:
+    """A random version-4 UUID as 32 hex digits (``uuid.uuid4().hex``, without the
+    ``UUID`` object)."""
+    b = bytearray(os.urandom(16))
+    b[6] = (b[6] & 0x0F) | 0x40
+    b[8] = (b[8] & 0x3F) | 0x80
+    return b.hex()
 
 
 def _error_code(body: bytes) -> str | None:

@@ -16,13 +16,14 @@ The walk is a compiled loop over the path that stops where the time step ends, s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from service.engine.grid import Grid, as_grid
-from service.engine.slope import step_lengths
+from service.engine.slope import king_step_lengths, step_lengths
 
 NO_GO_CELL = "no_go_cell"
 DIAGONAL_SQUEEZE = "diagonal_squeeze"
@@ -87,14 +88,16 @@ def time_step_walk(
     cells = np.ascontiguousarray(cells, dtype=np.int64)
     start = (int(cells[0, 0]), int(cells[0, 1]))
     start_slowness = float(grid.lut[grid.codes[start[0], start[1]]])
-    if not np.isfinite(start_slowness):
+    if not math.isfinite(start_slowness):  # a Python float: math, not a NumPy call
         return _stuck_at_start(start, time_step_s)
     vmax, limit = float(max_speed_mps), float(time_step_s)
-    lengths = step_lengths(cells, sampling, elevation)
-    if len(cells) > 1 and np.abs(np.diff(cells, axis=0)).max() > 1:
-        return _walk_with_knight_steps(
-            cells, grid, lengths, vmax, limit, corner_cutting, start_slowness
-        )
+    lengths = None if elevation is not None else king_step_lengths(cells, sampling)
+    if lengths is None:  # 3-D lengths, or a path with knight's moves
+        lengths = step_lengths(cells, sampling, elevation)
+        if len(cells) > 1 and np.abs(np.diff(cells, axis=0)).max() > 1:
+            return _walk_with_knight_steps(
+                cells, grid, lengths, vmax, limit, corner_cutting, start_slowness
+            )
     kind, distance, time_used, half, fraction = _walk(
         cells, grid.codes, grid.lut, lengths, vmax, limit, bool(corner_cutting)
     )

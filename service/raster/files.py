@@ -8,7 +8,7 @@ elevation, if any, lies beside it in ``<name>.elevation.tif`` (same grid).
 
 from __future__ import annotations
 
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import numpy as np
 import rasterio
@@ -65,7 +65,7 @@ def load_raster(path: Path, default_max_cost: int = DEFAULT_MAX_COST, routing=No
 
 
 def open_raster(
-    path: Path,
+    path: Path | PurePosixPath,
     default_max_cost: int = DEFAULT_MAX_COST,
     lazy_min_cells: int | None = None,
     routing=None,
@@ -102,7 +102,7 @@ def open_raster(
     return LazyCostRaster(path, name, max_cost, window_max_cells)
 
 
-def checked_name(path: Path) -> tuple[Path, str, str]:
+def checked_name(path: Path | PurePosixPath) -> tuple[Path, str, str]:
     path = Path(path)
     name = path.stem
     where = f"raster file {str(path)!r}"
