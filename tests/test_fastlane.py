@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import logging
+import time
 
 import httpx
 import numpy as np
@@ -159,10 +160,18 @@ def test_the_fast_lane_answers_a_walking_unit_as_the_route_does(lanes):
 
 def test_fast_lane_answers_are_counted_and_logged_as_the_routes(lanes, caplog):
     fast, plain = lanes
+
+    def logged():
+        return [r for r in caplog.records if r.name == "costrasterkit.access"]
+
     with caplog.at_level(logging.INFO, "costrasterkit.access"):
         walk(fast, 3)
         walk(plain, 3)
-    lines = [json.loads(r.getMessage()) for r in caplog.records if r.name == "costrasterkit.access"]
+        # The server logs a request after its answer has left: wait for the last lines.
+        deadline = time.monotonic() + 5
+        while len(logged()) < 6 and time.monotonic() < deadline:
+            time.sleep(0.01)
+    lines = [json.loads(r.getMessage()) for r in logged()]
     for line in lines:
         assert len(line.pop("request_id")) == 32 and line.pop("latency_ms") >= 0
     assert lines[:3] == lines[3:] and lines[0]["endpoint"] == "/rasters/{name}/resistance"
