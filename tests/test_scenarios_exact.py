@@ -15,7 +15,7 @@ from rasterio.crs import CRS
 
 from service.engine.reference import reference_route_cost
 from service.engine.router import RouterConfig
-from service.errors import NoRoute
+from service.errors import NoRoute, UnsupportedCombination
 from service.raster.book import obstacle_of
 from service.raster.memory import CostRaster, encode_costs
 from service.raster.scenario import derive, obstacle_mask
@@ -165,3 +165,21 @@ def test_raised_scenarios_reuse_the_base_landmarks_exactly(data):
             continue
         answer = route(derived.raster, pixel(start), pixel(dest))
         assert answer["cost_m"] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+def test_no_go_on_values_that_cannot_reach_max_cost_is_refused():
+    values = np.full((4, 4), 10, dtype=np.uint8)
+    base = CostRaster("r", values, Affine(RES, 0, 0, 0, -RES, 0), CRS.from_epsg(3006), 300)
+    point = {"type": "Point", "coordinates": [15, -15]}
+    with pytest.raises(UnsupportedCombination):
+        derive(
+            base,
+            [obstacle_of({"id": "a", "geometry": point, "effect": "no_go", "radius_m": 3})],
+            100,
+        )
+    slower = derive(
+        base,
+        [obstacle_of({"id": "a", "geometry": point, "effect": {"add": 500}, "radius_m": 3})],
+        100,
+    )
+    assert int(np.asarray(slower.raster.values).max()) == 255 and not slower.raster.no_go.any()

@@ -118,11 +118,13 @@ class ScenarioBook:
             version = self.store.version()
             if version == self._version:
                 return
-            fresh = {}
+            fresh: dict[tuple[str, str], Entry] = {}
             for row in self._rows():
                 old = self._entries.get((row[0], row[1]))
-                same = old is not None and (old.updated, old.raster_hash) == (row[4], row[3])
-                fresh[(row[0], row[1])] = old if same else self._apply(*row)
+                if old is not None and (old.updated, old.raster_hash) == (row[4], row[3]):
+                    fresh[(row[0], row[1])] = old
+                else:
+                    fresh[(row[0], row[1])] = self._apply(*row)
             self._entries = fresh
 
     def hash_of(self, raster: CostRaster) -> str:

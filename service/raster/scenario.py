@@ -28,6 +28,7 @@ import math
 import tempfile
 import threading
 from dataclasses import dataclass, field
+from typing import IO
 
 import numpy as np
 import rasterio.features
@@ -35,7 +36,7 @@ import rasterio.warp
 import shapely.geometry
 from affine import Affine
 
-from service.errors import InvalidInput, ObstacleTooLarge
+from service.errors import InvalidInput, ObstacleTooLarge, UnsupportedCombination
 from service.raster.memory import CostRaster
 
 PAGE_BYTES = 4096
@@ -224,18 +225,18 @@ class _Backing:
     each scenario's mappings copy only the pages it writes."""
 
     _lock = threading.Lock()
-    _files: dict[int, tuple[CostRaster, object]] = {}
+    _files: dict[int, tuple[CostRaster, IO[bytes]]] = {}
 
     @classmethod
     def maps(cls, base: CostRaster) -> tuple[np.ndarray, np.ndarray]:
         with cls._lock:
             entry = cls._files.get(id(base))
             if entry is None or entry[0] is not base:
-                handle = tempfile.TemporaryFile(prefix="costrasterkit-scenario-")
-                handle.write(np.ascontiguousarray(base.values).tobytes())
-                handle.write(np.ascontiguousarray(base.no_go).tobytes())
-                handle.flush()
-                entry = (base, handle)
+                made: IO[bytes] = tempfile.TemporaryFile(prefix="costrasterkit-scenario-")
+                made.write(np.ascontiguousarray(base.values).tobytes())
+                made.write(np.ascontiguousarray(base.no_go).tobytes())
+                made.flush()
+                entry = (base, made)
                 cls._files[id(base)] = entry
         handle = entry[1]
         values = np.memmap(handle, dtype=base.values.dtype, mode="c", shape=base.shape)
@@ -264,6 +265,8 @@ def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Deriv
     ------
     InvalidInput, ObstacleTooLarge
         As :func:`obstacle_mask`.
+    UnsupportedCombination
+        NO-GO asked of an integer raster whose type cannot hold ``max_cost``.
     """
     masks = [(o, *obstacle_mask(base, o, max_cells)) for o in obstacles]
     values, no_go = _Backing.maps(base)
@@ -281,7 +284,17 @@ def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Deriv
         new = obstacle.effect.apply(
             old, base.max_cost, np.asarray(no_go_now(base, values, rows, cols))
         )
-        values[rows, cols] = (np.rint(new) if integer else new).astype(values.dtype)
+        if integer:
+            new = np.rint(new)
+            top = np.iinfo(values.dtype).max
+            if top < base.max_cost and bool(np.any(new >= base.max_cost)):
+                raise UnsupportedCombination(
+                    f"obstacle {obstacle.id!r}: raster {base.name!r} holds {values.dtype} "
+                    f"values, which cannot reach its max_cost {base.max_cost}: no cell of it "
+                    "can be made NO-GO (use a large add or multiply instead)"
+                )
+            new = np.clip(new, 0, top)
+        values[rows, cols] = new.astype(values.dtype)
         touched.append(rows * base.shape[1] + cols)
         listed = list(zip(rows.tolist(), cols.tolist())) if rows.size <= 100 else None
         bounds = (int(rows.min()), int(rows.max()) + 1, int(cols.min()), int(cols.max()) + 1)
