@@ -381,3 +381,40 @@ def test_browser_asks_for_the_token_when_the_service_needs_one(browser, tmp_path
         assert state["results"]["route"]["cost_m"] > 0
         assert text(browser, "error") == ""
         browser.execute_script("sessionStorage.clear()")
+
+
+def test_browser_picks_a_scenario_and_plans_on_it(browser, default_server):
+    bridge = {
+        "id": "bridge",
+        "geometry": {"type": "Point", "coordinates": [317125, 6400775]},
+        "radius_m": 300,
+        "effect": "no_go",
+    }
+    with httpx.Client(base_url=default_server.url, timeout=60) as api:
+        url = "/rasters/goteborg/scenarios/page-check"
+        assert api.put(url, json={"obstacles": [bridge]}).status_code == 200
+        try:
+            open_page(browser, f"{default_server.url}/map#{VIEW}")
+            wait_for(browser, "document.getElementById('scenario').options.length > 1")
+            done = browser.execute_script("return costMap.state.previews")
+            browser.execute_script(
+                "const s = document.getElementById('scenario'); s.value = 'page-check';"
+                "s.dispatchEvent(new Event('change', {bubbles: true}));"
+            )
+            wait_for(browser, f"costMap.state.previews > {done} && costMap.obstacles.boxes.length")
+            state = plan(browser, START, DESTINATION)
+            assert state["scenario"] == "page-check" and text(browser, "error") == ""
+            points = {"start": state["start"], "destination": state["destination"]}
+            on = api.post(
+                "/rasters/goteborg/route",
+                json={**points, "max_speed_mps": 4, "scenario": "page-check"},
+            ).json()
+            off = api.post("/rasters/goteborg/route", json={**points, "max_speed_mps": 4}).json()
+            assert state["results"]["route"]["cost_m"] == on["cost_m"] != off["cost_m"]
+            assert state["results"]["route"]["scenario"] == "page-check"
+            box = browser.execute_script("return costMap.obstacles.boxes[0]")
+            assert box[0] < 317125 < box[2] and box[1] < 6400775 < box[3]
+            ARTIFACTS.mkdir(exist_ok=True)
+            assert browser.save_screenshot(str(ARTIFACTS / "map-scenario.png"))
+        finally:
+            api.delete(url)

@@ -63,8 +63,9 @@ export async function postJSON(path, body) {
 }
 
 // GET /rasters/{name}/preview.png for a bbox, as an ImageBitmap.
-export async function preview(raster, bbox, width, signal) {
+export async function preview(raster, bbox, width, signal, scenario = null) {
   const query = new URLSearchParams({ bbox: bbox.join(','), width: String(width), legend: 'false' });
+  if (scenario) query.set('scenario', scenario); // the raster as the scenario changes it
   const response = await send(`rasters/${encodeURIComponent(raster)}/preview.png?${query}`, { signal });
   return createImageBitmap(await response.blob());
 }

@@ -13,6 +13,7 @@ export const COLOURS = {
   waypointLine: 'rgba(20, 20, 20, 0.55)',
   reachFill: 'rgba(40, 110, 220, 0.22)',
   reachLine: 'rgb(20, 70, 170)',
+  obstacle: 'rgb(230, 120, 0)',
 };
 
 // Markers grow as one zooms in and shrink as one zooms out (0.6 .. 1.3 of their size at
@@ -145,6 +146,28 @@ export class ReachLayer {
     ctx.strokeStyle = COLOURS.reachLine;
     ctx.lineWidth = 2;
     ctx.stroke();
+  }
+}
+
+// A scenario's obstacles: the box of the cells each one changed (the preview of the
+// scenario shows the cells themselves), dashed so the terrain stays legible.
+export class ObstaclesLayer {
+  constructor() { this.boxes = []; }
+
+  draw(ctx, view) {
+    ctx.save();
+    ctx.setLineDash([6, 4]);
+    for (const [x0, y0, x1, y1] of this.boxes) {
+      const [sx0, sy0] = view.mapToScreen(x0, y1);
+      const [sx1, sy1] = view.mapToScreen(x1, y0);
+      ctx.strokeStyle = 'rgba(255, 255, 255, 0.9)';
+      ctx.lineWidth = 4;
+      ctx.strokeRect(sx0, sy0, sx1 - sx0, sy1 - sy0);
+      ctx.strokeStyle = COLOURS.obstacle;
+      ctx.lineWidth = 2;
+      ctx.strokeRect(sx0, sy0, sx1 - sx0, sy1 - sy0);
+    }
+    ctx.restore();
   }
 }
 

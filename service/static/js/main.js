@@ -6,8 +6,8 @@ import * as api from './api.js';
 import * as fmt from './format.js';
 import * as files from './export.js';
 import {
-  AlternativesLayer, COLOURS, markerScale, ReachLayer, ReliefLayer, RouteLayer, ScaleLayer,
-  TerrainLayer,
+  AlternativesLayer, COLOURS, markerScale, ObstaclesLayer, ReachLayer, ReliefLayer, RouteLayer,
+  ScaleLayer, TerrainLayer,
 } from './layers.js';
 import { lonLatOf } from './lonlat.js';
 import { View } from './view.js';
@@ -21,13 +21,15 @@ const alternatives = new AlternativesLayer();
 const reach = new ReachLayer();
 const relief = new ReliefLayer();
 const scale = new ScaleLayer();
-const layers = [terrain, relief, reach, alternatives, route, scale]; // bottom to top
+const obstacles = new ObstaclesLayer();
+const layers = [terrain, relief, obstacles, reach, alternatives, route, scale]; // bottom to top
 const NO_GO_RGB = [52, 73, 94]; // the service's NO-GO colour (map.css --no-go)
 
 const MAX_PREVIEW_PX = 4096; // the service's limit on a picture side
 const state = {
   rasters: [],
   raster: null,
+  scenario: null, // the scenario every request and the preview are on (null: none)
   meta: null,
   start: null,
   destination: null,
@@ -44,7 +46,7 @@ const state = {
   ready: false,
 };
 window.costMap = {
-  view, state, layers, relief,
+  view, state, layers, relief, obstacles,
   mapToScreen: (x, y) => view.mapToScreen(x, y),
   screenToMap: (sx, sy) => view.screenToMap(sx, sy),
   markerScale: () => markerScale(view),
@@ -138,7 +140,7 @@ async function loadPreview() {
   const wantRelief = state.meta.has_elevation && $('relief').checked;
   try {
     const [image, shade] = await Promise.all([
-      api.preview(state.raster, bbox, width, previewAbort.signal),
+      api.preview(state.raster, bbox, width, previewAbort.signal, state.scenario),
       wantRelief ? api.relief(state.raster, bbox, width, previewAbort.signal) : null]);
     terrain.set(image, bbox);
     relief.image = shade;
@@ -283,8 +285,9 @@ let querySeq = 0;
 function requests(s) {
   const base = `rasters/${encodeURIComponent(state.raster)}`;
   const asked = {};
+  const on = state.scenario ? { scenario: state.scenario } : {};
   if (state.destination) {
-    const points = { start: state.start, destination: state.destination };
+    const points = { start: state.start, destination: state.destination, ...on };
     const routeBody = { ...points, max_speed_mps: s.speed };
     if (s.alternatives !== 1) routeBody.alternatives = s.alternatives;
     asked.route = api.postJSON(`${base}/route`, routeBody);
@@ -294,7 +297,7 @@ function requests(s) {
       time_step_s: s.timeStep, path: s.path });
   }
   if (s.reach) {
-    asked.reach = api.postJSON(`${base}/isochrone`, { point: state.start,
+    asked.reach = api.postJSON(`${base}/isochrone`, { point: state.start, ...on,
       max_speed_mps: s.speed, times_s: [s.timeStep], coordinates: 'map' });
   }
   return asked;
@@ -405,6 +408,7 @@ async function selectRaster(name, hash) {
     }
   }
   if (state.raster !== name) return; // another raster was chosen meanwhile
+  await loadScenarios(name);
   fitLand();
   if (restore && hash.has('x')) {
     view.set(Number(hash.get('x')), Number(hash.get('y')), Number(hash.get('mpp')));
@@ -413,6 +417,44 @@ async function selectRaster(name, hash) {
   viewChanged();
   loadPreview();
   showResults();
+  compute();
+}
+
+// The raster's scenarios in the picker (none chosen: the raster as loaded).
+async function loadScenarios(name) {
+  const select = $('scenario');
+  select.replaceChildren(new Option('none (the raster as loaded)', ''));
+  state.scenario = null;
+  obstacles.boxes = [];
+  try {
+    for (const s of await api.getJSON(`rasters/${encodeURIComponent(name)}/scenarios`)) {
+      select.add(new Option(`${s.scenario} (${s.obstacle_count} obstacles${s.stale ? ', stale' : ''})`,
+        s.scenario));
+    }
+  } catch (err) {
+    showErrors([err]);
+  }
+}
+
+// Choose a scenario: its preview, its obstacles' boxes, and every figure on it.
+async function selectScenario(id) {
+  state.scenario = id || null;
+  obstacles.boxes = [];
+  if (state.scenario) {
+    try {
+      const info = await api.getJSON(`rasters/${encodeURIComponent(state.raster)}/scenarios/`
+        + encodeURIComponent(state.scenario));
+      const [minx, , , maxy] = state.meta.bounds;
+      const [rx, ry] = state.meta.resolution;
+      obstacles.boxes = info.obstacles.filter((o) => o.changed?.window).map((o) => {
+        const [r0, r1, c0, c1] = o.changed.window;
+        return [minx + c0 * rx, maxy - r1 * ry, minx + c1 * rx, maxy - r0 * ry];
+      });
+    } catch (err) {
+      showErrors([err]);
+    }
+  }
+  loadPreview();
   compute();
 }
 
@@ -546,6 +588,7 @@ $('zoom-fit').addEventListener('click', () => {
   viewChanged();
 });
 $('raster').addEventListener('change', (e) => selectRaster(e.target.value, null));
+$('scenario').addEventListener('change', (e) => selectScenario(e.target.value));
 $('start-input').addEventListener('change', (e) => typedPoint('start', e.target.value));
 $('destination-input').addEventListener('change', (e) => typedPoint('destination', e.target.value));
 $('relief').addEventListener('change', () => {
@@ -561,7 +604,8 @@ $('token').addEventListener('change', (e) => {
   api.setToken(e.target.value);
   if (state.ready) compute(); else init();
 });
-const NOT_SETTINGS = new Set(['raster', 'token', 'relief', 'start-input', 'destination-input']);
+const NOT_SETTINGS = new Set(['raster', 'scenario', 'token', 'relief', 'start-input',
+  'destination-input']);
 $('settings').addEventListener('change', (e) => {
   if (!NOT_SETTINGS.has(e.target.id)) compute();
 });
