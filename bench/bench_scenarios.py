@@ -1,6 +1,6 @@
 """Routes on a scenario (10 obstacles) beside the base raster, and PUT-to-first-answer.
 
-    PYTHONPATH=. python bench/bench_scenarios.py [--queries 10]
+    python -m bench.bench_scenarios [--queries 10]   (as a module: bench/http.py is no stdlib)
 
 On the shipped goteborg raster (landmark tables built first, as the service does):
 the same cold route queries (fresh destinations: no reuse cache) on the base raster and
@@ -108,5 +108,36 @@ def main() -> None:
         )
 
 
+def over_http(specs: list[dict], runs: int = 5) -> None:
+    """PUT a 10-obstacle scenario through a real uvicorn, then its first route: medians."""
+    import tempfile
+
+    import httpx
+
+    from service.config import Settings
+    from tests.conftest import Server
+
+    dest = (319575.0, 6395775.0)
+    with tempfile.TemporaryDirectory() as state:
+        settings = Settings(rasters=RASTER.parent, state_dir=Path(state), access_log=False)
+        with Server(settings) as server, httpx.Client(base_url=server.url, timeout=60) as api:
+            put_ms, first_ms = [], []
+            for run in range(runs):
+                url = f"/rasters/goteborg/scenarios/bench-{run}"
+                began = time.perf_counter()
+                assert api.put(url, json={"obstacles": specs}).status_code == 200
+                put_ms.append((time.perf_counter() - began) * 1000)
+                body = {"start": list(START), "destination": list(dest), "scenario": f"bench-{run}"}
+                began = time.perf_counter()
+                api.post("/rasters/goteborg/route", json=body)
+                first_ms.append((time.perf_counter() - began) * 1000)
+    print(
+        f"over HTTP: PUT (10 obstacles, stored) median {statistics.median(put_ms):.0f} ms, "
+        f"then the first route on it {statistics.median(first_ms):.0f} ms "
+        f"(PUT to first answer {statistics.median(put_ms) + statistics.median(first_ms):.0f} ms)"
+    )
+
+
 if __name__ == "__main__":
     main()
+    over_http(obstacles(load_raster(RASTER), "no_go", np.random.default_rng(15)))
