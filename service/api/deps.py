@@ -37,31 +37,34 @@ NameP = Annotated[
 _ID = re.compile(ID_PATTERN)
 
 
-async def get_raster(
-    request: Request,
-    name: NameP,
-    scenario: Annotated[
-        str | None,
-        Query(
-            description="GET forms: answer on this scenario of the raster (POST: the body's "
-            "scenario field)",
-            max_length=64,
-        ),
-    ] = None,
-) -> AnyRaster:
-    """The raster a request runs on: the one loaded, or a scenario's changed copy.
+ScenarioQ = Annotated[
+    str | None,
+    Query(
+        description="answer on this scenario of the raster (its obstacles applied)", max_length=64
+    ),
+]
 
-    Resolved here, in the HTTP layer, so the operations never know scenarios exist: a
-    POST names it in its JSON body (already parsed and cached by the framework, so
-    reading it again costs nothing), a GET in its query string.
+
+async def get_raster(request: Request, name: NameP) -> AnyRaster:
+    """The raster a POST runs on: the one loaded, or the changed copy of the scenario its
+    JSON body names.
+
+    Resolved here, in the HTTP layer, so the operations never know scenarios exist. The
+    body was parsed (and cached) by the framework already: reading it again costs
+    nothing, and the request model still validates the field.
     """
+    return _resolve(request, name, await _body_scenario(request))
+
+
+async def get_raster_query(request: Request, name: NameP, scenario: ScenarioQ = None) -> AnyRaster:
+    """The raster a GET runs on: as :func:`get_raster`, the scenario from the query."""
+    return _resolve(request, name, scenario)
+
+
+def _resolve(request: Request, name: str, scenario) -> AnyRaster:
     state = request.app.state.service
     raster = state.registry.get(name)
-    if request.method != "GET":
-        if scenario is not None:
-            raise InvalidInput("a POST names its scenario in the JSON body, not the query")
-        scenario = await _body_scenario(request)
-    CURRENT_SCENARIO.set(scenario)
+    CURRENT_SCENARIO.set(scenario if isinstance(scenario, str) else None)
     if scenario is None:
         return raster
     if not isinstance(scenario, str) or not _ID.match(scenario):
@@ -79,6 +82,7 @@ async def _body_scenario(request: Request):
 
 RegistryDep = Annotated[Registry, Depends(get_registry)]
 RasterDep = Annotated[AnyRaster, Depends(get_raster)]
+RasterQueryDep = Annotated[AnyRaster, Depends(get_raster_query)]
 PoolDep = Annotated[WorkerPool, Depends(get_pool)]
 LimitsDep = Annotated[Limits, Depends(get_limits)]
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Depends
 
-from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
+from service.api.deps import LimitsDep, PoolDep, RasterDep, RasterQueryDep, reject_unknown_query
 from service.api.routes.params import CrsQ, DestQ, StartQ, ends
 from service.api.routes.resistance import QUERY_ERRORS
 from service.api.schemas.line import LineRequest, LineResponse
@@ -31,7 +31,7 @@ async def post_line(raster: RasterDep, pool: PoolDep, limits: LimitsDep, body: L
     summary="Cells of the straight line (query string)",
 )
 async def get_line(
-    raster: RasterDep,
+    raster: RasterQueryDep,
     pool: PoolDep,
     limits: LimitsDep,
     start: StartQ,

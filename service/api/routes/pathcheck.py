@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Query
 
-from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
+from service.api.deps import LimitsDep, PoolDep, RasterDep, RasterQueryDep, reject_unknown_query
 from service.api.routes.params import CrsQ, CutQ, NeighboursQ, SlopeQ, options, points_of
 from service.api.routes.resistance import QUERY_ERRORS
 from service.api.schemas.common import with_scenario
@@ -54,7 +54,7 @@ async def post_path_check(
     summary="Check a path (query string)",
 )
 async def get_path_check(
-    raster: RasterDep,
+    raster: RasterQueryDep,
     pool: PoolDep,
     limits: LimitsDep,
     waypoints: Annotated[

@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 
-from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
+from service.api.deps import LimitsDep, PoolDep, RasterDep, RasterQueryDep, reject_unknown_query
 from service.api.errors import error_responses
 from service.api.schemas.route import RouteRequest
 from service.errors import InvalidInput, PointOutsideRaster
@@ -73,7 +73,7 @@ async def route_picture(
     },
 )
 async def get_preview(
-    raster: RasterDep,
+    raster: RasterQueryDep,
     pool: PoolDep,
     request: Request,
     width: Annotated[

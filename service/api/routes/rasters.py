@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Depends, Request
 
-from service.api.deps import RasterDep, RegistryDep, reject_unknown_query
+from service.api.deps import RasterQueryDep, RegistryDep, reject_unknown_query
 from service.api.errors import ErrorBody
 from service.api.schemas.rasters import RasterInfo
 
@@ -22,7 +22,7 @@ def list_rasters(request: Request, registry: RegistryDep) -> list[dict]:
     summary="One raster's metadata",
     responses={404: {"model": ErrorBody}},
 )
-def get_raster(request: Request, raster: RasterDep) -> dict:
+def get_raster(request: Request, raster: RasterQueryDep) -> dict:
     return _info(request, raster)
 
 

@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Query, Response
 
-from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
+from service.api.deps import LimitsDep, PoolDep, RasterDep, RasterQueryDep, reject_unknown_query
 from service.api.errors import error_responses
 from service.api.examples import QUERY_START
 from service.api.routes.params import NeighboursQ, SlopeQ, options
@@ -71,7 +71,7 @@ async def post_cost_distance(
     summary="Cost-distance raster (query string)",
 )
 async def get_cost_distance(
-    raster: RasterDep,
+    raster: RasterQueryDep,
     pool: PoolDep,
     limits: LimitsDep,
     source: Annotated[

@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Response
 
-from service.api.deps import PoolDep, RasterDep, reject_unknown_query
+from service.api.deps import PoolDep, RasterQueryDep, reject_unknown_query
 from service.api.errors import error_responses
 from service.api.routes.pictures import CACHE_CONTROL, PNG_RESPONSE, png_response
 from service.errors import InvalidInput, NoElevation, PointOutsideRaster
@@ -23,7 +23,7 @@ router = APIRouter(tags=["pictures"], dependencies=[Depends(reject_unknown_query
     responses={**PNG_RESPONSE, **error_responses(InvalidInput, PointOutsideRaster, NoElevation)},
 )
 async def get_relief(
-    raster: RasterDep,
+    raster: RasterQueryDep,
     pool: PoolDep,
     width: Annotated[
         int | None,

@@ -7,7 +7,7 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Query, Response
 
-from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
+from service.api.deps import LimitsDep, PoolDep, RasterDep, RasterQueryDep, reject_unknown_query
 from service.api.errors import error_responses
 from service.api.fastjson import json_response
 from service.api.routes.params import (
@@ -112,7 +112,7 @@ def _echo(result: dict) -> Response:
     summary="Resistance over one time step (query string)",
 )
 async def get_resistance(
-    raster: RasterDep,
+    raster: RasterQueryDep,
     pool: PoolDep,
     limits: LimitsDep,
     start: StartQ,

@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Response
 
-from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
+from service.api.deps import LimitsDep, PoolDep, RasterDep, RasterQueryDep, reject_unknown_query
 from service.api.routes.params import (
     AltQ,
     CorridorQ,
@@ -97,7 +97,7 @@ async def post_route(
     summary="Least-cost route (query string)",
 )
 async def get_route(
-    raster: RasterDep,
+    raster: RasterQueryDep,
     pool: PoolDep,
     limits: LimitsDep,
     start: StartQ,
@@ -146,7 +146,7 @@ async def post_waypoints(
     summary="Way points (query string)",
 )
 async def get_waypoints(
-    raster: RasterDep,
+    raster: RasterQueryDep,
     pool: PoolDep,
     limits: LimitsDep,
     start: StartQ,

@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query, Response
 
-from service.api.deps import LimitsDep, PoolDep, RasterDep, reject_unknown_query
+from service.api.deps import LimitsDep, PoolDep, RasterDep, RasterQueryDep, reject_unknown_query
 from service.api.errors import error_responses
 from service.api.routes.resistance import QUERY_ERRORS
 from service.api.schemas.common import RouteFeature, with_scenario
@@ -65,7 +65,7 @@ async def post_viewshed(
     summary="Visibility mask as GeoTIFF",
 )
 async def get_viewshed_tif(
-    raster: RasterDep,
+    raster: RasterQueryDep,
     pool: PoolDep,
     limits: LimitsDep,
     observer: Annotated[
