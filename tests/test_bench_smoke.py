@@ -14,3 +14,21 @@ def test_bench_runs_on_a_tiny_terrain(tmp_path, capsys):
     summary = results["terrain"]["random pairs"]["summary"]
     assert summary["pairs"] == 3 and summary["max_relative_difference"] < 1e-9
     assert "ratio (median)" in capsys.readouterr().out
+
+
+def test_throughput_bench_runs_both_servers(tmp_path, capsys):
+    """``bench.throughput`` end to end, tiny: the bare app, ours, a batch (figures not
+    checked; on a shared machine they are not stable enough to assert on)."""
+    from bench import throughput
+
+    out = tmp_path / "throughput.json"
+    assert (
+        throughput.main(
+            ["--runs", "1", "--requests", "200", "--units", "20", "--batch-steps", "2"]
+            + ["--json", str(out)]
+        )
+        == 0
+    )
+    figures = json.loads(out.read_text())
+    assert figures["bare"][0]["per_second"] > 0 and figures["ours"][0]["cpu_us"] > 0
+    assert "ours / bare" in capsys.readouterr().out
