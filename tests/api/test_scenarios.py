@@ -6,11 +6,11 @@ import httpx
 import numpy as np
 import pytest
 from conftest import ORIGIN, Server, corridor, served_folder
-from test_scenarios_exact import plain_apply
 
 from service.config import Settings
 from service.engine.reference import reference_route_cost
 from service.raster.memory import encode_costs
+from tests.raster.test_scenarios_exact import plain_apply
 
 X0, Y0 = ORIGIN
 

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from conftest import ORIGIN, Server, served_folder, write_raster
 from postgres import postgres_server, postgres_url  # noqa: F401 - fixtures
-from test_cli import CLI, env, free_port, wait_healthy
 
 from service.config import Settings
+from tests.cli.test_cli import CLI, env, free_port, wait_healthy
 
 X0, Y0 = ORIGIN
 
