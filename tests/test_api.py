@@ -369,10 +369,21 @@ WALKS = {  # raster, start, dest, extra -> distance, time_s, resistance, positio
     "same-cell": ("corridor", [0, 0], [0, 0], {}, 0, 0, 2 / 3, centre(0, 0), True),
     "same-cell-tagged": ("tagged", [2, 2], [2, 2], {}, 0, 0, 0.5, centre(2, 2), True),
     "same-cell-go": ("corridor", [3, 5], [3, 5], ST, 0, 0, 0, centre(3, 5), True),
-    "wall": ("walled", [0, 3], [7, 3], ST, 35, 100, 0.65, [X0 + 40, Y0 - 35], False),
+    # A unit stopped by NO-GO stands 1 mm short of the edge, inside its last passable cell.
+    "wall": ("walled", [0, 3], [7, 3], ST, 34.999, 100, 0.65001, [X0 + 39.999, Y0 - 35], False),
     "start-no-go": ("corridor", [8, 0], [7, 5], {}, 0, 100, 1, centre(8, 0), False),
     "start-no-go-straight": ("corridor", [8, 0], [7, 5], ST, 0, 100, 1, centre(8, 0), False),
-    "squeeze": ("diagonal", [0, 0], [5, 5], ST, D, 100, 1 - D / 100, [X0 + 30, Y0 - 30], False),
+    "squeeze": (
+        "diagonal",
+        [0, 0],
+        [5, 5],
+        ST,
+        D - 0.001,
+        100,
+        1 - (D - 0.001) / 100,
+        [X0 + 30 - 0.001 / 2**0.5, Y0 - 30 + 0.001 / 2**0.5],
+        False,
+    ),
     "squeeze-cut": (
         "diagonal",
         [0, 0],

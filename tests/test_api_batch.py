@@ -120,8 +120,11 @@ def test_route_cache_counts_successive_time_steps(served):
         assert not step["reached_destination"]
         body["start"] = step["position"]
     after = served.get("/rasters/corridor").json()["route_cache"]
-    assert after["misses"] - before["misses"] == 1
-    assert after["hits"] - before["hits"] == 3
+    # A position on the route is answered from the tree when the tree settled its
+    # entries or proves the unsettled ones dearer; otherwise the tree is resumed.
+    misses = after["misses"] - before["misses"]
+    assert misses <= 2 and after["hits"] - before["hits"] == 4 - misses
+    assert after["resumed"] - before["resumed"] == misses - 1
 
 
 def test_a_large_raster_is_served_window_by_window(served):

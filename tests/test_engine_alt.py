@@ -193,15 +193,15 @@ def test_cache_budget_evicts_least_recently_used():
         router.path((0, 0), (9, col), False)
     stats = router.cache.stats()
     assert 0 < stats["bytes"] <= 3000 and stats["evictions"] > 0
-    assert router.cache.get((90 + 9, False)) is not None  # the newest stays
-    assert router.cache.get((90 + 0, False)) is None
+    assert router.cache.get(((9.0, 9.0), False)) is not None  # the newest stays
+    assert router.cache.get(((9.0, 0.0), False)) is None
 
 
 def test_trees_too_big_for_their_share_keep_their_path():
     s = np.ones((30, 30))
     router = router_for(s, (1.0, 1.0), cache_bytes=8000)
     first = router.path((0, 0), (29, 29), False)
-    tree = router.cache.get((29 * 30 + 29, False))
+    tree = router.cache.get(((29.0, 29.0), False))
     assert tree is not None and not tree.resumable and tree.ids.size == len(first.cells)
     assert router.path(tuple(first.cells[3]), (29, 29), False).method == "reuse"
     off_path = router.path((29, 0), (29, 29), False)
@@ -290,7 +290,7 @@ def test_over_budget_trees_are_cut_to_their_paths_before_any_is_dropped():
     sizes = []
     for c, dest in enumerate(dests):
         probe.path((0, c), dest, False)
-        sizes.append(probe.cache.get((dest[0] * 40 + dest[1], False)).nbytes)
+        sizes.append(probe.cache.get(((float(dest[0]), float(dest[1])), False)).nbytes)
     budget = int(0.75 * sum(sizes))
     assert max(sizes) <= budget // 4  # each fits its share whole; all eight do not
     router = router_for(s, (1.0, 1.0), cache_bytes=budget)
@@ -298,7 +298,7 @@ def test_over_budget_trees_are_cut_to_their_paths_before_any_is_dropped():
     stats = router.cache.stats()
     assert stats["demotions"] > 0 and stats["evictions"] == 0
     assert stats["bytes"] <= budget
-    oldest = router.cache.get((39 * 40 + 39, False))
+    oldest = router.cache.get(((39.0, 39.0), False))
     assert oldest is not None and not oldest.resumable
     on_route = tuple(firsts[0].cells[4])
     step = router.path(on_route, (39, 39), False)  # a unit walking its route

@@ -9,8 +9,7 @@ from conftest import ORIGIN, write_raster
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from service.engine.line import straight_line_cells
-from service.engine.reference import reference_time_step
+from service.engine.reference_points import reference_walk
 from service.errors import EndpointNoGo, PointOutsideRaster
 from service.raster.files import load_raster
 
@@ -37,26 +36,27 @@ def centre(cell):
     return (X0 + (col + 0.5) * 10.0, Y0 - (row + 0.5) * 20.0)
 
 
-def leg_cells(raster, a, b, path, cut):
+def leg_points(raster, a, b, path, cut):
+    """The polyline of one leg (centre coordinates): the straight segment, or the route."""
     if path == "straight":
-        return straight_line_cells(a, b)
-    return raster.router.path(a, b, cut).cells
+        return [list(map(float, a)), list(map(float, b))]
+    return raster.router.path(a, b, cut).polyline.tolist()
 
 
 def reference(raster, cells, path, cut, vmax, step):
     """``(distance, time, blocked, reached, way points passed)`` by the plain loop."""
     slowness = raster.grid.slowness()
     sampling = raster.sampling
-    joined = [cells[0]]
+    joined = [list(map(float, cells[0]))]
     for a, b in zip(cells[:-1], cells[1:]):
-        joined.extend(leg_cells(raster, a, b, path, cut).tolist()[1:])
-    distance, used, blocked, reached = reference_time_step(
+        joined.extend(leg_points(raster, a, b, path, cut)[1:])
+    distance, used, _, blocked, reached = reference_walk(
         joined, slowness, sampling, vmax, step, cut
     )
-    passed, prefix = 0, [cells[0]]
+    passed, prefix = 0, [list(map(float, cells[0]))]
     for a, b in zip(cells[:-1], cells[1:]):
-        prefix = prefix + leg_cells(raster, a, b, path, cut).tolist()[1:]
-        if not reference_time_step(prefix, slowness, sampling, vmax, step, cut)[3]:
+        prefix = prefix + leg_points(raster, a, b, path, cut)[1:]
+        if not reference_walk(prefix, slowness, sampling, vmax, step, cut)[4]:
             break
         passed += 1
     return distance, used, blocked, reached, passed

@@ -22,6 +22,8 @@ the random writes of a decrease-key position table.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from service.engine import astar_kernel as kernel
@@ -54,10 +56,15 @@ __all__ = [
     "FOUND",
     "NO_BOUNDS",
     "ROOT",
+    "Target",
     "Workspace",
+    "bound_at",
+    "cell_target",
+    "point_target",
     "resume",
     "run",
     "seed_roots",
+    "settled",
     "trace",
     "trace_ids",
 ]
@@ -74,8 +81,9 @@ class Workspace:
 
     def __init__(self, n: int) -> None:
         self.n = n
-        self.g = np.empty(n, dtype=np.float64)
-        self.state = np.zeros(n, dtype=np.uint32)
+        # One slot past the cells: a target point (:func:`point_target`).
+        self.g = np.empty(n + 1, dtype=np.float64)
+        self.state = np.zeros(n + 1, dtype=np.uint32)
         self.hkey = np.empty(4096, dtype=np.float64)
         self.hnode = np.empty(4096, dtype=np.int32)
         self.size = 0
@@ -109,26 +117,140 @@ class Workspace:
         return (self.state & FLAG_MASK).astype(np.int8)
 
 
+@dataclass(frozen=True, eq=False)
+class Target:
+    """What a search runs to: ``node`` settles last (a cell id, or the point slot ``n`` of
+    a :class:`Workspace` of ``n`` cells), ``aim`` is the cell the heuristic aims at.
+
+    A target *point* is reached from its entry cells ``ent_ids`` at costs ``ent_cost``
+    (:func:`point_target`); its bounds are those toward ``aim`` shifted down by ``hoff``
+    (octile) and ``dk`` (per landmark), which keeps them consistent.
+    """
+
+    node: int
+    aim: int
+    hoff: float = 0.0
+    dk: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    ent_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    ent_cost: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def cell_target(cell_id: int) -> Target:
+    """The target cell ``cell_id`` (the search ends when it settles)."""
+    return Target(int(cell_id), int(cell_id))
+
+
+def point_target(
+    n: int,
+    aim: int,
+    ent_ids: np.ndarray,
+    ent_cost: np.ndarray,
+    sampling: tuple[float, float],
+    hscale: float,
+    bounds: tuple = NO_BOUNDS,
+) -> Target:
+    """A target point in cell ``aim``, joined to the graph at ``ent_ids`` (costs
+    ``ent_cost``), as the slot ``n`` past the cells.
+
+    Consistency of the bounds toward the point. Octile: a path from ``v`` to the point
+    ends with an entry ``e`` and the segment ``e -> P``; so its cost is at least
+    ``m * (octile(v, e) + |e P|)`` (``m`` the smallest slowness, octile a metric no
+    longer than any king's path). ``|e P| >= |e a| - |a P| >= octile(e, a) - diag / 2``
+    (``P`` lies in ``a``'s cell, at most half a diagonal from its centre ``a``), so the
+    cost is at least ``m * (octile(v, a) - diag / 2)``. That bound minus a constant is
+    consistent on every grid step, and on the step ``e -> P`` it is at most
+    ``m * |e P|`` (by the same inequality), no more than the segment's cost. Landmarks:
+    ``|F(a) - F(v)| <= |F(a) - F(e)| + d(v, e)``, so ``d(v, e) + seg(e, P) >=
+    |F(a) - F(v)| - delta`` with ``delta = max_e (|F(a) - F(e)| - seg(e, P))``; the
+    shifted bound is consistent on grid steps, and at an entry it is at most
+    ``seg(e, P)``. Flooring at 0 and taking the maximum keep consistency.
+    """
+    ent_ids = np.ascontiguousarray(ent_ids, dtype=np.int64)
+    ent_cost = np.ascontiguousarray(ent_cost, dtype=np.float64)
+    diag = float(np.hypot(sampling[0], sampling[1]))
+    tables, row_of = bounds
+    count = tables.shape[1] if tables.shape[0] > 0 else 0
+    dk = np.zeros(max(count, 1))
+    if count:
+        rows = ent_ids if row_of.size == 0 else row_of[ent_ids]
+        arow = aim if row_of.size == 0 else row_of[aim]
+        if arow < 0 or (rows < 0).any():
+            dk[:] = np.inf
+        else:
+            fa = tables[arow].astype(np.float64)
+            fe = tables[rows].astype(np.float64)
+            with np.errstate(invalid="ignore"):
+                gap = np.abs(fa[None, :] - fe) - ent_cost[:, None]
+            gap[~np.isfinite(gap)] = np.inf
+            dk = gap.max(axis=0)
+    return Target(int(n), int(aim), hscale * diag / 2.0, dk, ent_ids, ent_cost)
+
+
+def bound_at(
+    target: Target,
+    ids: np.ndarray,
+    cols: int,
+    sampling: tuple[float, float],
+    hscale: float,
+    bounds: tuple = NO_BOUNDS,
+) -> np.ndarray:
+    """The heuristic of a search toward ``target`` at the cells ``ids`` (as the kernel
+    computes it): what a saved search's frontier proves about cells it did not settle."""
+    ids = np.asarray(ids, dtype=np.int64)
+    ar, ac = divmod(int(target.aim), cols)
+    dy = np.abs(ids // cols - ar).astype(np.float64)
+    dx = np.abs(ids % cols - ac).astype(np.float64)
+    hy, hx = sampling[0] * hscale, sampling[1] * hscale
+    hd = float(np.hypot(sampling[0], sampling[1])) * hscale
+    h = np.where(dy < dx, dy * hd + (dx - dy) * hx, dx * hd + (dy - dx) * hy) - target.hoff
+    tables, row_of = bounds
+    if tables.shape[0] > 0:
+        arow = target.aim if row_of.size == 0 else row_of[target.aim]
+        rows = ids if row_of.size == 0 else row_of[ids]
+        if arow >= 0:
+            ta = tables[arow].astype(np.float64)
+            f = tables[np.maximum(rows, 0)].astype(np.float64)
+            with np.errstate(invalid="ignore"):
+                d = np.abs(ta[None, :] - f) - target.dk[None, : ta.size]
+            ok = np.isfinite(f) & np.isfinite(ta)[None, :] & np.isfinite(target.dk[: ta.size])
+            d = np.where(ok & (rows >= 0)[:, None], d, -np.inf)
+            h = np.maximum(h, d.max(axis=1))
+    return np.maximum(h, 0.0)
+
+
+def _target(target) -> Target:
+    return target if isinstance(target, Target) else cell_target(int(target))
+
+
 def seed_roots(
     ws: Workspace,
     roots: np.ndarray,
-    target: int,
+    target,
     cols: int,
     res_y: float,
     res_x: float,
     hscale: float,
     bounds: tuple = NO_BOUNDS,
+    g0: np.ndarray | None = None,
 ) -> None:
-    """Start a fresh generation with the roots (cost 0) in the queue.
+    """Start a fresh generation with the roots in the queue (at costs ``g0``, default 0).
 
-    ``bounds`` is ``(tables, row_of)`` of landmark potentials
-    (:attr:`~service.engine.landmarks.Landmarks.bounds`), or :data:`NO_BOUNDS`.
+    ``target`` is a cell id or a :class:`Target`; ``bounds`` is ``(tables, row_of)`` of
+    landmark potentials (:attr:`~service.engine.landmarks.Landmarks.bounds`), or
+    :data:`NO_BOUNDS`.
     """
     ws.begin()
+    t = _target(target)
     tables, row_of = bounds
+    roots = np.ascontiguousarray(roots, dtype=np.int64)
+    g0 = np.zeros(roots.size) if g0 is None else np.ascontiguousarray(g0, dtype=np.float64)
     ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = kernel.seed(
         roots,
-        target,
+        g0,
+        t.node,
+        t.aim,
+        t.hoff,
+        t.dk,
         cols,
         res_y,
         res_x,
@@ -149,7 +271,7 @@ def resume(
     ids: np.ndarray,
     g: np.ndarray,
     flag: np.ndarray,
-    target: int,
+    target,
     cols: int,
     res_y: float,
     res_x: float,
@@ -158,12 +280,18 @@ def resume(
 ) -> None:
     """Restore a saved search (from :meth:`Workspace.saved`) toward a new target."""
     ws.begin()
+    t = _target(target)
     tables, row_of = bounds
     ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = kernel.restore(
         ids,
         g,
         flag,
-        target,
+        t.node,
+        t.aim,
+        t.hoff,
+        t.dk,
+        t.ent_ids,
+        t.ent_cost,
         cols,
         res_y,
         res_x,
@@ -183,7 +311,7 @@ def run(
     ws: Workspace,
     codes: np.ndarray,
     lut: np.ndarray,
-    target: int,
+    target,
     window: tuple[int, int, int, int],
     open_sides: tuple[bool, bool, bool, bool],
     res_y: float,
@@ -203,10 +331,16 @@ def run(
     r0, r1, c0, c1 = window
     top, bottom, left, right = open_sides
     tables, row_of = bounds
+    t = _target(target)
     status, cost, expanded, ws.hkey, ws.hnode, ws.visited, ws.size, ws.nvis = kernel.expand(
         codes,
         lut,
-        target,
+        t.node,
+        t.aim,
+        t.hoff,
+        t.dk,
+        t.ent_ids,
+        t.ent_cost,
         r0,
         r1,
         c0,
@@ -232,6 +366,12 @@ def run(
         int(budget),
     )
     return int(status), float(cost), int(expanded)
+
+
+def settled(ws: Workspace, ids: np.ndarray) -> np.ndarray:
+    """Which of the cells ``ids`` the current search has settled."""
+    st = ws.state[np.asarray(ids, dtype=np.int64)]
+    return ((st >> FLAG_BITS) == ws.gen) & ((st & CLOSED) != 0)
 
 
 def trace(ws: Workspace, start: int, cols: int) -> np.ndarray:

@@ -36,28 +36,34 @@ def octile(a, b, hy, hx, hd):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, row_of, tt, k_count):  # pragma: no cover
+def heuristic(
+    v, vr, vc, tr, tc, hy, hx, hd, hoff, tables, row_of, tt, dk, k_count
+):  # pragma: no cover
+    # ``hoff`` and ``dk`` shift the bounds down for a target that is a point rather than
+    # the aim's centre (see :func:`service.engine.astar.point_target`); a consistent
+    # bound minus a constant, floored at 0, is still consistent.
     if tr < 0:
         return 0.0
-    h = octile(abs(vr - tr), abs(vc - tc), hy, hx, hd)
-    if k_count == 0:
-        return h
-    row = v if row_of.size == 0 else row_of[v]
-    if row < 0:
-        return h
-    for k in range(k_count):
-        t = tt[k]
-        f = tables[row, k]
-        if t != np.inf and f != np.inf:
-            d = t - f if t > f else f - t
-            if d > h:
-                h = d
-    return h
+    h = octile(abs(vr - tr), abs(vc - tc), hy, hx, hd) - hoff
+    if k_count > 0:
+        row = v if row_of.size == 0 else row_of[v]
+        if row >= 0:
+            for k in range(k_count):
+                t = tt[k]
+                f = tables[row, k]
+                if t != np.inf and f != np.inf and dk[k] != np.inf:
+                    d = (t - f if t > f else f - t) - dk[k]
+                    if d > h:
+                        h = d
+    return h if h > 0.0 else 0.0
 
 
 @numba.njit(cache=True, nogil=True)
 def target_row(target, cols, res_y, res_x, hscale, tables, row_of):  # pragma: no cover
-    """Per-search heuristic constants: target row/col, scaled step lengths, table row."""
+    """Per-search heuristic constants: aim row/col, scaled step lengths, table row.
+
+    ``target`` here is the cell the heuristic aims at (the search's target cell, or the
+    cell holding a target point)."""
     k_count = tables.shape[1] if tables.shape[0] > 0 else 0
     tt = np.empty(max(k_count, 1), dtype=np.float64)
     tr = -1
@@ -77,35 +83,30 @@ def target_row(target, cols, res_y, res_x, hscale, tables, row_of):  # pragma: n
 
 
 @numba.njit(cache=True, nogil=True)
-def seed(
-    roots, target, cols, res_y, res_x, hscale, tables, row_of, g, state, gen, hkey, hnode, visited
+def relax_target(
+    u, gu, target, ent_ids, ent_cost, g, state, gen, hkey, hnode, size
 ):  # pragma: no cover
-    tr, tc, hy, hx, hd, tt, k_count = target_row(target, cols, res_y, res_x, hscale, tables, row_of)
-    hkey = grow(hkey, roots.size)
-    hnode = grow(hnode, roots.size)
-    visited = grow(visited, roots.size)
-    size = 0
-    nvis = 0
-    for i in range(roots.size):
-        v = roots[i]
-        if state[v] >> FLAG_BITS == gen:
-            continue
-        state[v] = (gen << FLAG_BITS) | ROOT
-        g[v] = 0.0
-        visited[nvis] = v
-        nvis += 1
-        h = heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, row_of, tt, k_count)
-        push(hkey, hnode, size, h, v)
-        size += 1
-    return hkey, hnode, visited, size, nvis
+    """Relax the virtual target from the settled cell ``u`` if ``u`` is one of its entries;
+    returns the new heap size (the caller keeps one free heap slot)."""
+    for i in range(ent_ids.size):
+        if ent_ids[i] == u:
+            nd = gu + ent_cost[i]
+            if state[target] >> FLAG_BITS != gen or nd < g[target]:
+                g[target] = nd
+                state[target] = (gen << FLAG_BITS) | ROOT
+                push(hkey, hnode, size, nd, target)
+                size += 1
+    return size
 
 
 @numba.njit(cache=True, nogil=True)
-def restore(
-    ids,
-    gs,
-    flags,
+def seed(
+    roots,
+    g0,
     target,
+    aim,
+    hoff,
+    dk,
     cols,
     res_y,
     res_x,
@@ -119,10 +120,58 @@ def restore(
     hnode,
     visited,
 ):  # pragma: no cover
-    tr, tc, hy, hx, hd, tt, k_count = target_row(target, cols, res_y, res_x, hscale, tables, row_of)
+    tr, tc, hy, hx, hd, tt, k_count = target_row(aim, cols, res_y, res_x, hscale, tables, row_of)
+    hkey = grow(hkey, roots.size)
+    hnode = grow(hnode, roots.size)
+    visited = grow(visited, roots.size)
+    size = 0
+    nvis = 0
+    for i in range(roots.size):
+        v = roots[i]
+        if state[v] >> FLAG_BITS == gen:
+            if g0[i] >= g[v]:
+                continue
+        else:
+            visited[nvis] = v
+            nvis += 1
+        state[v] = (gen << FLAG_BITS) | ROOT
+        g[v] = g0[i]
+        h = heuristic(
+            v, v // cols, v % cols, tr, tc, hy, hx, hd, hoff, tables, row_of, tt, dk, k_count
+        )
+        push(hkey, hnode, size, g0[i] + h, v)
+        size += 1
+    return hkey, hnode, visited, size, nvis
+
+
+@numba.njit(cache=True, nogil=True)
+def restore(
+    ids,
+    gs,
+    flags,
+    target,
+    aim,
+    hoff,
+    dk,
+    ent_ids,
+    ent_cost,
+    cols,
+    res_y,
+    res_x,
+    hscale,
+    tables,
+    row_of,
+    g,
+    state,
+    gen,
+    hkey,
+    hnode,
+    visited,
+):  # pragma: no cover
+    tr, tc, hy, hx, hd, tt, k_count = target_row(aim, cols, res_y, res_x, hscale, tables, row_of)
     n = ids.size
-    hkey = grow(hkey, n)
-    hnode = grow(hnode, n)
+    hkey = grow(hkey, n + ent_ids.size)
+    hnode = grow(hnode, n + ent_ids.size)
     visited = grow(visited, n)
     size = 0
     for i in range(n):
@@ -131,9 +180,17 @@ def restore(
         g[v] = gs[i]
         visited[i] = v
         if not flags[i] & CLOSED:
-            h = heuristic(v, v // cols, v % cols, tr, tc, hy, hx, hd, tables, row_of, tt, k_count)
+            h = heuristic(
+                v, v // cols, v % cols, tr, tc, hy, hx, hd, hoff, tables, row_of, tt, dk, k_count
+            )
             push(hkey, hnode, size, gs[i] + h, v)
             size += 1
+    for i in range(ent_ids.size):  # entries the saved search settled reach the target now
+        u = ent_ids[i]
+        if state[u] >> FLAG_BITS == gen and state[u] & CLOSED:
+            size = relax_target(
+                u, g[u], target, ent_ids, ent_cost, g, state, gen, hkey, hnode, size
+            )
     return hkey, hnode, visited, size, n
 
 
@@ -142,6 +199,11 @@ def expand(
     codes,
     lut,
     target,
+    aim,
+    hoff,
+    dk,
+    ent_ids,
+    ent_cost,
     r0,
     r1,
     c0,
@@ -168,7 +230,8 @@ def expand(
 ):  # pragma: no cover
     cols = codes.shape[1]
     flat = codes.ravel()
-    tr, tc, hy, hx, hd, tt, k_count = target_row(target, cols, res_y, res_x, hscale, tables, row_of)
+    virtual = flat.size  # the id of a target point (a slot past the cells)
+    tr, tc, hy, hx, hd, tt, k_count = target_row(aim, cols, res_y, res_x, hscale, tables, row_of)
     half = np.empty(8, dtype=np.float64)
     for k in range(8):
         half[k] = np.hypot(DR[k] * res_y, DC[k] * res_x) / 2.0
@@ -183,6 +246,9 @@ def expand(
         su_state = state[u]
         if su_state & CLOSED:
             continue  # a stale entry: u was settled through a cheaper one
+        if u == virtual:
+            state[u] = su_state | CLOSED
+            return FOUND, g[u], expanded, hkey, hnode, visited, size, nvis
         state[u] = su_state | CLOSED
         expanded += 1
         if budget > 0 and expanded > budget:
@@ -200,9 +266,11 @@ def expand(
             state[u] = su_state  # not settled after all: a resumed search must expand it
             return BORDER, gu, expanded, hkey, hnode, visited, size, nvis
         inner = r0 < ur < r1 - 1 and c0 < uc < c1 - 1
-        if size + 8 > hkey.size:
-            hkey = grow(hkey, size + 8)
-            hnode = grow(hnode, size + 8)
+        if size + 9 > hkey.size:
+            hkey = grow(hkey, size + 9)
+            hnode = grow(hnode, size + 9)
+        if ent_ids.size > 0 and abs(ur - tr) <= 1 and abs(uc - tc) <= 1:
+            size = relax_target(u, gu, target, ent_ids, ent_cost, g, state, gen, hkey, hnode, size)
         su = lut[flat[u]]
         for k in range(8):
             vr = ur + DR[k]
@@ -230,7 +298,7 @@ def expand(
                 continue
             g[v] = nd
             state[v] = stamp | k
-            h = heuristic(v, vr, vc, tr, tc, hy, hx, hd, tables, row_of, tt, k_count)
+            h = heuristic(v, vr, vc, tr, tc, hy, hx, hd, hoff, tables, row_of, tt, dk, k_count)
             push(hkey, hnode, size, nd + h, v)
             size += 1
         if found:

@@ -101,7 +101,7 @@ def time_step_walk(
     if kind == _PARTIAL:
         # Inside the first half-step the unit moved at its start cell's speed throughout:
         # say so exactly (distance / time loses all precision for a tiny time step).
-        return _result(
+        return step_result(
             distance,
             limit,
             start_slowness,
@@ -115,7 +115,7 @@ def time_step_walk(
         step = half // 2
         rb, cb = (int(v) for v in cells[step + 1])
         reason = NO_GO_CELL if np.isinf(grid.lut[grid.codes[rb, cb]]) else DIAGONAL_SQUEEZE
-        return _result(
+        return step_result(
             distance,
             limit,
             start_slowness,
@@ -127,7 +127,7 @@ def time_step_walk(
             cells_passed=step,
         )
     end = (float(cells[-1, 0]), float(cells[-1, 1]))
-    return _result(
+    return step_result(
         distance, time_used, start_slowness, vmax, end, reached=True, cells_passed=len(cells) - 1
     )
 
@@ -180,7 +180,7 @@ def _walk_with_knight_steps(
     )
     if kind == _REACHED:
         end = (float(cells[-1, 0]), float(cells[-1, 1]))
-        return _result(
+        return step_result(
             distance,
             time_used,
             start_slowness,
@@ -194,7 +194,7 @@ def _walk_with_knight_steps(
     t = (piece + fraction) / pieces
     position = (float(a[0] + t * (b[0] - a[0])), float(a[1] + t * (b[1] - a[1])))
     if kind == _PARTIAL:
-        return _result(
+        return step_result(
             distance,
             limit,
             start_slowness,
@@ -206,7 +206,7 @@ def _walk_with_knight_steps(
         )
     cell = _piece_cell(cells[step], cells[step + 1], piece, pieces)
     squeeze = np.isfinite(grid.lut[grid.codes[cell]])
-    return _result(
+    return step_result(
         distance,
         limit,
         start_slowness,
@@ -290,7 +290,7 @@ def _position(cells: np.ndarray, half: int, fraction: float) -> tuple[float, flo
     return (ra + t * (rb - ra), ca + t * (cb - ca))
 
 
-def _result(
+def step_result(
     distance,
     time_used,
     start_slowness,

@@ -38,7 +38,7 @@ class SearchTree:
     the path it was made for (``path_ids`` and ``path_cells`` start to root, and each
     one's cost to the root)."""
 
-    root: int
+    root: object
     ids: np.ndarray
     g: np.ndarray
     flag: np.ndarray
@@ -47,6 +47,10 @@ class SearchTree:
     path_cost: np.ndarray
     resumable: bool = True
     _hint: int = 0
+    #: For a resumable tree: ``bound(ids)`` gives a lower bound of the cost to the root of
+    #: each cell the tree did not settle (the frontier's key minus the last search's
+    #: heuristic, :func:`frontier_bound`); ``None``: no bound.
+    bound: object = None
 
     @property
     def nbytes(self) -> int:
@@ -60,6 +64,57 @@ class SearchTree:
             return self.path_cells[k:], float(self.path_cost[k])
         i = self.settled_index(cell_id)
         return None if i < 0 else self.path_from(i, cols)
+
+    def lookup_point(self, ends, cols: int) -> tuple[np.ndarray, float] | None:
+        """The exact path from the start point of ``ends`` (:class:`~.points.Ends`, its
+        destination this tree's root) as ``(chain ids, cost)``, or ``None`` unless the
+        tree settled every entry of the start.
+
+        With all entries settled the least cost is the least ``g(e) + seg(e, P)``; the
+        direct segment (an empty chain) wins when it is no dearer.
+        """
+        a = ends.start_cell
+        if ends.start == (float(a[0]), float(a[1])) and ends.direct == np.inf:
+            # A start at a centre costs what that centre does: one settled cell answers.
+            k = self._on_path(a[0] * cols + a[1])
+            if k >= 0:
+                return self.path_ids[k:], float(self.path_cost[k])
+            i = self.settled_index(a[0] * cols + a[1])
+            if i >= 0:
+                return _walk(self.ids, self.flag, int(self.ids[i]), cols), float(self.g[i])
+        best, best_i = np.inf, -1
+        unsettled = []
+        for e, c in zip(ends.start_ids.tolist(), ends.start_cost.tolist()):
+            k = self._on_path(e)
+            if k >= 0:
+                total = float(self.path_cost[k]) + c
+                if total < best:
+                    best, best_i = total, -2 - k
+                continue
+            i = self.settled_index(e)
+            if i < 0:
+                unsettled.append((e, c))
+                continue
+            total = float(self.g[i]) + c
+            if total < best:
+                best, best_i = total, i
+        if unsettled:
+            # Entries the tree did not settle cost at least the frontier's bound: the
+            # answer is exact if even that is no cheaper than the best settled one.
+            if self.bound is None or not self.resumable:
+                return None
+            ids = np.array([e for e, _ in unsettled], dtype=np.int64)
+            costs = np.array([c for _, c in unsettled])
+            low = self.bound(ids) + costs
+            if not (low >= best * (1 + 1e-12) + 1e-12).all():
+                return None
+        if ends.direct <= best:
+            return np.zeros(0, dtype=np.int64), float(ends.direct)
+        if best_i == -1:
+            return None
+        if best_i <= -2:
+            return self.path_ids[-2 - best_i :], best
+        return _walk(self.ids, self.flag, int(self.ids[best_i]), cols), best
 
     def _on_path(self, cell_id: int) -> int:
         """Where ``cell_id`` is on the saved path (``-1`` if it is not): looked for just
@@ -89,7 +144,7 @@ class SearchTree:
         ids = _walk(self.ids, self.flag, int(self.ids[index]), cols)
         return np.column_stack((ids // cols, ids % cols)), float(self.g[index])
 
-    def path_only(self) -> SearchTree:
+    def path_only(self) -> SearchTree:  # (a cut tree keeps no bound: not resumable)
         """The same tree cut down to the cells of its path (not resumable)."""
         keep = np.searchsorted(self.ids, np.sort(self.path_ids))
         return SearchTree(
@@ -102,6 +157,17 @@ class SearchTree:
             self.path_cost,
             resumable=False,
         )
+
+
+def frontier_bound(frontier: float, heuristic):
+    """``bound(ids)`` for :attr:`SearchTree.bound`: ``frontier - heuristic(ids)``.
+
+    When an A* search with a consistent heuristic ``h`` stops at key ``C``, every open
+    cell ``w`` has ``g(w) + h(w) >= C``; a cell ``v`` it did not settle is reached from
+    the roots through a first open cell ``w`` with its exact ``g``, so its cost is at
+    least ``g(w) + d(w, v) >= g(w) + h(w) - h(v) >= C - h(v)``.
+    """
+    return lambda ids: frontier - heuristic(ids)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from service.engine import astar
+from service.engine import astar, points
 from service.engine.grid import Grid, as_grid
 from service.engine.landmarks import Landmarks
 from service.errors import NoRoute, SearchTooLarge
@@ -27,11 +27,26 @@ from service.errors import NoRoute, SearchTooLarge
 @dataclass(frozen=True)
 class PathResult:
     """A found path: ``cells`` ``(n, 2)`` start to destination, its ``cost``, and the
-    number of cells the search ``expanded``."""
+    number of cells the search ``expanded``.
+
+    ``points`` is the path as a polyline in centre coordinates, from the exact start
+    point through cell centres to the exact destination point (the centres of
+    ``cells`` when both ends are cells); ``chain`` the flat ids of the centres the
+    search tree walked (start's entry to destination's).
+    """
 
     cells: np.ndarray
     cost: float
     expanded: int
+    points: np.ndarray | None = None
+    chain: np.ndarray | None = None
+
+    @property
+    def polyline(self) -> np.ndarray:
+        """``points``, or the cells' centres for an engine that works in cells."""
+        if self.points is not None:
+            return self.points
+        return np.asarray(self.cells, dtype=np.float64)
 
 
 def least_cost_path(
@@ -80,8 +95,8 @@ def least_cost_path(
 
 def find_path(
     grid: Grid,
-    start: tuple[int, int],
-    dest: tuple[int, int],
+    start,
+    dest,
     sampling: tuple[float, float],
     corner_cutting: bool,
     *,
@@ -90,6 +105,10 @@ def find_path(
     workspace: astar.Workspace | None = None,
 ) -> PathResult:
     """:func:`least_cost_path` with the engine's knobs, reporting cells expanded.
+
+    ``start`` and ``dest`` are cells ``(row, col)`` or points in centre coordinates
+    (floats, :mod:`.segments`); the path then runs from the exact point
+    (:attr:`PathResult.points`).
 
     Parameters
     ----------
@@ -107,75 +126,63 @@ def find_path(
     """
     rows, cols = grid.shape
     ws = workspace or astar.Workspace(rows * cols)
-    start_id = int(start[0]) * cols + int(start[1])
-    dest_id = int(dest[0]) * cols + int(dest[1])
     hscale = grid.min_slowness if heuristic else 0.0
     bounds = landmarks.bounds if landmarks is not None and heuristic else astar.NO_BOUNDS
-    cost, expanded = search(grid, ws, start_id, dest_id, sampling, corner_cutting, hscale, bounds)
-    return PathResult(astar.trace(ws, start_id, cols), cost, expanded)
+    return search(grid, ws, start, dest, sampling, corner_cutting, hscale, bounds)
 
 
 def search(
     grid: Grid,
     ws: astar.Workspace,
-    start_id: int,
-    dest_id: int,
+    start,
+    dest,
     sampling: tuple[float, float],
     corner_cutting: bool,
     hscale: float,
     bounds: tuple = astar.NO_BOUNDS,
     tree=None,
     budget: int = 0,
-) -> tuple[float, int]:
-    """Search from ``dest_id`` (or resume ``tree``) until ``start_id`` settles in ``ws``.
-
-    Returns ``(cost, cells expanded)``; the path is ``astar.trace(ws, start_id, cols)``.
+) -> PathResult:
+    """Search from ``dest`` (or resume ``tree``, rooted at ``dest``) until ``start`` is
+    reached in ``ws``; both are points (centre coordinates) or cells.
 
     Raises
     ------
     NoRoute
-        If an endpoint is NO-GO or ``start_id`` cannot be reached.
+        If an endpoint is NO-GO or ``start`` cannot be reached.
+    SearchTooLarge
+        If more than ``budget`` cells are expanded.
     """
     rows, cols = grid.shape
-    res_y, res_x = float(sampling[0]), float(sampling[1])
-    codes, lut = grid.codes, grid.lut
-    flat = codes.ravel()
-    if not (np.isfinite(lut[flat[start_id]]) and np.isfinite(lut[flat[dest_id]])):
+    ends = points.ends_of(grid, start, dest, sampling, corner_cutting)
+    lut, codes = grid.lut, grid.codes
+    if not (np.isfinite(lut[codes[ends.start_cell]]) and np.isfinite(lut[codes[ends.dest_cell]])):
         raise NoRoute(
-            f"no route from cell {divmod(start_id, cols)} to cell "
-            f"{divmod(dest_id, cols)}: an endpoint is NO-GO"
+            f"no route from cell {ends.start_cell} to cell {ends.dest_cell}: an endpoint is NO-GO"
         )
-    if tree is not None:
-        astar.resume(ws, tree.ids, tree.g, tree.flag, start_id, cols, res_y, res_x, hscale, bounds)
-    else:
-        astar.seed_roots(
-            ws, np.array([dest_id], dtype=np.int64), start_id, cols, res_y, res_x, hscale, bounds
-        )
-    status, cost, expanded = astar.run(
-        ws,
-        codes,
-        lut,
-        start_id,
-        (0, rows, 0, cols),
-        (False, False, False, False),
-        res_y,
-        res_x,
-        bool(corner_cutting),
-        hscale,
-        bounds,
-        budget,
+    status, cost, expanded = points.run_search(
+        grid, ws, ends, sampling, corner_cutting, hscale, bounds, tree, budget
     )
     if status == astar.BUDGET:
         raise SearchTooLarge(
             f"the route search touched more than {budget} cells and was stopped "
             "(COSTRASTERKIT_MAX_SEARCH_CELLS); ask for a shorter route"
         )
-    if status != astar.FOUND:
+    chain = np.zeros(0, dtype=np.int64)
+    if status == astar.FOUND:
+        entry, cost = points.best_entry(ws, ends)
+        chain = astar.trace_ids(ws, entry, cols)
+    else:
+        cost = np.inf
+    if ends.direct <= cost:
+        cost, chain = ends.direct, np.zeros(0, dtype=np.int64)
+    if not np.isfinite(cost):
         raise NoRoute(
-            f"no route from cell {divmod(start_id, cols)} to cell "
-            f"{divmod(dest_id, cols)}: it is closed off by NO-GO"
+            f"no route from cell {ends.start_cell} to cell {ends.dest_cell}: "
+            "it is closed off by NO-GO"
         )
-    return cost, expanded
+    pts, cells = points.polyline(ends, chain, cols)
+    return PathResult(cells, float(cost), expanded, pts, chain)
 
 
 def path_length(cells: np.ndarray, sampling: tuple[float, float]) -> float:

@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from service.engine import astar
+from service.engine import astar, points
 from service.engine import route as engine_route
 from service.engine.grid import Grid
 from service.engine.landmarks import Landmarks, build_landmarks, plan, table_bytes
-from service.engine.reuse import SearchTree, TreeCache
+from service.engine.reuse import SearchTree, TreeCache, frontier_bound
 
 log = logging.getLogger("costrasterkit")
 
@@ -54,6 +54,9 @@ class SearchNeeded(Exception):
 class Route:
     """A least-cost path (``cells`` start to destination), its cost and how it was found.
 
+    ``points`` is the path as a polyline (centre coordinates) from the exact start to the
+    exact destination; ``cells`` the cells of its vertices.
+
     ``method`` is ``"reuse"`` (read off a cached tree), ``"alt"`` (A* with landmark
     tables) or ``"astar"`` (A* with the octile bound); ``resumed`` says whether a cached
     tree was grown rather than a fresh search started.
@@ -64,6 +67,14 @@ class Route:
     expanded: int
     method: str
     resumed: bool = False
+    points: np.ndarray | None = None
+
+    @property
+    def polyline(self) -> np.ndarray:
+        """The path in centre coordinates: start point, cell centres, destination point."""
+        if self.points is not None:
+            return self.points
+        return np.asarray(self.cells, dtype=np.float64)
 
 
 class Router:
@@ -93,16 +104,18 @@ class Router:
 
     def path(
         self,
-        start: tuple[int, int],
-        dest: tuple[int, int],
+        start,
+        dest,
         corner_cutting: bool,
         search: bool = True,
         budget: int = 0,
     ) -> Route:
-        """The least-cost path from ``start`` to ``dest`` (both passable).
+        """The least-cost path from ``start`` to ``dest`` (both in passable cells).
 
-        With ``search=False`` only a cached tree may answer (in microseconds);
-        ``budget`` bounds the cells a search may expand (0: no limit).
+        ``start`` and ``dest`` are points in centre coordinates ``(row, col)`` (floats,
+        :mod:`.segments`) or cells (their centres). With ``search=False`` only a cached
+        tree may answer (in microseconds); ``budget`` bounds the cells a search may
+        expand (0: no limit).
 
         Raises
         ------
@@ -114,26 +127,26 @@ class Router:
             If the search expands more than ``budget`` cells.
         """
         cols = self.grid.shape[1]
-        start_id = int(start[0]) * cols + int(start[1])
-        dest_id = int(dest[0]) * cols + int(dest[1])
-        key = (dest_id, bool(corner_cutting))
+        ends = points.ends_of(self.grid, start, dest, self.sampling, corner_cutting)
+        key = (ends.dest, bool(corner_cutting))
         tree = self.cache.get(key) if self.cache.max_bytes > 0 else None
         if tree is not None:
-            found = tree.lookup(start_id, cols)
+            found = tree.lookup_point(ends, cols)
             if found is not None:
                 self.cache.count(hit=True)
-                return Route(found[0], found[1], 0, "reuse")
+                pts, cells = points.polyline(ends, found[0], cols)
+                return Route(cells, found[1], 0, "reuse", points=pts)
         if not search:
             raise SearchNeeded
         landmarks = self.landmarks
         bounds = astar.NO_BOUNDS if landmarks is None else landmarks.bounds
         resume = tree if tree is not None and tree.resumable else None
         with self._workspace() as ws:
-            cost, expanded = engine_route.search(
+            found = engine_route.search(
                 self.grid,
                 ws,
-                start_id,
-                dest_id,
+                ends.start,
+                ends.dest,
                 self.sampling,
                 corner_cutting,
                 self.grid.min_slowness,
@@ -141,17 +154,36 @@ class Router:
                 resume,
                 budget,
             )
-            ids = astar.trace_ids(ws, start_id, cols)
-            cells = np.column_stack((ids // cols, ids % cols))
-            if self.cache.max_bytes > 0:
+            ids = found.chain
+            if self.cache.max_bytes > 0 and ids.size:
                 settled, g, flag = ws.saved()
-                saved = SearchTree(dest_id, settled, g, flag, ids, cells, ws.g[ids])
+                path_cells = np.column_stack((ids // cols, ids % cols))
+                saved = SearchTree(ends.dest, settled, g, flag, ids, path_cells, ws.g[ids])
+                saved.bound = self._frontier(ends, ws, bounds)
                 if saved.nbytes > self.cache.entry_limit:
                     saved = saved.path_only()
                 self.cache.put(key, saved)
         self.cache.count(hit=False, resumed=resume is not None)
         method = "astar" if landmarks is None else "alt"
-        return Route(cells, cost, expanded, method, resumed=resume is not None)
+        return Route(
+            found.cells,
+            found.cost,
+            found.expanded,
+            method,
+            resumed=resume is not None,
+            points=found.points,
+        )
+
+    def _frontier(self, ends, ws: astar.Workspace, bounds):
+        """The bound a saved search proves for the cells it did not settle."""
+        target = points.target_of(
+            ends, self.grid.shape, self.sampling, self.grid.min_slowness, bounds
+        )
+        frontier = float(ws.g[ws.n])  # the start point's key when it settled
+        cols, sampling, hscale = self.grid.shape[1], self.sampling, self.grid.min_slowness
+        return frontier_bound(
+            frontier, lambda ids: astar.bound_at(target, ids, cols, sampling, hscale, bounds)
+        )
 
     @contextmanager
     def _workspace(self):

@@ -9,6 +9,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from service.engine.segments import segment_cost
+
 
 def simplify(xy: np.ndarray, epsilon: float) -> np.ndarray:
     """Indices of the points Ramer–Douglas–Peucker keeps (first and last included).
@@ -131,6 +133,61 @@ def _split_unsafe(cells, xy, keep, no_go, corner_cutting):  # pragma: no cover
         i, j = out[n_out - 1], pending[n_pending - 1]
         if j - i < 2 or _leg_is_safe(
             cells[i, 0], cells[i, 1], cells[j, 0], cells[j, 1], no_go, corner_cutting
+        ):
+            out[n_out] = j
+            n_out += 1
+            n_pending -= 1
+            continue
+        k, d = _farthest(xy, i, j)
+        pending[n_pending] = k if d > 0 else (i + j) // 2
+        n_pending += 1
+    return out[:n_out].copy()
+
+
+def safe_waypoints_exact(
+    points: np.ndarray,
+    xy: np.ndarray,
+    epsilon: float,
+    codes: np.ndarray,
+    lut: np.ndarray,
+    corner_cutting: bool = False,
+) -> np.ndarray:
+    """:func:`safe_waypoints` on a polyline of exact points (centre coordinates, as
+    :mod:`.segments`): a leg is safe when the straight segment between its way points
+    crosses no NO-GO cell and (unless ``corner_cutting``) squeezes through no diagonal
+    gap, by the same exact crossing as the route's costs. The first and last points
+    (the exact start and destination) are always kept."""
+    keep = simplify(xy, epsilon)
+    if len(keep) < 2:
+        return keep.astype(np.int64)
+    return _split_unsafe_exact(
+        np.ascontiguousarray(points, dtype=np.float64),
+        np.ascontiguousarray(xy, dtype=np.float64),
+        keep.astype(np.int64),
+        codes,
+        lut,
+        bool(corner_cutting),
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _split_unsafe_exact(pts, xy, keep, codes, lut, corner_cutting):  # pragma: no cover
+    out = np.empty(pts.shape[0], dtype=np.int64)
+    pending = np.empty(pts.shape[0], dtype=np.int64)
+    n_out = 1
+    out[0] = keep[0]
+    n_pending = 0
+    for m in range(keep.size - 1, 0, -1):
+        pending[n_pending] = keep[m]
+        n_pending += 1
+    while n_pending > 0:
+        i, j = out[n_out - 1], pending[n_pending - 1]
+        if (
+            j - i < 2
+            or segment_cost(
+                pts[i, 0], pts[i, 1], pts[j, 0], pts[j, 1], codes, lut, 1.0, 1.0, corner_cutting
+            )
+            < np.inf
         ):
             out[n_out] = j
             n_out += 1

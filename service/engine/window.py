@@ -21,8 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from service.engine import astar
+from service.engine import astar, points
 from service.engine.grid import Grid
+from service.engine.segments import cell_of
 from service.errors import NoRoute, RequestTooLarge
 
 Window = tuple[int, int, int, int]  # row0, row1, col0, col1 (half-open)
@@ -30,7 +31,9 @@ Window = tuple[int, int, int, int]  # row0, row1, col0, col1 (half-open)
 
 @dataclass(frozen=True)
 class WindowedPath:
-    """The path in window-local cells, its cost, the window it was proven in, and work done."""
+    """The path in window-local cells (and ``points``, the window-local polyline from the
+    exact start to the exact destination), its cost, the window it was proven in, and
+    work done."""
 
     cells: np.ndarray
     cost: float
@@ -39,6 +42,7 @@ class WindowedPath:
     grid: Grid
     attempts: int
     cells_read: int
+    points: np.ndarray | None = None
 
 
 def window_around(
@@ -73,7 +77,8 @@ def windowed_path(
     shape : (rows, cols)
         The whole raster's shape.
     start, dest : (row, col)
-        Passable cells of the whole raster.
+        Points in passable cells of the whole raster, in centre coordinates
+        (:mod:`.segments`), or cells (their centres).
     min_slowness : float
         A lower bound of every cell's slowness in the whole raster.
     first_margin, max_cells : int
@@ -87,7 +92,9 @@ def windowed_path(
     RequestTooLarge
         If optimality cannot be proven in a window of ``max_cells`` cells.
     """
-    res_y, res_x = float(sampling[0]), float(sampling[1])
+    p, q = points.as_point(start), points.as_point(dest)
+    start = cell_of(p[0], p[1], shape[0], shape[1])
+    dest = cell_of(q[0], q[1], shape[0], shape[1])
     span = max(abs(start[0] - dest[0]), abs(start[1] - dest[1]))
     margin = max(int(first_margin), span // 4, 1)
     attempts = 0
@@ -107,35 +114,34 @@ def windowed_path(
         attempts += 1
         cells_read += size
         cols = c1 - c0
-        s_id = (start[0] - r0) * cols + (start[1] - c0)
-        d_id = (dest[0] - r0) * cols + (dest[1] - c0)
         open_sides = (r0 > 0, r1 < shape[0], c0 > 0, c1 < shape[1])
         ws = astar.Workspace(size)
-        astar.seed_roots(
-            ws, np.array([d_id], dtype=np.int64), s_id, cols, res_y, res_x, min_slowness
+        ends = points.ends_of(
+            grid, (p[0] - r0, p[1] - c0), (q[0] - r0, q[1] - c0), sampling, corner_cutting
         )
-        status, cost, expanded = astar.run(
+        status, cost, expanded = points.run_search(
+            grid,
             ws,
-            grid.codes,
-            grid.lut,
-            s_id,
-            (0, r1 - r0, 0, cols),
-            open_sides,
-            res_y,
-            res_x,
-            bool(corner_cutting),
+            ends,
+            sampling,
+            corner_cutting,
             min_slowness,
+            window=(0, r1 - r0, 0, cols),
+            open_sides=open_sides,
         )
         expanded_total += expanded
-        if status == astar.FOUND:
+        if status == astar.FOUND or (status == astar.EXHAUSTED and np.isfinite(ends.direct)):
+            chain = np.zeros(0, dtype=np.int64)
+            if status == astar.FOUND:
+                entry, cost = points.best_entry(ws, ends)
+                chain = astar.trace_ids(ws, entry, cols)
+            else:
+                cost = np.inf
+            if ends.direct <= cost:
+                cost, chain = ends.direct, np.zeros(0, dtype=np.int64)
+            pts, cells = points.polyline(ends, chain, cols)
             return WindowedPath(
-                astar.trace(ws, s_id, cols),
-                cost,
-                expanded_total,
-                window,
-                grid,
-                attempts,
-                cells_read,
+                cells, float(cost), expanded_total, window, grid, attempts, cells_read, pts
             )
         if status == astar.EXHAUSTED:
             raise NoRoute(

@@ -11,41 +11,76 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from service.errors import EndpointNoGo
-from service.raster.coords import normalise_crs, point_to_cell
+from service.raster.coords import normalise_crs, point_position
 
 Point = Sequence[float]
 
 
 @dataclass(frozen=True)
 class Endpoints:
-    """The start and destination cells ``(row, col)`` of a request."""
+    """The start and destination cells ``(row, col)`` of a request, and the points
+    themselves in centre coordinates ``(row, col)`` (floats: the centre of cell
+    ``(r, c)`` is ``(r, c)``; see :mod:`service.engine.segments`). Points left out are
+    the cells' centres."""
 
     start: tuple[int, int]
     dest: tuple[int, int]
+    start_point: tuple[float, float] | None = None
+    dest_point: tuple[float, float] | None = None
+
+    @property
+    def p(self) -> tuple[float, float]:
+        """The start point (centre coordinates)."""
+        s = self.start_point
+        return (float(self.start[0]), float(self.start[1])) if s is None else s
+
+    @property
+    def q(self) -> tuple[float, float]:
+        """The destination point (centre coordinates)."""
+        d = self.dest_point
+        return (float(self.dest[0]), float(self.dest[1])) if d is None else d
 
     def within(self, view) -> Endpoints:
-        """The same cells in the coordinates of a window ``view``."""
+        """The same cells and points in the coordinates of a window ``view``."""
         r, c = view.offset
+        p, q = self.p, self.q
         return Endpoints(
-            (self.start[0] - r, self.start[1] - c), (self.dest[0] - r, self.dest[1] - c)
+            (self.start[0] - r, self.start[1] - c),
+            (self.dest[0] - r, self.dest[1] - c),
+            (p[0] - r, p[1] - c),
+            (q[0] - r, q[1] - c),
         )
 
 
 def locate(raster, start: Point, dest: Point, crs: str | None) -> Endpoints:
-    """Cells of both request points (raises ``PointOutsideRaster``, ``InvalidInput``)."""
+    """Cells and points of both request points (raises ``PointOutsideRaster``,
+    ``InvalidInput``)."""
     crs = normalise_crs(crs)
-    return Endpoints(
-        point_to_cell(raster, start, crs, "start"),
-        point_to_cell(raster, dest, crs, "destination"),
-    )
+    a, p = point_position(raster, start, crs, "start")
+    b, q = point_position(raster, dest, crs, "destination")
+    return Endpoints(a, b, p, q)
 
 
 def locate_all(
     raster, points: Sequence[Point], crs: str | None, what: str
-) -> list[tuple[int, int]]:
-    """Cells of several points, each named ``what[i]`` in an error."""
+) -> list[tuple[tuple[int, int], tuple[float, float]]]:
+    """``(cell, point)`` of several points, each named ``what[i]`` in an error."""
     crs = normalise_crs(crs)
-    return [point_to_cell(raster, p, crs, f"{what}[{i}]") for i, p in enumerate(points)]
+    return [point_position(raster, p, crs, f"{what}[{i}]") for i, p in enumerate(points)]
+
+
+def leg(a: tuple, b: tuple) -> Endpoints:
+    """The endpoints from two ``(cell, point)`` pairs (as :func:`locate_all` gives)."""
+    return Endpoints(a[0], b[0], a[1], b[1])
+
+
+def start_of(ends: Endpoints) -> tuple:
+    """``(cell, point)`` of the start; ``dest_of`` likewise."""
+    return ends.start, ends.p
+
+
+def dest_of(ends: Endpoints) -> tuple:
+    return ends.dest, ends.q
 
 
 def view_around(raster, ends: Endpoints):

@@ -37,7 +37,7 @@ def path_check(
     geojson=False,
 ) -> dict:
     """Each leg's straight passability and time, and detours for the blocked ones."""
-    cells = locate_all(raster, waypoints, crs, "waypoints")
+    cells = [cell for cell, _ in locate_all(raster, waypoints, crs, "waypoints")]
     legs = [
         _leg(raster, i, Endpoints(a, b), options, limits, max_speed_mps, epsilon_m)
         for i, (a, b) in enumerate(zip(cells[:-1], cells[1:]))

@@ -17,6 +17,7 @@ import numpy as np
 from service.engine.grid import Grid
 from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
 from service.engine.router import SearchNeeded
+from service.engine.segments import polyline_length
 from service.engine.viewshed import exposed_grid
 from service.errors import NoRoute, RequestTooLarge, UnsupportedCombination
 from service.ops.endpoints import Endpoints, cell_echo, require_passable, view_around
@@ -41,7 +42,11 @@ class Found:
     """A least-cost path in the cells of ``view``, with what it was sought on.
 
     ``cost`` is the searched cost: on ``grid``, which is the view's own unless the
-    options weigh exposure (``seen``); ``graph`` the moves it may make.
+    options weigh exposure (``seen``); ``graph`` the moves it may make. ``points`` is
+    the path as a polyline in the view's centre coordinates, from the exact start point
+    through cell centres to the exact destination point (the 8-neighbour planar graph);
+    the other engines still join the endpoints' cell centres, so there it is the
+    centres of ``cells``.
     """
 
     view: object
@@ -51,6 +56,13 @@ class Found:
     grid: Grid
     graph: Graph
     seen: Visibility | None = None
+    points: np.ndarray | None = None
+
+    @property
+    def polyline(self) -> np.ndarray:
+        if self.points is not None:
+            return self.points
+        return np.asarray(self.cells, dtype=np.float64)
 
 
 def graph_of(view, options: RouteOptions) -> Graph:
@@ -93,13 +105,21 @@ def least_cost(
     require_passable(view, local.dest, "destination")
     if plain:
         view, route = raster.fast_path(
-            ends.start,
-            ends.dest,
+            ends.p,
+            ends.q,
             options.corner_cutting,
             search=search,
             budget=limits.max_search_cells,
         )
-        return Found(view, ends.within(view), route.cells, route.cost, view.grid, graph)
+        return Found(
+            view,
+            ends.within(view),
+            route.cells,
+            route.cost,
+            view.grid,
+            graph,
+            points=route.polyline,
+        )
     # A memory raster from here on. Knight's moves only join cells that are 4-connected
     # through passable ones, so the 8-neighbour regions hold for 16 neighbours too.
     _require_connected(raster, ends, options.corner_cutting)
@@ -130,7 +150,8 @@ def real_cost(found: Found) -> float:
 
 
 def path_xy(view, cells: np.ndarray, limits: Limits) -> np.ndarray:
-    """Map coordinates of the path's cell centres (``RequestTooLarge`` past the limit)."""
+    """Map coordinates of the path's vertices, given as cells or as a polyline in centre
+    coordinates (``RequestTooLarge`` past the limit)."""
     if len(cells) > limits.max_path_cells:
         raise RequestTooLarge(
             f"the path has {len(cells)} cells, more than the limit of {limits.max_path_cells}"
@@ -140,10 +161,19 @@ def path_xy(view, cells: np.ndarray, limits: Limits) -> np.ndarray:
 
 
 def route_fields(
-    view, cells: np.ndarray, cost: float, max_speed_mps: float | None, graph: Graph
+    view,
+    cells: np.ndarray,
+    cost: float,
+    max_speed_mps: float | None,
+    graph: Graph,
+    points: np.ndarray | None = None,
 ) -> dict:
-    """Cost, travel time, length, mean resistance and cell count of a cell path."""
-    length = float(step_lengths(cells, view.sampling, graph).sum())
+    """Cost, travel time, length, mean resistance and cell count of a path (its
+    polyline ``points`` when given, else its cells' centres)."""
+    if points is not None and graph.elevation is None:
+        length = polyline_length(points, view.sampling)
+    else:
+        length = float(step_lengths(cells, view.sampling, graph).sum())
     if cost > 0:
         mean_resistance = 1.0 - length / cost
     else:
@@ -164,7 +194,9 @@ def summary(found: Found, options: RouteOptions, max_speed_mps: float | None) ->
         "raster": view.name,
         "crs": view.crs_name,
         **options.echo(),
-        **route_fields(view, found.cells, real_cost(found), max_speed_mps, found.graph),
+        **route_fields(
+            view, found.cells, real_cost(found), max_speed_mps, found.graph, found.points
+        ),
         "start_cell": cell_echo(view, found.local.start),
         "destination_cell": cell_echo(view, found.local.dest),
     }

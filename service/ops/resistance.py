@@ -18,8 +18,17 @@ import numpy as np
 from service.engine.line import straight_line_cells
 from service.engine.resistance import TimeStep, time_step_walk
 from service.engine.router import SearchNeeded
+from service.engine.walk import polyline_walk, segment_cells
 from service.errors import EndpointNoGo, NoRoute
-from service.ops.endpoints import Endpoints, cell_echo, locate, locate_all, view_around
+from service.ops.endpoints import (
+    Endpoints,
+    cell_echo,
+    dest_of,
+    leg,
+    locate,
+    locate_all,
+    view_around,
+)
 from service.ops.options import Limits, RouteOptions
 from service.ops.paths import graph_of, least_cost
 
@@ -46,23 +55,35 @@ def walk_leg(
         raise SearchNeeded
     graph = graph_of(raster, options)
     view, local = view_around(raster, ends)
+    line = None  # the polyline walked exactly, when the graph is planar
     if path == "straight":
-        cells = straight_line_cells(local.start, local.dest)
+        if graph.elevation is None:
+            line = np.array([local.p, local.q])
+            cells = segment_cells(local.p, local.q, view.shape)
+        else:
+            cells = straight_line_cells(local.start, local.dest)
     elif view.no_go[local.start]:
-        cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
+        line = np.array([local.p])  # stuck where it stands
+        cells = np.array([local.start], dtype=np.int64)
     else:
         found = least_cost(raster, ends, options, limits, search=search)
         view, local, cells = found.view, found.local, found.cells
         graph = found.graph
-    step = time_step_walk(
-        cells,
-        view.grid,
-        view.sampling,
-        max_speed_mps,
-        time_step_s,
-        options.corner_cutting,
-        elevation=graph.elevation,
-    )
+        line = found.points
+    if line is not None:
+        step = polyline_walk(
+            line, view.grid, view.sampling, max_speed_mps, time_step_s, options.corner_cutting
+        )
+    else:
+        step = time_step_walk(
+            cells,
+            view.grid,
+            view.sampling,
+            max_speed_mps,
+            time_step_s,
+            options.corner_cutting,
+            elevation=graph.elevation,
+        )
     return view, local, cells, step
 
 
@@ -111,7 +132,7 @@ def resistance_along(
     """The time-step walk from ``start`` through ``dest`` and the way points ``then``."""
     ends = locate(raster, start, dest, crs)
     later = locate_all(raster, then, crs, "then")
-    legs = [ends] + [Endpoints(a, b) for a, b in zip([ends.dest] + later[:-1], later)]
+    legs = [ends] + [leg(a, b) for a, b in zip([dest_of(ends)] + later[:-1], later)]
     walk = {"max_speed_mps": max_speed_mps, "path": path}
     first = walk_leg(raster, ends, options, limits, time_step_s=time_step_s, **walk)
     view, local, cells, step = first

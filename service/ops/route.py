@@ -15,7 +15,7 @@ import numpy as np
 
 from service.engine.alternatives import alternative_paths
 from service.engine.paths import path_cost, step_lengths, step_means
-from service.engine.waypoints import safe_waypoints
+from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
 from service.ops.endpoints import locate
 from service.ops.geojson import line_feature
 from service.ops.options import Limits, RouteOptions
@@ -58,7 +58,7 @@ def concealed_route(
     answer = _answer(found, options, limits, max_speed_mps, None, geojson)
     if epsilon_m is None or options.alternatives.count > 1:
         return answer
-    waypoints = _points(found, found.cells, options, limits, epsilon_m).tolist()
+    waypoints = _points(found, found.polyline, options, limits, epsilon_m).tolist()
     if geojson:
         answer["properties"].update(epsilon_m=epsilon_m, waypoints=waypoints)
         return answer
@@ -75,7 +75,7 @@ def _answer(
         answer["epsilon_m"] = epsilon_m
     if options.alternatives.count > 1:
         return _with_alternatives(found, answer, options, limits, max_speed_mps, epsilon_m, geojson)
-    xy = _points(found, found.cells, options, limits, epsilon_m)
+    xy = _points(found, found.polyline, options, limits, epsilon_m)
     if geojson:
         return line_feature(found.view, xy, answer)
     return {**answer, ("path" if epsilon_m is None else "waypoints"): xy.tolist()}
@@ -84,11 +84,19 @@ def _answer(
 def _points(
     found: Found, cells: np.ndarray, options: RouteOptions, limits: Limits, epsilon_m
 ) -> np.ndarray:
-    """The path's cell centres, or its way points (no straight leg crosses NO-GO)."""
+    """The path's vertices in map coordinates, or its way points (no straight leg
+    crosses NO-GO). ``cells`` are cells or, when float, a polyline in centre
+    coordinates from the exact start to the exact destination."""
     view = found.view
     if epsilon_m is None:
         return path_xy(view, cells, limits)
     xy = view.cell_centres(cells[:, 0], cells[:, 1])
+    if cells.dtype.kind == "f":
+        grid = view.grid
+        keep = safe_waypoints_exact(
+            cells, xy, epsilon_m, grid.codes, grid.lut, options.corner_cutting
+        )
+        return xy[keep]
     return xy[safe_waypoints(cells, xy, epsilon_m, view.no_go, options.corner_cutting)]
 
 

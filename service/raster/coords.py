@@ -150,3 +150,23 @@ def map_to_lonlat(raster: Georeferenced, xy: np.ndarray) -> np.ndarray:
         return np.empty((0, 2))
     lon, lat = warp_transform(raster.crs, _crs(LONLAT), xy[:, 0].tolist(), xy[:, 1].tolist())
     return np.column_stack((lon, lat))
+
+
+def point_position(
+    raster: Georeferenced, point: Sequence[float], crs: str | None, what: str
+) -> tuple[tuple[int, int], tuple[float, float]]:
+    """``(cell, position)``: the cell holding ``point`` and the point itself in *centre
+    coordinates* ``(row, col)`` (the centre of cell ``(r, c)`` is ``(r, c)``; the cell
+    spans half a cell either way). A ``pixel`` point names a cell: its position is that
+    cell's centre. A point on the raster's outer edge is kept on the edge of its cell.
+
+    Raises ``PointOutsideRaster`` as :func:`point_to_cell`.
+    """
+    cell = point_to_cell(raster, point, crs, what)
+    if crs == PIXEL:
+        return cell, (float(cell[0]), float(cell[1]))
+    x, y = to_map(raster, point, crs)
+    col_f, row_f = raster.fractional_cell(x, y)
+    row = min(max(row_f - 0.5, cell[0] - 0.5), math.nextafter(cell[0] + 0.5, -math.inf))
+    col = min(max(col_f - 0.5, cell[1] - 0.5), math.nextafter(cell[1] + 0.5, -math.inf))
+    return cell, (float(row), float(col))

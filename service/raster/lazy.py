@@ -121,8 +121,8 @@ class LazyCostRaster(Georeferenced):
 
     def fast_path(
         self,
-        start: tuple[int, int],
-        dest: tuple[int, int],
+        start: tuple[float, float],
+        dest: tuple[float, float],
         corner_cutting: bool,
         *,
         search: bool = True,
@@ -162,7 +162,8 @@ class LazyCostRaster(Georeferenced):
         )
         with self._lock:
             self.searches += 1
-        return pieces[-1], Route(found.cells, found.cost, found.expanded, "window")
+        route = Route(found.cells, found.cost, found.expanded, "window", points=found.points)
+        return pieces[-1], route
 
     @property
     def no_go_share(self) -> float:

@@ -22,6 +22,7 @@ from scipy import ndimage
 
 from service.engine.grid import Grid, code_dtype
 from service.engine.router import Route, Router, RouterConfig
+from service.engine.segments import cell_of
 from service.errors import NoRoute, RasterLoadError
 from service.raster.georef import Georeferenced
 
@@ -150,15 +151,16 @@ class CostRaster(Georeferenced):
 
     def fast_path(
         self,
-        start: tuple[int, int],
-        dest: tuple[int, int],
+        start: tuple[float, float],
+        dest: tuple[float, float],
         corner_cutting: bool,
         *,
         search: bool = True,
         budget: int = 0,
         window_max_cells: int = 0,
     ) -> tuple[CostRaster, Route]:
-        """``(view, route)``: the 8-neighbour planar least-cost path, by the router.
+        """``(view, route)``: the 8-neighbour planar least-cost path, by the router, between
+        two points in centre coordinates (or cells: their centres).
 
         Raises
         ------
@@ -168,7 +170,11 @@ class CostRaster(Georeferenced):
             As :meth:`~service.engine.router.Router.path`.
         """
         labels = self.components(corner_cutting)
-        if labels[start] != labels[dest]:
+        rows, cols = self.shape
+        if (
+            labels[cell_of(start[0], start[1], rows, cols)]
+            != labels[cell_of(dest[0], dest[1], rows, cols)]
+        ):
             raise NoRoute(
                 f"no route in raster {self.name!r}: start and destination lie in regions "
                 "separated by NO-GO cells"

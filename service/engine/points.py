@@ -1,0 +1,150 @@
+"""Least-cost paths between two *points*: the cell graph plus the exact end pieces.
+
+A start ``P`` lies in cell ``a``, a destination ``Q`` in cell ``b`` (centre
+coordinates, :mod:`.segments`). The graph is the 8-neighbour cell-centre graph plus
+``P`` and ``Q``: ``P`` joins it by straight segments to the centre of ``a`` and to the
+centres of ``a``'s neighbours (its *entries*), ``Q`` likewise from ``b``'s, and ``P``
+joins ``Q`` directly when ``b`` is ``a`` or one of its neighbours; each segment costs
+what the cells it crosses make it (:func:`~.segments.segment_cost`).
+
+The search is the same exact kernel (:mod:`.astar`) rooted at ``Q``'s entries (each at
+its segment's cost to ``Q``), run until a virtual node for ``P`` settles: it is reached
+from each of ``P``'s entries at that entry's segment cost, and guided by bounds that
+stay consistent for a point (:func:`~.astar.point_target`). So the tree it leaves is
+rooted at ``Q``: a later start ``P'`` whose entries it all settled is answered from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from service.engine import astar
+from service.engine.grid import Grid
+from service.engine.segments import cell_of, entries, is_neighbour_or_same, segment_cost
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Ends:
+    """Both points of a search, their cells and entries (flat ids, costs), and the cost of
+    the direct segment (``inf`` when the cells are not neighbours or it is blocked)."""
+
+    start: Point
+    dest: Point
+    start_cell: tuple[int, int]
+    dest_cell: tuple[int, int]
+    start_ids: np.ndarray
+    start_cost: np.ndarray
+    dest_ids: np.ndarray
+    dest_cost: np.ndarray
+    direct: float
+
+
+def as_point(p) -> Point:
+    return float(p[0]), float(p[1])
+
+
+def ends_of(grid: Grid, start, dest, sampling, corner_cutting: bool) -> Ends:
+    """The :class:`Ends` of a search from ``start`` to ``dest`` (centre coordinates)."""
+    codes, lut = grid.codes, grid.lut
+    rows, cols = codes.shape
+    res_y, res_x = float(sampling[0]), float(sampling[1])
+    p, q = as_point(start), as_point(dest)
+    a = cell_of(p[0], p[1], rows, cols)
+    b = cell_of(q[0], q[1], rows, cols)
+    cc = bool(corner_cutting)
+    s_ids, s_cost = _entries(p, a, grid, res_y, res_x, cc)
+    d_ids, d_cost = _entries(q, b, grid, res_y, res_x, cc)
+    direct = np.inf
+    if is_neighbour_or_same(a, b):
+        direct = segment_cost(p[0], p[1], q[0], q[1], codes, lut, res_y, res_x, cc)
+    return Ends(p, q, a, b, s_ids, s_cost, d_ids, d_cost, float(direct))
+
+
+def _entries(p: Point, cell, grid: Grid, res_y, res_x, cc) -> tuple[np.ndarray, np.ndarray]:
+    if p == (float(cell[0]), float(cell[1])):
+        # A point at its cell's centre is that centre: its other entries' segments are
+        # the centre's own steps, so they add nothing (and the search is the cell one).
+        cols = grid.shape[1]
+        if np.isfinite(grid.lut[grid.codes[cell]]):
+            return np.array([cell[0] * cols + cell[1]], dtype=np.int64), np.zeros(1)
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    return entries(p[0], p[1], grid.codes, grid.lut, res_y, res_x, cc)
+
+
+def target_of(ends: Ends, shape, sampling, hscale: float, bounds) -> astar.Target:
+    rows, cols = shape
+    aim = ends.start_cell[0] * cols + ends.start_cell[1]
+    return astar.point_target(
+        rows * cols, aim, ends.start_ids, ends.start_cost, sampling, hscale, bounds
+    )
+
+
+def best_entry(ws: astar.Workspace, ends: Ends) -> tuple[int, float]:
+    """The entry of the start the search reached most cheaply: ``(id, total cost)``."""
+    total = ws.g[ends.start_ids] + ends.start_cost
+    total[~astar.settled(ws, ends.start_ids)] = np.inf
+    i = int(np.argmin(total)) if total.size else -1
+    return (int(ends.start_ids[i]), float(total[i])) if i >= 0 else (-1, np.inf)
+
+
+def polyline(ends: Ends, chain_ids: np.ndarray, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(points, cells)``: the path ``[P, centres of the chain, Q]`` without repeated
+    points, and the cells of its vertices (``a``, the chain, ``b``) without repeats."""
+    chain = np.column_stack((chain_ids // cols, chain_ids % cols)).astype(np.int64)
+    pts = np.vstack((np.array([ends.start]), chain.astype(np.float64), np.array([ends.dest])))
+    keep = np.ones(len(pts), dtype=bool)
+    keep[1:] = (np.diff(pts, axis=0) != 0).any(axis=1)
+    cells = np.vstack(
+        (
+            np.array([ends.start_cell], dtype=np.int64),
+            chain,
+            np.array([ends.dest_cell], dtype=np.int64),
+        )
+    )
+    ckeep = np.ones(len(cells), dtype=bool)
+    ckeep[1:] = (np.diff(cells, axis=0) != 0).any(axis=1)
+    return pts[keep], cells[ckeep]
+
+
+def run_search(
+    grid: Grid,
+    ws: astar.Workspace,
+    ends: Ends,
+    sampling,
+    corner_cutting: bool,
+    hscale: float,
+    bounds: tuple = astar.NO_BOUNDS,
+    tree=None,
+    budget: int = 0,
+    window=None,
+    open_sides=(False, False, False, False),
+) -> tuple[int, float, int]:
+    """Search from ``Q``'s entries (or resume ``tree``) until ``P``'s node settles:
+    ``(status, cost, cells expanded)`` as :func:`~.astar.run`."""
+    rows, cols = grid.shape
+    res_y, res_x = float(sampling[0]), float(sampling[1])
+    target = target_of(ends, grid.shape, sampling, hscale, bounds)
+    if tree is not None:
+        astar.resume(ws, tree.ids, tree.g, tree.flag, target, cols, res_y, res_x, hscale, bounds)
+    else:
+        astar.seed_roots(
+            ws, ends.dest_ids, target, cols, res_y, res_x, hscale, bounds, g0=ends.dest_cost
+        )
+    return astar.run(
+        ws,
+        grid.codes,
+        grid.lut,
+        target,
+        window or (0, rows, 0, cols),
+        open_sides,
+        res_y,
+        res_x,
+        bool(corner_cutting),
+        hscale,
+        bounds,
+        budget,
+    )

@@ -1,0 +1,203 @@
+"""Straight segments between points of the grid, costed by the cells they cross.
+
+Points are in *centre coordinates* ``(row, col)`` as floats: the centre of cell
+``(r, c)`` is ``(r, c)`` and the cell covers ``[r - 1/2, r + 1/2) x [c - 1/2, c + 1/2)``
+(so a point belongs to the cell ``floor(row + 1/2), floor(col + 1/2)``, the floor rule
+of the map coordinates).
+
+A segment ``p -> q`` is cut where it crosses the grid lines; each piece lies in one
+cell (the one holding its midpoint) and costs its length in map units times that
+cell's slowness. A crossing of a row line and a column line closer than
+:data:`TOLERANCE` cells along the segment is one crossing of a grid vertex (so a point
+computed a hair off a diagonal does not count a sliver of an orthogonal cell), and
+pieces shorter than that are ignored. The segment is *blocked* if a piece lies in a
+NO-GO cell or, without corner cutting, it passes a grid vertex diagonally between two
+NO-GO cells. For a king's move between two centres this is the model's half/half rule
+exactly; for a point on such a move, the two parts add up to the whole move's cost.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+#: Crossings (and pieces) closer than this many cells along a segment are one.
+TOLERANCE = 1e-9
+
+# Neighbour offsets of the 8-neighbour move set (the order of astar_kernel.DR/DC).
+_DR = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
+_DC = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def cell_of(pr, pc, rows, cols):  # pragma: no cover - compiled
+    """The cell holding a point (clamped onto the grid, for points on its outer edge)."""
+    r = min(max(int(np.floor(pr + 0.5)), 0), rows - 1)
+    c = min(max(int(np.floor(pc + 0.5)), 0), cols - 1)
+    return r, c
+
+
+@numba.njit(cache=True, nogil=True)
+def _crossings(p, q, d):  # pragma: no cover - compiled
+    """Parameters ``t`` in (0, 1) where the coordinate goes through a half-integer."""
+    if d == 0.0:
+        return np.empty(0, dtype=np.float64)
+    lo, hi = min(p, q), max(p, q)
+    first = np.floor(lo - 0.5) + 1.0  # lines sit at k + 0.5; the first above lo - ...
+    out = np.empty(int(hi - lo) + 2, dtype=np.float64)
+    n = 0
+    k = first
+    while k + 0.5 <= hi:
+        line = k + 0.5
+        if line > lo:
+            out[n] = (line - p) / d
+            n += 1
+        k += 1.0
+    out = out[:n]
+    if d < 0.0:
+        out = out[::-1].copy()
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def pieces(pr, pc, qr, qc, rows, cols):  # pragma: no cover - compiled
+    """The pieces of segment ``p -> q``: ``(t_end, row, col, vertex)`` per piece.
+
+    ``t_end`` is where the piece ends (the first begins at 0, the last ends at 1);
+    ``vertex`` is 1 when the piece begins at a grid vertex crossed diagonally.
+    """
+    dr, dc = qr - pr, qc - pc
+    length = np.hypot(dr, dc)
+    tr = _crossings(pr, qr, dr)
+    tc = _crossings(pc, qc, dc)
+    tol = TOLERANCE / length if length > 0.0 else 1.0
+    n_max = tr.size + tc.size + 1
+    t_end = np.empty(n_max, dtype=np.float64)
+    vertex = np.zeros(n_max, dtype=np.int64)
+    # Breakpoints in order, a row and a column crossing within ``tol`` merged.
+    bt = np.empty(n_max, dtype=np.float64)
+    bv = np.zeros(n_max, dtype=np.int64)
+    nb = 0
+    i = 0
+    j = 0
+    while i < tr.size or j < tc.size:
+        if i < tr.size and j < tc.size and abs(tr[i] - tc[j]) <= tol:
+            bt[nb] = min(tr[i], tc[j])
+            bv[nb] = 1
+            i += 1
+            j += 1
+        elif j >= tc.size or (i < tr.size and tr[i] < tc[j]):
+            bt[nb] = tr[i]
+            i += 1
+        else:
+            bt[nb] = tc[j]
+            j += 1
+        nb += 1
+    n = 0
+    t0 = 0.0
+    v0 = 0
+    out_r = np.empty(n_max, dtype=np.int64)
+    out_c = np.empty(n_max, dtype=np.int64)
+    for k in range(nb + 1):
+        t1 = bt[k] if k < nb else 1.0
+        if t1 - t0 > tol:
+            mid = 0.5 * (t0 + t1)
+            r, c = cell_of(pr + mid * dr, pc + mid * dc, rows, cols)
+            t_end[n] = t1
+            out_r[n] = r
+            out_c[n] = c
+            vertex[n] = v0
+            n += 1
+            t0 = t1
+            v0 = 0
+        if k < nb:
+            v0 = v0 | bv[k]
+    if n == 0 and length > 0.0:  # shorter than the tolerance: one piece, not none
+        r, c = cell_of(pr + 0.5 * dr, pc + 0.5 * dc, rows, cols)
+        out_r[0] = r
+        out_c[0] = c
+        vertex[0] = 0
+        n = 1
+    if n > 0:
+        t_end[n - 1] = 1.0
+    return t_end[:n], out_r[:n], out_c[:n], vertex[:n]
+
+
+@numba.njit(cache=True, nogil=True)
+def squeezed(r0, c0, r1, c1, codes, lut):  # pragma: no cover - compiled
+    """Whether a step from cell ``(r0, c0)`` to the diagonal ``(r1, c1)`` passes
+    between two NO-GO cells."""
+    return r0 != r1 and c0 != c1 and lut[codes[r0, c1]] == np.inf and lut[codes[r1, c0]] == np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def segment_cost(pr, pc, qr, qc, codes, lut, res_y, res_x, corner_cutting):  # pragma: no cover
+    """The cost of the straight segment ``p -> q`` (``inf`` if it is blocked)."""
+    rows, cols = codes.shape
+    dr, dc = qr - pr, qc - pc
+    metres = np.hypot(dr * res_y, dc * res_x)
+    if metres == 0.0:
+        return 0.0
+    if (
+        pr == np.floor(pr)
+        and pc == np.floor(pc)
+        and qr == np.floor(qr)
+        and qc == np.floor(qc)
+        and abs(dr) <= 1.0
+        and abs(dc) <= 1.0
+    ):
+        # A king's move between two centres: the search kernel's own formula, bit for bit.
+        sa = lut[codes[int(pr), int(pc)]]
+        sb = lut[codes[int(qr), int(qc)]]
+        if sa == np.inf or sb == np.inf:
+            return np.inf
+        if not corner_cutting and squeezed(int(pr), int(pc), int(qr), int(qc), codes, lut):
+            return np.inf
+        return metres / 2.0 * (sa + sb)
+    t_end, pr_, pc_, vertex = pieces(pr, pc, qr, qc, rows, cols)
+    total = 0.0
+    t0 = 0.0
+    for k in range(t_end.size):
+        s = lut[codes[pr_[k], pc_[k]]]
+        if s == np.inf:
+            return np.inf
+        if k > 0 and vertex[k] and not corner_cutting:
+            if squeezed(pr_[k - 1], pc_[k - 1], pr_[k], pc_[k], codes, lut):
+                return np.inf
+        total += (t_end[k] - t0) * metres * s
+        t0 = t_end[k]
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
+def entries(pr, pc, codes, lut, res_y, res_x, corner_cutting):  # pragma: no cover - compiled
+    """Where a point joins the 8-neighbour graph: its cell's centre and the centres of
+    that cell's neighbours, each with the cost of the segment from the point (flat
+    ids and costs; blocked segments left out)."""
+    rows, cols = codes.shape
+    ar, ac = cell_of(pr, pc, rows, cols)
+    ids = np.empty(9, dtype=np.int64)
+    costs = np.empty(9, dtype=np.float64)
+    n = 0
+    for k in range(9):
+        er = ar if k == 8 else ar + _DR[k]
+        ec = ac if k == 8 else ac + _DC[k]
+        if er < 0 or er >= rows or ec < 0 or ec >= cols:
+            continue
+        c = segment_cost(pr, pc, float(er), float(ec), codes, lut, res_y, res_x, corner_cutting)
+        if c < np.inf:
+            ids[n] = er * cols + ec
+            costs[n] = c
+            n += 1
+    return ids[:n], costs[:n]
+
+
+def is_neighbour_or_same(a: tuple[int, int], b: tuple[int, int]) -> bool:
+    """Whether cell ``b`` is ``a`` or one of its 8 neighbours (a direct segment joins)."""
+    return abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1
+
+
+def polyline_length(points: np.ndarray, sampling: tuple[float, float]) -> float:
+    """Planar length in map units of a polyline in centre coordinates ``(n, 2)``."""
+    d = np.diff(np.asarray(points, dtype=np.float64), axis=0)
+    return float(np.hypot(d[:, 0] * sampling[0], d[:, 1] * sampling[1]).sum())

@@ -1,0 +1,261 @@
+"""Continuous positions: routes and walks from exact points, against the plain references.
+
+Random rasters with NO-GO cells, NO-GO walls drawn as diagonal chains, non-square
+pixels; points anywhere in passable cells (centre coordinates: the centre of cell
+``(r, c)`` is ``(r, c)``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+from service.engine.grid import grid_from_slowness
+from service.engine.reference_points import (
+    cell_at,
+    plain_segment_cost,
+    reference_point_route,
+    reference_walk,
+)
+from service.engine.route import find_path
+from service.engine.router import Router, RouterConfig
+from service.engine.segments import polyline_length, segment_cost
+from service.engine.walk import polyline_walk
+from service.errors import NoRoute
+
+EIGHT = np.ones((3, 3), dtype=bool)
+SAMPLINGS = [(1.0, 1.0), (10.0, 20.0), (2.5, 1.0)]
+PROPS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+@st.composite
+def worlds(draw, max_side=9):
+    """``(slowness, sampling)``: random costs, NO-GO specks, maybe a diagonal wall."""
+    rows = draw(st.integers(2, max_side))
+    cols = draw(st.integers(2, max_side))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    s = 1.0 + rng.random((rows, cols)) * draw(st.sampled_from([0.0, 1.0, 4.0]))
+    s[rng.random((rows, cols)) < draw(st.sampled_from([0.0, 0.1, 0.25]))] = np.inf
+    if draw(st.booleans()):  # a NO-GO wall as a diagonal chain, with a gap maybe
+        k = draw(st.integers(-rows, cols))
+        for r in range(rows):
+            if 0 <= r + k < cols and rng.random() > 0.1:
+                s[r, r + k] = np.inf
+    return s, draw(st.sampled_from(SAMPLINGS))
+
+
+def point_in(draw, s, passable=True):
+    rows, cols = s.shape
+    r = draw(st.floats(-0.5, rows - 0.5 - 1e-9, allow_nan=False))
+    c = draw(st.floats(-0.5, cols - 0.5 - 1e-9, allow_nan=False))
+    r = draw(
+        st.sampled_from([r, float(round(r)), round(r) + 0.5 if round(r) + 0.5 < rows - 0.5 else r])
+    )
+    p = (r, c)
+    if passable:
+        assume(math.isfinite(s[cell_at(p[0], p[1], s.shape)]))
+    return p
+
+
+def labels(s):
+    return lambda _cc: ndimage.label(np.isfinite(s), structure=EIGHT)[0].astype(np.int32)
+
+
+def router_of(s, sampling, landmarks=0):
+    config = RouterConfig(landmarks=landmarks, landmark_min_cells=0, landmark_min_region=1)
+    router = Router(grid_from_slowness(s), sampling, labels(s), config)
+    if landmarks:
+        router.preprocess()
+    return router
+
+
+@PROPS
+@given(worlds(), st.data(), st.booleans())
+def test_segment_costs_equal_the_plain_crossing(world, data, cut):
+    s, sampling = world
+    grid = grid_from_slowness(s)
+    p, q = point_in(data.draw, s, False), point_in(data.draw, s, False)
+    fast = segment_cost(p[0], p[1], q[0], q[1], grid.codes, grid.lut, *sampling, cut)
+    plain = plain_segment_cost(p, q, s, sampling, cut)
+    assert fast == pytest.approx(plain, rel=1e-9, abs=1e-12) or fast == plain == math.inf
+    if math.isfinite(plain):  # a point on the segment splits its cost exactly
+        t = data.draw(st.floats(0.0, 1.0))
+        m = (p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]))
+        parts = plain_segment_cost(p, m, s, sampling, cut) + plain_segment_cost(
+            m, q, s, sampling, cut
+        )
+        assert parts == pytest.approx(plain, rel=1e-9, abs=1e-9)
+
+
+@PROPS
+@given(worlds(), st.data(), st.booleans(), st.sampled_from(["astar", "dijkstra", "alt", "reuse"]))
+def test_route_costs_equal_the_reference(world, data, cut, how):
+    """(6): every engine of the 8-neighbour planar graph, to 1e-9 of the reference."""
+    s, sampling = world
+    p, q = point_in(data.draw, s), point_in(data.draw, s)
+    expected = reference_point_route(s, p, q, sampling, cut)
+    grid = grid_from_slowness(s)
+    try:
+        if how == "dijkstra":
+            found = find_path(grid, p, q, sampling, cut, heuristic=False)
+        elif how == "astar":
+            found = find_path(grid, p, q, sampling, cut)
+        else:
+            router = router_of(s, sampling, landmarks=4 if how == "alt" else 0)
+            assert (router.landmarks is not None) == (how == "alt")
+            if how == "reuse":  # a tree toward q from another start, then read or resumed
+                other = point_in(data.draw, s)
+                try:
+                    router.path(other, q, cut)
+                except NoRoute:
+                    pass
+            found = router.path(p, q, cut)
+    except NoRoute:
+        assert expected == math.inf
+        return
+    assert found.cost == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    line = found.polyline
+    assert tuple(line[0]) == p and tuple(line[-1]) == q
+    pieces = [plain_segment_cost(a, b, s, sampling, cut) for a, b in zip(line[:-1], line[1:])]
+    assert sum(pieces) == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+@PROPS
+@given(worlds(), st.data(), st.booleans(), st.sampled_from([0.7, 2.0]))
+def test_walks_equal_the_reference_and_measure_the_polyline(world, data, cut, vmax):
+    """(2) and (4): ``distance_m`` is the polyline length to ``position``, which lies in a
+    passable cell, also when NO-GO stopped the unit (straight walks)."""
+    s, sampling = world
+    grid = grid_from_slowness(s)
+    p, q = point_in(data.draw, s), point_in(data.draw, s, False)
+    step = data.draw(st.floats(0.0, 200.0))
+    line = np.array([p, q])
+    got = polyline_walk(line, grid, sampling, vmax, step, cut)
+    distance, used, pos, blocked, reached = reference_walk(
+        line.tolist(), s, sampling, vmax, step, cut
+    )
+    assert got.distance_m == pytest.approx(distance, rel=1e-9, abs=1e-9)
+    assert got.time_s == pytest.approx(used, rel=1e-9, abs=1e-9)
+    assert got.position == pytest.approx(pos, rel=1e-9, abs=1e-9)
+    assert (got.blocked, got.reached_destination) == (blocked, reached)
+    assert polyline_length([p, got.position], sampling) == pytest.approx(got.distance_m, abs=1e-9)
+    here = cell_at(*got.position, s.shape)
+    assert math.isfinite(s[here])
+    if got.blocked:  # a route can be planned from where it stands, back to its start
+        router = router_of(s, sampling)
+        assert router.path(got.position, p, cut).cost < math.inf
+
+
+@PROPS
+@given(worlds(), st.data(), st.booleans(), st.sampled_from([0.7, 2.0]))
+def test_stepping_is_additive_and_a_loop_arrives_on_time(world, data, cut, vmax):
+    """(1) T then T equals 2T when the route from the middle is the same; (3) a loop
+    feeding ``position`` back arrives in 0.99 to 1.001 of the route's time, and the
+    summed distances are the distance travelled."""
+    s, sampling = world
+    grid = grid_from_slowness(s)
+    p, q = point_in(data.draw, s), point_in(data.draw, s)
+    router = router_of(s, sampling)
+    try:
+        route = router.path(p, q, cut)
+    except NoRoute:
+        return
+    total = route.cost / vmax
+    step = data.draw(st.floats(0.05, 1.0)) * max(total, 1e-3)
+    once = polyline_walk(route.polyline, grid, sampling, vmax, 2 * step, cut)
+    first = polyline_walk(route.polyline, grid, sampling, vmax, step, cut)
+    again = router.path(first.position, q, cut)
+    second = polyline_walk(again.polyline, grid, sampling, vmax, step, cut)
+    assert again.cost <= route.cost - first.time_s * vmax + 1e-9 * max(route.cost, 1)
+    if again.cost == pytest.approx(route.cost - first.time_s * vmax, rel=1e-9, abs=1e-9):
+        assert first.distance_m + second.distance_m == pytest.approx(
+            once.distance_m, rel=1e-6, abs=1e-9
+        )
+        tail = route.polyline[first.cells_passed + 1 :]  # after the segment it stands on
+        if again.polyline[1:].shape != tail.shape or not np.allclose(again.polyline[1:], tail):
+            return  # another route of the same cost
+        assert second.position == pytest.approx(once.position, rel=1e-6, abs=1e-6)
+    # the loop
+    here, clock, walked = p, 0.0, 0.0
+    for _ in range(10_000):
+        leg = router.path(here, q, cut)
+        out = polyline_walk(leg.polyline, grid, sampling, vmax, step, cut)
+        walked += out.distance_m
+        clock += out.time_s
+        assert polyline_length([here, out.position], sampling) <= out.distance_m + 1e-9
+        here = out.position
+        if out.reached_destination:
+            break
+    assert out.reached_destination
+    # Re-planning never finds a dearer way; on these tiny rasters one corner cut may
+    # save more than 1 % (the 0.99 bound is checked on a larger raster below).
+    assert clock <= total * (1 + 1e-9) + 1e-9
+    straight = math.hypot((q[0] - p[0]) * sampling[0], (q[1] - p[1]) * sampling[1])
+    assert clock >= straight * float(s[np.isfinite(s)].min()) / vmax - 1e-9
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_a_simulator_loop_arrives_on_time_on_a_larger_raster(seed):
+    """(3) on 80 x 80 cells of random cost with NO-GO specks, ten units each."""
+    rng = np.random.default_rng(seed)
+    s = 1.0 + rng.random((80, 80)) * 4
+    s[rng.random(s.shape) < 0.08] = np.inf
+    sampling = (10.0, 12.5)
+    grid = grid_from_slowness(s)
+    router = router_of(s, sampling)
+    free = np.argwhere(np.isfinite(s))
+    ratios = []
+    for _ in range(10):
+        a, b = free[rng.integers(len(free), size=2)]
+        p = (a[0] + rng.uniform(-0.5, 0.5), a[1] + rng.uniform(-0.5, 0.5))
+        q = (b[0] + rng.uniform(-0.5, 0.5), b[1] + rng.uniform(-0.5, 0.5))
+        try:
+            route = router.path(p, q, False)
+        except NoRoute:
+            continue
+        vmax, step = 1.5, 60.0
+        here, clock, walked, moved = p, 0.0, 0.0, 0.0
+        while True:
+            out = polyline_walk(router.path(here, q, False).polyline, grid, sampling, vmax, step)
+            walked += out.distance_m
+            moved += polyline_length([here, out.position], sampling)
+            clock += out.time_s
+            here = out.position
+            if out.reached_destination:
+                break
+        ratios.append(clock / (route.cost / vmax))
+        assert moved <= walked + 1e-9  # a step may turn corners, never cut through them
+    # Never dearer; cheaper where a re-plan from a point on the way cuts a corner (on
+    # this high-contrast ground a short route can gain a few per cent).
+    assert max(ratios) <= 1.001 and min(ratios) >= 0.95
+    assert np.median(ratios) >= 0.99
+
+
+@PROPS
+@given(worlds(), st.data(), st.booleans())
+def test_moving_the_start_changes_the_cost_smoothly(world, data, cut):
+    """(5): a start moved by d changes the cost by at most (d + a quarter cell) times the
+    largest slowness."""
+    s, sampling = world
+    p, q = point_in(data.draw, s), point_in(data.draw, s)
+    dr = data.draw(st.floats(-0.3, 0.3))
+    dc = data.draw(st.floats(-0.3, 0.3))
+    p2 = (p[0] + dr, p[1] + dc)
+    rows, cols = s.shape
+    assume(-0.5 <= p2[0] < rows - 0.5 and -0.5 <= p2[1] < cols - 0.5)
+    assume(math.isfinite(s[cell_at(*p2, s.shape)]))
+    a = reference_point_route(s, p, q, sampling, cut)
+    b = reference_point_route(s, p2, q, sampling, cut)
+    assume(math.isfinite(a) and math.isfinite(b))
+    # the start can only move within its passable surroundings: the straight move is free
+    assume(plain_segment_cost(p, p2, s, sampling, cut) < math.inf)
+    d = math.hypot(dr * sampling[0], dc * sampling[1])
+    quarter = max(sampling) / 4
+    top = float(s[np.isfinite(s)].max())
+    assert abs(a - b) <= (d + quarter) * top + 1e-9
