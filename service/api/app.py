@@ -47,6 +47,21 @@ A unit moves at `v = max_speed * (1 - r)`. Over one time step the service walks 
 and returns `speed_factor = mean_speed / max_speed` and **`resistance = 1 - speed_factor`**:
 the simulator multiplies its unit's speed by `1 - resistance`.
 
+**Positions are points.** A start or destination is the exact point given (the cell
+holding it, floor rule, is echoed as `start_cell` / `destination_cell`). It joins the
+graph of cell centres by straight segments to its own cell's centre and the centres of
+that cell's 8 neighbours (start and destination directly, when their cells are the same
+or neighbours). A straight segment costs, in every cell it crosses, the length inside that
+cell times the cell's slowness `1 / (1 - r)` (between two neighbouring centres: half in
+each); it is blocked by a NO-GO cell, or without `corner_cutting` by a grid corner passed
+diagonally between two NO-GO cells. A route is the polyline *start, cell centres,
+destination*; `cost_m`, `length_m` and `travel_time_s` include the partial first and last
+pieces. The time step walks that polyline piece by piece; `position` is the exact point
+reached and `distance_m` the polyline's length up to it, so feeding `position` back is
+additive. A unit stopped by NO-GO stands 1 mm short of the edge, inside its last passable
+cell. (16 neighbours, slope distance, exposure, alternatives, reach and `crs: pixel`
+points still start and end at cell centres.)
+
 Every error is `{"detail": "...", "code": "..."}`.
 """
 

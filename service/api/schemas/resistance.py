@@ -45,9 +45,15 @@ class ResistanceResponse(BaseModel):
     resistance: float = Field(description="1 - speed_factor; multiply speed by 1 - this")
     speed_factor: float = Field(description="mean_speed_mps / max_speed_mps, 0..1")
     mean_speed_mps: float
-    distance_m: float = Field(description="distance covered during the time step")
+    distance_m: float = Field(
+        description="distance covered during the time step: the path's length from the "
+        "exact start to position"
+    )
     time_s: float = Field(description="time used: the step, or less if the path ended")
-    position: tuple[float, float] = Field(description="point reached, raster CRS")
+    position: tuple[float, float] = Field(
+        description="the exact point reached, raster CRS (not a cell centre); stopped by "
+        "NO-GO: 1 mm short of its edge, inside the last passable cell"
+    )
     reached_destination: bool = Field(description="the last way point was reached")
     blocked: bool = Field(description="a NO-GO cell stopped the unit during this step")
     blocked_at: Cell | None = Field(

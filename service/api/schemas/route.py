@@ -78,9 +78,12 @@ class RouteSummary(BaseModel):
     corner_cutting: bool
     neighbours: int = Field(8, description="8 or 16 (with knight's moves)")
     slope_distance: bool = False
-    cost_m: float = Field(description="GO-equivalent metres: MCP_Geometric cost on 1/(1-r)")
+    cost_m: float = Field(
+        description="GO-equivalent metres: each segment's length in every cell it crosses "
+        "times 1/(1-r), the partial first and last pieces included"
+    )
     travel_time_s: float | None = Field(description="cost_m / max_speed_mps, if a speed given")
-    length_m: float
+    length_m: float = Field(description="length of the path from the exact start point")
     mean_resistance: float = Field(description="1 - length_m / cost_m")
     cell_count: int
     start_cell: Cell
@@ -88,12 +91,16 @@ class RouteSummary(BaseModel):
 
 
 class RouteResponse(RouteSummary):
-    path: list[tuple[float, float]] = Field(description="cell centres, start to destination")
+    path: list[tuple[float, float]] = Field(
+        description="the exact start, the cell centres between, the exact destination"
+    )
 
 
 class WaypointsResponse(RouteSummary):
     epsilon_m: float
-    waypoints: list[tuple[float, float]]
+    waypoints: list[tuple[float, float]] = Field(
+        description="from the exact start to the exact destination; no straight leg crosses NO-GO"
+    )
 
 
 class AlternativeFields(BaseModel):
