@@ -100,3 +100,23 @@ def test_no_way_point_leg_crosses_no_go(world, data, cut, epsilon):
     assert tuple(points[0]) == p and tuple(points[-1]) == q
     for a, b in zip(points[:-1], points[1:]):
         assert plain_segment_cost(tuple(a), tuple(b), s, sampling, cut) < math.inf
+
+
+def test_alternatives_start_and_end_at_the_points(tmp_path):
+    from calls import route
+    from conftest import write_raster
+
+    from service.raster.files import load_raster
+
+    rng = np.random.default_rng(4)
+    values = rng.integers(0, 70, (30, 30)).astype(np.uint8)
+    raster = load_raster(write_raster(tmp_path / "alt.tif", values))
+    p, q = [X0 + 13.7, Y0 - 21.2], [X0 + 271.1, Y0 - 288.4]
+    out = route(raster, p, q, alternatives=3, max_stretch=1.5, max_shared=0.8)
+    best = route(raster, p, q)
+    assert out["cost_m"] == pytest.approx(best["cost_m"], rel=1e-12)
+    assert len(out["alternatives"]) >= 2
+    assert out["alternatives"][0]["cost_m"] == pytest.approx(best["cost_m"], rel=1e-12)
+    for alt in out["alternatives"]:
+        assert alt["path"][0] == pytest.approx(p) and alt["path"][-1] == pytest.approx(q)
+        assert alt["cost_m"] >= best["cost_m"] * (1 - 1e-12)

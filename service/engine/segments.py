@@ -201,3 +201,23 @@ def polyline_length(points: np.ndarray, sampling: tuple[float, float]) -> float:
     """Planar length in map units of a polyline in centre coordinates ``(n, 2)``."""
     d = np.diff(np.asarray(points, dtype=np.float64), axis=0)
     return float(np.hypot(d[:, 0] * sampling[0], d[:, 1] * sampling[1]).sum())
+
+
+def polyline_cost(
+    points: np.ndarray, codes: np.ndarray, lut: np.ndarray, sampling, corner_cutting: bool
+) -> float:
+    """Summed segment costs of a polyline in centre coordinates (``inf`` if blocked)."""
+    pts = np.asarray(points, dtype=np.float64)
+    res_y, res_x = float(sampling[0]), float(sampling[1])
+    total = 0.0
+    for (pr, pc), (qr, qc) in zip(pts[:-1].tolist(), pts[1:].tolist()):
+        total += segment_cost(pr, pc, qr, qc, codes, lut, res_y, res_x, bool(corner_cutting))
+    return float(total)
+
+
+def through_centres(start, cells: np.ndarray, dest) -> np.ndarray:
+    """The polyline ``[start, centres of cells, dest]`` without repeated points."""
+    pts = np.vstack(([start], np.asarray(cells, dtype=np.float64), [dest]))
+    keep = np.ones(len(pts), dtype=bool)
+    keep[1:] = (np.diff(pts, axis=0) != 0).any(axis=1)
+    return pts[keep]

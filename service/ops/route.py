@@ -15,6 +15,7 @@ import numpy as np
 
 from service.engine.alternatives import alternative_paths
 from service.engine.paths import path_cost, step_lengths, step_means
+from service.engine.segments import polyline_cost, through_centres
 from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
 from service.ops.endpoints import locate
 from service.ops.geojson import line_feature
@@ -135,6 +136,12 @@ def _with_alternatives(
     geojson,
 ) -> dict:
     view, local, wanted = found.view, found.local, options.alternatives
+    # From exact points, the alternatives are sought between the cells and joined to the
+    # points through the cells' centres; the optimum keeps its own exact path.
+    exact = found.points is not None
+    optimum = found.cost
+    if exact:
+        optimum = path_cost(found.cells, found.grid, view.sampling, found.graph)
     routes = alternative_paths(
         found.grid,
         local.start,
@@ -145,25 +152,35 @@ def _with_alternatives(
         max_stretch=wanted.max_stretch,
         max_shared=wanted.max_shared,
         corridor_cells=wanted.corridor_cells,
-        optimum=(found.cells, found.cost),
+        optimum=(found.cells, optimum),
     )
     extra = {**wanted.echo(), "alternatives_note": routes.note, "searches": routes.searches}
     listed = []
     for rank, alternative in enumerate(routes.routes):
         cells = alternative.cells
-        real = (
-            alternative.cost
-            if found.grid is view.grid
-            else path_cost(cells, view.grid, view.sampling, found.graph)
-        )
+        line = None
+        if exact:
+            line = found.points
+            real = found.cost
+            if rank > 0:
+                line = through_centres(local.p, cells, local.q)
+                grid = view.grid
+                real = polyline_cost(
+                    line, grid.codes, grid.lut, view.sampling, options.corner_cutting
+                )
+        elif found.grid is view.grid:
+            real = alternative.cost
+        else:
+            real = path_cost(cells, view.grid, view.sampling, found.graph)
         fields = {
-            **route_fields(view, cells, real, max_speed_mps, found.graph),
+            **route_fields(view, cells, real, max_speed_mps, found.graph, line),
             "shared_share": alternative.shared_share,
         }
         if options.exposure is not None:
             fields.update(exposure_fields(found, cells, alternative.cost, options, max_speed_mps))
             fields.pop("observers")
-        listed.append((rank, _points(found, cells, options, limits, epsilon_m), fields))
+        shown = cells if line is None else line
+        listed.append((rank, _points(found, shown, options, limits, epsilon_m), fields))
     key = "path" if epsilon_m is None else "waypoints"
     if geojson:
         features = [line_feature(view, xy, {"rank": rank, **fields}) for rank, xy, fields in listed]
