@@ -257,3 +257,27 @@ def test_default_rasters_carry_the_stack_elevation():
         got = registry.get(name).elevation
         assert got is not None and np.array_equal(got, heights, equal_nan=True)
     assert registry.get("helsinki").elevation is None  # its stack has no elevation
+
+
+def test_a_concealed_route_runs_from_the_exact_points(api):
+    from service.engine.reference_points import reference_point_route
+
+    p, q = [600000 + 3.5, 6700000 - 17.0], [600000 + 74.0, 6700000 - 12.5]
+    watcher = {**OBSERVER, "point": [600045.0, 6699995.0]}  # the same, in map coordinates
+    body = {"start": p, "destination": q, "observers": [watcher]}
+    route = api.post("/rasters/corridor/route/concealed", json=body).json()
+    assert route["path"][0] == pytest.approx(p) and route["path"][-1] == pytest.approx(q)
+    tiff = api.post(
+        "/rasters/corridor/viewshed",
+        json={"observers": [OBSERVER], "crs": "pixel", "format": "geotiff"},
+    ).content
+    seen = mask_of(tiff)[0] == 1
+    weighted = np.where(seen, slowness() * 6.0, slowness())
+    at = [(6700000 - y) / 10 - 0.5 for _, y in (p, q)], [(x - 600000) / 10 - 0.5 for x, _ in (p, q)]
+    pp, qq = (at[0][0], at[1][0]), (at[0][1], at[1][1])
+    assert route["weighted_cost_m"] == pytest.approx(
+        reference_point_route(weighted, pp, qq, (10.0, 10.0)), rel=1e-9
+    )
+    assert route["weighted_cost_m"] == pytest.approx(
+        route["cost_m"] + 5 * route["exposed_cost_m"], rel=1e-9
+    )

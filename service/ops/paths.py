@@ -17,7 +17,7 @@ import numpy as np
 from service.engine.grid import Grid
 from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
 from service.engine.router import SearchNeeded
-from service.engine.segments import polyline_length
+from service.engine.segments import polyline_cost, polyline_length
 from service.engine.viewshed import exposed_grid
 from service.errors import NoRoute, RequestTooLarge, UnsupportedCombination
 from service.ops.endpoints import Endpoints, cell_echo, require_passable, view_around
@@ -128,6 +128,9 @@ def least_cost(
         seen = visibility(raster, options.exposure.observers, crs, limits)
         codes, lut = exposed_grid(raster.codes, raster.lut, seen.visible, options.exposure.weight)
         grid = Grid(codes, lut)
+    if graph.planar_king:  # the exposure-weighted 8-neighbour grid: from the exact points
+        found = shortest_path(grid, ends.p, ends.q, raster.sampling, graph)
+        return Found(raster, ends, found.cells, found.cost, grid, graph, seen, found.points)
     found = shortest_path(grid, ends.start, ends.dest, raster.sampling, graph)
     return Found(raster, ends, found.cells, found.cost, grid, graph, seen)
 
@@ -144,9 +147,13 @@ def _require_connected(raster, ends: Endpoints, corner_cutting: bool) -> None:
 
 def real_cost(found: Found) -> float:
     """The path's cost on the real raster (the searched one unless exposure weighed it)."""
-    if found.grid is found.view.grid:
+    view = found.view
+    if found.grid is view.grid:
         return found.cost
-    return path_cost(found.cells, found.view.grid, found.view.sampling, found.graph)
+    if found.points is not None:
+        grid, cc = view.grid, found.graph.corner_cutting
+        return polyline_cost(found.points, grid.codes, grid.lut, view.sampling, cc)
+    return path_cost(found.cells, view.grid, view.sampling, found.graph)
 
 
 def path_xy(view, cells: np.ndarray, limits: Limits) -> np.ndarray:

@@ -16,11 +16,12 @@ import numpy as np
 from service.engine.alternatives import alternative_paths
 from service.engine.paths import path_cost, step_lengths, step_means
 from service.engine.segments import polyline_cost, through_centres
+from service.engine.viewshed import exposed_grid
 from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
 from service.ops.endpoints import locate
 from service.ops.geojson import line_feature
 from service.ops.options import Limits, RouteOptions
-from service.ops.paths import Found, least_cost, path_xy, route_fields, summary
+from service.ops.paths import Found, least_cost, path_xy, real_cost, route_fields, summary
 
 
 def route(
@@ -71,7 +72,9 @@ def _answer(
 ) -> dict:
     answer = summary(found, options, max_speed_mps)
     if options.exposure is not None:
-        answer.update(exposure_fields(found, found.cells, found.cost, options, max_speed_mps))
+        answer.update(
+            exposure_fields(found, found.cells, found.cost, options, max_speed_mps, found.points)
+        )
     if epsilon_m is not None:
         answer["epsilon_m"] = epsilon_m
     if options.alternatives.count > 1:
@@ -102,14 +105,27 @@ def _points(
 
 
 def exposure_fields(
-    found: Found, cells: np.ndarray, weighted: float, options: RouteOptions, max_speed_mps
+    found: Found,
+    cells: np.ndarray,
+    weighted: float,
+    options: RouteOptions,
+    max_speed_mps,
+    line: np.ndarray | None = None,
 ) -> dict:
-    """How much of a path's time observers see, measured on the real raster."""
+    """How much of a path's time observers see, measured on the real raster (along its
+    exact polyline ``line`` when given, else along its cells' centres)."""
     assert found.seen is not None and options.exposure is not None
     view, visible = found.view, found.seen.visible
     lengths = step_lengths(cells, view.sampling, found.graph)
     cost = path_cost(cells, view.grid, view.sampling, found.graph)
-    if len(cells) > 1:
+    if line is not None:
+        grid, cc = view.grid, options.corner_cutting
+        cost = polyline_cost(line, grid.codes, grid.lut, view.sampling, cc)
+        # Seen slowness is s * visible: the cost on s * (1 + visible) less the cost on s.
+        seen_grid = exposed_grid(grid.codes, grid.lut, visible, 1.0)
+        both = polyline_cost(line, seen_grid[0], seen_grid[1], view.sampling, cc)
+        exposed = max(both - cost, 0.0)
+    elif len(cells) > 1:
         seen_slowness = step_means(cells, lambda r, c: view.grid.slowness_at(r, c) * visible[r, c])
         exposed = float((lengths * seen_slowness).sum())
     else:
@@ -161,7 +177,7 @@ def _with_alternatives(
         line = None
         if exact:
             line = found.points
-            real = found.cost
+            real = real_cost(found)
             if rank > 0:
                 line = through_centres(local.p, cells, local.q)
                 grid = view.grid
@@ -177,7 +193,15 @@ def _with_alternatives(
             "shared_share": alternative.shared_share,
         }
         if options.exposure is not None:
-            fields.update(exposure_fields(found, cells, alternative.cost, options, max_speed_mps))
+            weighted = alternative.cost
+            if line is not None:
+                weighted = found.cost
+                if rank > 0:
+                    g = found.grid
+                    weighted = polyline_cost(
+                        line, g.codes, g.lut, view.sampling, options.corner_cutting
+                    )
+            fields.update(exposure_fields(found, cells, weighted, options, max_speed_mps, line))
             fields.pop("observers")
         shown = cells if line is None else line
         listed.append((rank, _points(found, shown, options, limits, epsilon_m), fields))
