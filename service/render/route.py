@@ -6,7 +6,8 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from service.engine.paths import step_lengths
-from service.engine.waypoints import safe_waypoints
+from service.engine.segments import polyline_length
+from service.engine.waypoints import safe_waypoints_exact
 from service.ops.endpoints import locate
 from service.ops.options import Limits, RouteOptions
 from service.ops.paths import least_cost, real_cost
@@ -75,16 +76,25 @@ def route_png(
     ``NoRoute``, ``InvalidInput``, ``UnsupportedCombination``).
     """
     found = least_cost(raster, locate(raster, start, dest, crs), options, limits, crs=crs)
-    cells, cost = found.cells + found.view.offset, real_cost(found)
-    xy = raster.cell_centres(cells[:, 0], cells[:, 1])
+    # The route's polyline from the exact start to the exact destination, as the JSON
+    # route and way points give it.
+    line, cost = found.polyline, real_cost(found)
+    whole = line + np.asarray(found.view.offset, dtype=np.float64)
+    xy = raster.cell_centres(whole[:, 0], whole[:, 1])
     waypoints = None
     if epsilon_m is not None:
-        waypoints = xy[safe_waypoints(cells, xy, epsilon_m, raster.no_go, options.corner_cutting)]
+        grid = found.view.grid
+        keep = safe_waypoints_exact(
+            line, xy, epsilon_m, grid.codes, grid.lut, options.corner_cutting
+        )
+        waypoints = xy[keep]
     frame = fit_frame(route_bbox(raster, xy), None, ROUTE_LONG_SIDE_PX)
     base = terrain(raster, frame)
     overlay = Image.new("RGBA", base.size, (0, 0, 0, 0))
     _draw_route(overlay, frame, xy, waypoints)
     length = float(step_lengths(found.cells, found.view.sampling, found.graph).sum())
+    if found.points is not None and found.graph.elevation is None:
+        length = polyline_length(found.points, found.view.sampling)
     draw.caption(
         overlay,
         _caption(
