@@ -69,6 +69,11 @@ def raises(kind, call, *args, **kwargs):
     raise AssertionError("expected %s, %s" % (kind.__name__, got))
 
 
+# Straight at the corridor's wall: 15 m less the 1 mm a stopped unit stands short of it,
+# in 60 s at 4 m/s.
+WALL = 1 - (15 - 0.001) / 240.0
+
+
 def close(got, want, tol=1e-9):
     assert abs(got - want) <= tol * max(1.0, abs(want)), "got %r, want %r" % (got, want)
 
@@ -99,10 +104,11 @@ def check_resistance(urls):
     close(road["distance_m"], 4.0)
     assert road["reached_destination"] is False
     # Straight at the wall (col 8): 10 m in cells of r = 2/3 (7.5 s), 5 m more to the
-    # wall's edge (3.75 s), then standing: 15 m in 60 s, 1 - 0.25 / 4 = 0.9375.
+    # wall's edge (3.75 s) less the 1 mm it stands short of it, then standing: 14.999 m in
+    # 60 s, 1 - 14.999 / 240 = 0.93750417.
     wall = client.resistance("corridor", centre(6, 2), centre(10, 2), 60, 4, path="straight")
-    close(wall["resistance"], 0.9375)
-    close(wall["distance_m"], 15.0)
+    close(wall["resistance"], WALL)
+    close(wall["distance_m"], 14.999)
     assert wall["blocked"] is True and wall["blocked_reason"] == "no_go_cell", wall
     assert (wall["blocked_at"]["col"], wall["blocked_at"]["row"]) == (8, 2), wall
     # The least-cost path goes round through the gap at row 5 and is not stopped.
@@ -110,7 +116,7 @@ def check_resistance(urls):
     assert detour["blocked"] is False and detour["resistance"] < 0.9375, detour
     pixel = client.resistance("corridor", (6, 2), (10, 2), 60, 4, path="straight",
                               crs="pixel")
-    close(pixel["resistance"], 0.9375)
+    close(pixel["resistance"], WALL)
 
 
 def check_route(urls):
@@ -253,15 +259,15 @@ def check_costraster_resistance(urls):
     assert terrain.name == "corridor" and terrain.maxCost == 90 and terrain.epsilon == 12.5
     straight = terrain.timesliceResistance(centre(6, 2), centre(10, 2), 60, 4, shpath=False)
     assert type(straight) is float
-    close(straight, 0.9375)
+    close(straight, WALL)
     shortest = terrain.timesliceResistance(centre(6, 2), centre(10, 2), 60, 4)
     answer = terrain.client.resistance("corridor", centre(6, 2), centre(10, 2), 60, 4)
     assert shortest == answer["resistance"] and 0 <= shortest < 0.9375, (shortest, answer)
     assert terrain.timesliceResistance(centre(0, 5), centre(7, 5), 1, 4) == 0.0
     in_pixels = ck.costRaster("corridor", 90, 12.5, url=urls["server"], coordinates="pixel")
-    close(in_pixels.timesliceResistance((6, 2), (10, 2), 60, 4, shpath=False), 0.9375)
+    close(in_pixels.timesliceResistance((6, 2), (10, 2), 60, 4, shpath=False), WALL)
     close(terrain.timesliceResistance((6, 2), (10, 2), 60, 4, shpath=False,
-                                      coordinates="pixel"), 0.9375)
+                                      coordinates="pixel"), WALL)
 
 
 def check_costraster_waypoints(urls):
@@ -596,7 +602,7 @@ def check_retries_then_succeeds(urls):
         url, key = flaky(urls, "drop-1-" + where)
         terrain = ck.costRaster("corridor", 90, 12.5, url, retries=1, backoff_s=0.01)
         close(terrain.timesliceResistance(centre(6, 2), centre(10, 2), 60, 4, shpath=False),
-              0.9375)
+              WALL)
         assert served(urls, key) == 3, where
     url, key = flaky(urls, "504-1")
     rs = ck.Client(url, retries=1, backoff_s=0.01).resistance_batch(
@@ -874,7 +880,9 @@ def check_resistance_batch(urls):
         {"start": (6, 2), "destination": (10, 2), "time_step_s": 60, "max_speed_mps": 4},
         {"start": centre(6, 2), "destination": centre(10, 2), "time_step_s": 60,
          "max_speed_mps": 4, "crs": None}], path="straight", crs="pixel", neighbours=16)
-    assert [r["resistance"] for r in pixel] == [0.9375, 0.9375], pixel
+    assert len(pixel) == 2, pixel
+    for r in pixel:
+        close(r["resistance"], WALL)
     assert [r["neighbours"] for r in pixel] == [16, 16], pixel
     assert client.resistance_batch("corridor", []) == []
     raises(ck.RasterNotFound, client.resistance_batch, "nope", queries)
@@ -887,7 +895,7 @@ def check_costraster_timeslices_resistance(urls):
     got = terrain.timeslicesResistance(steps, shpath=False)
     assert served(urls, key) == 2, served(urls, key)  # the constructor's and the batch's
     assert type(got[0]) is float and type(got[2]) is float, got
-    close(got[0], 0.9375)
+    close(got[0], WALL)
     assert got[2] == 0.0 and isinstance(got[1], ck.PointOutsideRaster), got
     assert got[1].index == 1 and "pixel" in got[1].detail, got[1].detail
     singles = [terrain.timesliceResistance(*steps[i]) for i in (0, 2)]
@@ -895,7 +903,7 @@ def check_costraster_timeslices_resistance(urls):
     assert terrain.timeslicesResistance([]) == []
     in_map = ck.costRaster("corridor", 90, 12.5, urls["server"])
     close(in_map.timeslicesResistance([(centre(6, 2), centre(10, 2), 60, 4)],
-                                      shpath=False)[0], 0.9375)
+                                      shpath=False)[0], WALL)
 
 
 def cells_by_the_service(urls, points, raster="corridor"):
