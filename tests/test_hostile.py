@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from rasterio.crs import CRS
 
 from service.engine.reference import reference_least_cost
+from service.engine.reference_points import reference_point_route
 from service.errors import (
     CostRasterKitError,
     EndpointNoGo,
@@ -97,7 +98,9 @@ def test_one_by_one_raster():
         r, [500_005, 6_000_005], [500_005, 6_000_005], time_step_s=60, max_speed_mps=2
     )
     assert answer["speed_factor"] == pytest.approx(0.5) and answer["reached_destination"]
-    assert queries.route(r, [500_000, 6_000_000], [500_010, 6_000_010])["cost_m"] == 0.0
+    # Corner to corner: the cell's diagonal at slowness 2 (r = 1/2).
+    corner = queries.route(r, [500_000, 6_000_000], [500_010, 6_000_010])
+    assert corner["cost_m"] == pytest.approx(2 * math.hypot(10, 10), rel=1e-12)
 
 
 def test_all_no_go():
@@ -159,12 +162,9 @@ def test_any_pair_gets_an_answer_or_a_domain_error(case):
         if isinstance(answer, dict):
             finite_numbers(answer)
     route = answers[1]
-    if isinstance(route, dict):
-        s, d = (route[k] for k in ("start_cell", "destination_cell"))
-        expected = reference_least_cost(
-            r.slowness, (s["row"], s["col"]), (d["row"], d["col"]), r.sampling
-        )
+    ends = queries.locate(r, a, b, None) if isinstance(route, dict | NoRoute) else None
+    if isinstance(route, dict):  # from the exact points
+        expected = reference_point_route(r.slowness, ends.p, ends.q, r.sampling)
         assert route["cost_m"] == pytest.approx(expected, rel=1e-9, abs=1e-12)
     elif isinstance(route, NoRoute):
-        s = queries.locate(r, a, b, None)
-        assert math.isinf(reference_least_cost(r.slowness, s.start, s.dest, r.sampling))
+        assert math.isinf(reference_least_cost(r.slowness, ends.start, ends.dest, r.sampling))
