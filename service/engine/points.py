@@ -94,19 +94,19 @@ def best_entry(ws: astar.Workspace, ends: Ends) -> tuple[int, float]:
 def polyline(ends: Ends, chain_ids: np.ndarray, cols: int) -> tuple[np.ndarray, np.ndarray]:
     """``(points, cells)``: the path ``[P, centres of the chain, Q]`` without repeated
     points, and the cells of its vertices (``a``, the chain, ``b``) without repeats."""
-    chain = np.column_stack((chain_ids // cols, chain_ids % cols)).astype(np.int64)
-    pts = np.vstack((np.array([ends.start]), chain.astype(np.float64), np.array([ends.dest])))
-    keep = np.ones(len(pts), dtype=bool)
-    keep[1:] = (np.diff(pts, axis=0) != 0).any(axis=1)
-    cells = np.vstack(
-        (
-            np.array([ends.start_cell], dtype=np.int64),
-            chain,
-            np.array([ends.dest_cell], dtype=np.int64),
-        )
-    )
-    ckeep = np.ones(len(cells), dtype=bool)
-    ckeep[1:] = (np.diff(cells, axis=0) != 0).any(axis=1)
+    n = chain_ids.size
+    cells = np.empty((n + 2, 2), dtype=np.int64)
+    cells[0] = ends.start_cell
+    cells[1 : n + 1, 0] = chain_ids // cols
+    cells[1 : n + 1, 1] = chain_ids % cols
+    cells[n + 1] = ends.dest_cell
+    pts = cells.astype(np.float64)
+    pts[0] = ends.start
+    pts[n + 1] = ends.dest
+    keep = np.ones(n + 2, dtype=bool)
+    keep[1:] = (pts[1:] != pts[:-1]).any(axis=1)
+    ckeep = np.ones(n + 2, dtype=bool)
+    ckeep[1:] = (cells[1:] != cells[:-1]).any(axis=1)
     return pts[keep], cells[ckeep]
 
 

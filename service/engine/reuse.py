@@ -82,39 +82,30 @@ class SearchTree:
             i = self.settled_index(a[0] * cols + a[1])
             if i >= 0:
                 return _walk(self.ids, self.flag, int(self.ids[i]), cols), float(self.g[i])
-        best, best_i = np.inf, -1
-        unsettled = []
-        for e, c in zip(ends.start_ids.tolist(), ends.start_cost.tolist()):
-            k = self._on_path(e)
-            if k >= 0:
-                total = float(self.path_cost[k]) + c
-                if total < best:
-                    best, best_i = total, -2 - k
-                continue
-            i = self.settled_index(e)
-            if i < 0:
-                unsettled.append((e, c))
-                continue
-            total = float(self.g[i]) + c
-            if total < best:
-                best, best_i = total, i
-        if unsettled:
+        ent = ends.start_ids
+        if ent.size == 0:
+            return None
+        at = np.minimum(np.searchsorted(self.ids, ent), self.ids.size - 1)
+        settled = (self.ids[at] == ent) & ((self.flag[at] & CLOSED) != 0)
+        total = np.where(settled, self.g[at] + ends.start_cost, np.inf)
+        i = int(np.argmin(total))
+        best = float(total[i])
+        if not settled.all():
             # Entries the tree did not settle cost at least the frontier's bound: the
             # answer is exact if even that is no cheaper than the best settled one.
             if self.bound is None or not self.resumable:
                 return None
-            ids = np.array([e for e, _ in unsettled], dtype=np.int64)
-            costs = np.array([c for _, c in unsettled])
-            low = self.bound(ids) + costs
+            low = self.bound(ent[~settled]) + ends.start_cost[~settled]
             if not (low >= best * (1 + 1e-12) + 1e-12).all():
                 return None
         if ends.direct <= best:
             return np.zeros(0, dtype=np.int64), float(ends.direct)
-        if best_i == -1:
+        if not np.isfinite(best):
             return None
-        if best_i <= -2:
-            return self.path_ids[-2 - best_i :], best
-        return _walk(self.ids, self.flag, int(self.ids[best_i]), cols), best
+        k = self._on_path(int(ent[i]))
+        if k >= 0:
+            return self.path_ids[k:], best
+        return _walk(self.ids, self.flag, int(ent[i]), cols), best
 
     def _on_path(self, cell_id: int) -> int:
         """Where ``cell_id`` is on the saved path (``-1`` if it is not): looked for just
