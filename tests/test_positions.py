@@ -259,3 +259,20 @@ def test_moving_the_start_changes_the_cost_smoothly(world, data, cut):
     quarter = max(sampling) / 4
     top = float(s[np.isfinite(s)].max())
     assert abs(a - b) <= (d + quarter) * top + 1e-9
+
+
+@PROPS
+@given(worlds(max_side=7), st.data(), st.booleans())
+def test_cost_distance_from_a_point_equals_the_reference(world, data, cut):
+    """Reach from a point: every cell's cost is the route cost from the point to its
+    centre."""
+    from service.engine.costdistance import cost_distance, point_sources
+
+    s, sampling = world
+    grid = grid_from_slowness(s)
+    p = point_in(data.draw, s)
+    seeds, start = point_sources([p], grid, sampling, cut)
+    cost, _ = cost_distance(grid, seeds, sampling, cut, source_costs=start)
+    for r, c in np.ndindex(s.shape):
+        want = reference_point_route(s, p, (float(r), float(c)), sampling, cut)
+        assert cost[r, c] == pytest.approx(want, rel=1e-9, abs=1e-12) or cost[r, c] == want

@@ -21,6 +21,7 @@ import numpy as np
 
 from service.engine.grid import Grid, as_grid
 from service.engine.heap import pop, push, room
+from service.engine.segments import cell_of, entries
 
 SOURCE, UNREACHED = 0, 255
 #: ``code -> (d_row, d_col)`` of the back-link step (row grows southward).
@@ -48,8 +49,13 @@ def cost_distance(
     sampling: tuple[float, float] = (1.0, 1.0),
     corner_cutting: bool = False,
     max_cost: float = np.inf,
+    source_costs=None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Least accumulated cost from the nearest source to every cell, and its back-link.
+
+    ``source_costs`` (one per source, default 0) start the sources at a cost: the cells
+    where exact points join the graph (:func:`point_sources`) start at their segments'
+    costs, and their back-link is 0 (straight on to the point).
 
     Parameters
     ----------
@@ -97,10 +103,15 @@ def cost_distance(
         raise ValueError(f"max_cost must be >= 0, got {max_cost}")
     cost = np.full((rows, cols), np.inf)
     back = np.full((rows, cols), UNREACHED, dtype=np.uint8)
+    if source_costs is None:
+        start = np.zeros(cells.shape[0])
+    else:
+        start = np.asarray(source_costs, dtype=np.float64).reshape(-1)
     _dijkstra(
         grid.codes,
         grid.lut,
         cells,
+        start,
         float(sampling[0]),
         float(sampling[1]),
         bool(corner_cutting),
@@ -113,7 +124,7 @@ def cost_distance(
 
 @numba.njit(cache=True, nogil=True)
 def _dijkstra(
-    codes, lut, sources, res_y, res_x, corner_cutting, max_cost, cost, back
+    codes, lut, sources, start, res_y, res_x, corner_cutting, max_cost, cost, back
 ):  # pragma: no cover - compiled
     rows, cols = codes.shape
     done = np.zeros((rows, cols), dtype=np.bool_)
@@ -125,11 +136,11 @@ def _dijkstra(
     size = 0
     for i in range(sources.shape[0]):
         r, c = sources[i, 0], sources[i, 1]
-        if lut[codes[r, c]] == np.inf or cost[r, c] == 0.0:
+        if lut[codes[r, c]] == np.inf or cost[r, c] <= start[i] or start[i] > max_cost:
             continue
-        cost[r, c] = 0.0
+        cost[r, c] = start[i]
         back[r, c] = 0
-        push(hkey, hnode, size, 0.0, r * cols + c)
+        push(hkey, hnode, size, start[i], r * cols + c)
         size += 1
     while size > 0:
         u, du, size = pop(hkey, hnode, size)
@@ -159,3 +170,21 @@ def _dijkstra(
             back[vr, vc] = _BACK[k]
             push(hkey, hnode, size, nd, vr * cols + vc)
             size += 1
+
+
+def point_sources(points, grid: Grid, sampling, corner_cutting: bool):
+    """``(cells, costs)``: where the exact points (centre coordinates) join the graph,
+    each at its segment's cost (a point at its cell's centre: that cell, at 0)."""
+    rows, cols = grid.shape
+    out_cells, out_costs = [], []
+    for p in points:
+        pr, pc = float(p[0]), float(p[1])
+        a = cell_of(pr, pc, rows, cols)
+        if (pr, pc) == (float(a[0]), float(a[1])):
+            out_cells.append(np.array([a], dtype=np.int64))
+            out_costs.append(np.zeros(1))
+            continue
+        ids, costs = entries(pr, pc, grid.codes, grid.lut, *map(float, sampling), corner_cutting)
+        out_cells.append(np.column_stack((ids // cols, ids % cols)))
+        out_costs.append(costs)
+    return np.vstack(out_cells).astype(np.int64), np.concatenate(out_costs)

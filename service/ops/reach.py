@@ -1,6 +1,8 @@
 """Cost-distance rasters and isochrones, without HTTP: raster + plain arguments -> bytes/dicts.
 
-Both run one multi-source Dijkstra (:mod:`service.engine.costdistance`) on a *window*:
+Both run one multi-source Dijkstra (:mod:`service.engine.costdistance`) on a *window*,
+from the exact points (the cells where each joins the graph start at their segments'
+costs, so a point's own cell costs 0 only if the point is its centre):
 with a cost budget ``C`` every cell of a path costing at most ``C`` lies within
 ``C / min_slowness`` map units of its source (a step of length ``s`` costs at least
 ``s * min_slowness``), so the bounding box of the sources grown by that much holds every
@@ -21,15 +23,16 @@ from affine import Affine
 from rasterio.features import shapes
 from rasterio.io import MemoryFile
 
-from service.engine.costdistance import UNREACHED, cost_distance
+from service.engine.costdistance import UNREACHED, cost_distance, point_sources
 from service.errors import CostDistanceTooLarge, EndpointNoGo, UnsupportedCombination
 from service.ops.options import Limits, RouteOptions
-from service.raster.coords import map_to_lonlat, normalise_crs, point_to_cell
+from service.raster.coords import map_to_lonlat, normalise_crs, point_position
 
 #: ``nodata`` of the float32 rasters (costs and times are never negative).
 FLOAT_NODATA = -1.0
 DIRECTION_TAGS = {
-    "direction_codes": "0=source 1=E 2=SE 3=S 4=SW 5=W 6=NW 7=N 8=NE 255=unreached",
+    "direction_codes": "0=source (straight on to the source point) 1=E 2=SE 3=S 4=SW 5=W "
+    "6=NW 7=N 8=NE 255=unreached",
     "direction_meaning": "direction of the first step from the cell back toward its source",
 }
 
@@ -37,7 +40,9 @@ DIRECTION_TAGS = {
 class _Field:
     """A window of the raster with its grid, georeference and the sources in it."""
 
-    def __init__(self, raster, cells: np.ndarray, budget: float, max_cells: int) -> None:
+    def __init__(
+        self, raster, cells: np.ndarray, budget: float, max_cells: int, points=None
+    ) -> None:
         rows, cols = raster.shape
         res_y, res_x = raster.sampling
         if math.isfinite(budget):
@@ -59,22 +64,35 @@ class _Field:
         self.raster = raster
         self.offset = (r0, c0)
         self.sources = cells - np.array([r0, c0])
+        # The exact points, in the window's centre coordinates (cells' centres if none).
+        self.points = (self.sources if points is None else points - np.array([r0, c0])).astype(
+            np.float64
+        )
         t = raster.transform  # the window's own: its origin moved to cell (r0, c0)
         self.transform = Affine(
             t.a, t.b, t.c + c0 * t.a + r0 * t.b, t.d, t.e, t.f + c0 * t.d + r0 * t.e
         )
 
     def cost(self, corner_cutting: bool, budget: float) -> tuple[np.ndarray, np.ndarray]:
-        return cost_distance(self.grid, self.sources, self.raster.sampling, corner_cutting, budget)
+        """From the exact points: their entry cells start at their segments' costs."""
+        sampling = self.raster.sampling
+        seeds, start = point_sources(self.points, self.grid, sampling, corner_cutting)
+        return cost_distance(self.grid, seeds, sampling, corner_cutting, budget, start)
 
 
-def _locate(raster, points: Sequence[Sequence[float]], crs: str | None, what: str) -> np.ndarray:
+def _locate(raster, points: Sequence[Sequence[float]], crs: str | None, what: str):
+    """``(cells, points)``: the cells and the exact points in centre coordinates."""
     crs = normalise_crs(crs)
-    cells = []
+    cells, exact = [], []
     for i, point in enumerate(points):
         label = what if len(points) == 1 else f"{what} {i}"
-        cells.append(point_to_cell(raster, point, crs, label))
-    return np.array(cells, dtype=np.int64).reshape(-1, 2)
+        cell, at = point_position(raster, point, crs, label)
+        cells.append(cell)
+        exact.append(at)
+    return (
+        np.array(cells, dtype=np.int64).reshape(-1, 2),
+        np.array(exact, dtype=np.float64).reshape(-1, 2),
+    )
 
 
 def _offered(options: RouteOptions, raster) -> None:
@@ -151,8 +169,8 @@ def cost_distance_tiff(
     _offered(options, raster)
     corner_cutting = options.corner_cutting
     budget = math.inf if max_cost_m is None else float(max_cost_m)
-    cells = _locate(raster, sources, crs, "source")
-    field = _Field(raster, cells, budget, limits.cost_distance_max_cells)
+    cells, exact = _locate(raster, sources, crs, "source")
+    field = _Field(raster, cells, budget, limits.cost_distance_max_cells, exact)
     _require_passable(field, "source", len(cells))
     cost, back = field.cost(corner_cutting, budget)
     tags = {
@@ -191,8 +209,8 @@ def isochrone(
     corner_cutting = options.corner_cutting
     times = sorted({float(t) for t in times_s})
     vmax = float(max_speed_mps)
-    cells = _locate(raster, [point], crs, "point")
-    field = _Field(raster, cells, times[-1] * vmax, limits.cost_distance_max_cells)
+    cells, exact = _locate(raster, [point], crs, "point")
+    field = _Field(raster, cells, times[-1] * vmax, limits.cost_distance_max_cells, exact)
     _require_passable(field, "point", 1)
     cost, _ = field.cost(corner_cutting, times[-1] * vmax)
     if format == "geotiff":
