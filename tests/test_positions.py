@@ -276,3 +276,24 @@ def test_cost_distance_from_a_point_equals_the_reference(world, data, cut):
     for r, c in np.ndindex(s.shape):
         want = reference_point_route(s, p, (float(r), float(c)), sampling, cut)
         assert cost[r, c] == pytest.approx(want, rel=1e-9, abs=1e-12) or cost[r, c] == want
+
+
+@PROPS
+@given(worlds(), st.data(), st.booleans())
+def test_16_neighbour_route_costs_equal_the_reference(world, data, cut):
+    """(6) with knight's moves: from exact points, to 1e-9 of the reference."""
+    from service.engine.knight import find_path16_points
+
+    s, sampling = world
+    p, q = point_in(data.draw, s), point_in(data.draw, s)
+    expected = reference_point_route(s, p, q, sampling, cut, neighbours=16)
+    try:
+        found = find_path16_points(grid_from_slowness(s), p, q, sampling, cut)
+    except NoRoute:
+        assert expected == math.inf
+        return
+    assert found.cost == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    line = found.polyline
+    assert tuple(line[0]) == p and tuple(line[-1]) == q
+    pieces = [plain_segment_cost(a, b, s, sampling, cut) for a, b in zip(line[:-1], line[1:])]
+    assert sum(pieces) == pytest.approx(expected, rel=1e-9, abs=1e-12)

@@ -59,9 +59,10 @@ destination*; `cost_m`, `length_m` and `travel_time_s` include the partial first
 pieces. The time step walks that polyline piece by piece; `position` is the exact point
 reached and `distance_m` the polyline's length up to it, so feeding `position` back is
 additive. A unit stopped by NO-GO stands 1 mm short of the edge, inside its last passable
-cell. Cost distance and isochrones run from the exact points too. (16 neighbours, slope
-distance and `crs: pixel` points still start and end at cell centres; alternatives other
-than the optimum join the points through their cells' centres.)
+cell. Cost distance and isochrones run from the exact points too. With 16 neighbours a point
+joins its cell's 16 neighbours too. (Slope distance and `crs: pixel` points still start
+and end at cell centres; alternatives other than the optimum join the points through
+their cells' centres.)
 
 Every error is `{"detail": "...", "code": "..."}`.
 """

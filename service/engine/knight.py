@@ -22,6 +22,7 @@ import numpy as np
 from service.engine.grid import Grid
 from service.engine.heap import pop, push, room
 from service.engine.route import PathResult
+from service.engine.segments import cell_of, entries_of_moves, segment_cost, through_centres
 from service.errors import NoRoute
 
 #: Moves: 4 orthogonal, 4 diagonal, 8 knight's.
@@ -93,12 +94,17 @@ def find_path16(
         raise NoRoute(
             f"no route from cell {tuple(start)} to cell {tuple(dest)}: an endpoint is NO-GO"
         )
+    one = np.zeros(1)
     cost, expanded, ids = _astar16(
         codes,
         lut,
         heights,
-        int(start[0]) * cols + int(start[1]),
+        np.array([int(start[0]) * cols + int(start[1])], dtype=np.int64),
+        one,
+        np.array([int(dest[0]) * cols + int(dest[1])], dtype=np.int64),
+        one,
         int(dest[0]) * cols + int(dest[1]),
+        0.0,
         float(sampling[0]),
         float(sampling[1]),
         bool(corner_cutting),
@@ -137,44 +143,57 @@ def _step_cost(codes, lut, ur, uc, k, su, sv, length, corner_cutting):  # pragma
 
 @numba.njit(cache=True, nogil=True)
 def _astar16(
-    codes, lut, elev, start, dest, res_y, res_x, corner_cutting, hscale
+    codes, lut, elev, src, src_g, tgt, tgt_g, aim, hoff, res_y, res_x, corner_cutting, hscale
 ):  # pragma: no cover - compiled
+    """A* from the sources ``src`` (at costs ``src_g``) until a virtual node, reached from
+    each target cell ``tgt`` at cost ``tgt_g``, settles; ``(cost, expanded, ids)`` with
+    ``ids`` the cells from a source to the target cell the path ends at.
+
+    The bound is ``hscale * max(0, euclid(v, aim) - hoff / hscale)``: for a target point
+    in cell ``aim`` that is consistent with ``hoff`` half a cell diagonal (times
+    ``hscale``), as for the 8-neighbour kernel (:func:`~.astar.point_target`)."""
     rows, cols = codes.shape
     n = rows * cols
-    g = np.full(n, np.inf)
+    g = np.full(n + 1, np.inf)
     parent = np.full(n, -1, dtype=np.int8)
-    done = np.zeros(n, dtype=np.bool_)
+    done = np.zeros(n + 1, dtype=np.bool_)
     length = np.empty(16, dtype=np.float64)
     for k in range(16):
         length[k] = np.hypot(DR[k] * res_y, DC[k] * res_x)
-    tr = dest // cols
-    tc = dest - tr * cols
-    hkey = np.empty(1024, dtype=np.float64)
-    hnode = np.empty(1024, dtype=np.int32)
-    g[start] = 0.0
-    sr0 = start // cols
-    push(
-        hkey,
-        hnode,
-        0,
-        np.hypot((sr0 - tr) * res_y, (start - sr0 * cols - tc) * res_x) * hscale,
-        start,
-    )
-    size = 1
+    tr = aim // cols
+    tc = aim - tr * cols
+    hkey = np.empty(1024 + src.size, dtype=np.float64)
+    hnode = np.empty(hkey.size, dtype=np.int32)
+    size = 0
+    for i in range(src.size):
+        v = src[i]
+        if src_g[i] < g[v]:
+            g[v] = src_g[i]
+            vr = v // cols
+            h = np.hypot((vr - tr) * res_y, (v - vr * cols - tc) * res_x) * hscale - hoff
+            push(hkey, hnode, size, src_g[i] + max(h, 0.0), v)
+            size += 1
     expanded = 0
+    best_entry = -1
     while size > 0:
         u, _, size = pop(hkey, hnode, size)
         if done[u]:
             continue
         done[u] = True
-        expanded += 1
-        if u == dest:
+        if u == n:
             break
+        expanded += 1
         ur = u // cols
         uc = u - ur * cols
+        if size + 17 > hkey.size:
+            hkey, hnode = room(hkey, hnode, size + 17)
+        for i in range(tgt.size):
+            if tgt[i] == u and g[u] + tgt_g[i] < g[n]:
+                g[n] = g[u] + tgt_g[i]
+                best_entry = u
+                push(hkey, hnode, size, g[n], n)
+                size += 1
         su = lut[codes[ur, uc]]
-        if size + 16 > hkey.size:
-            hkey, hnode = room(hkey, hnode, size + 16)
         for k in range(16):
             vr = ur + DR[k]
             vc = uc + DC[k]
@@ -196,22 +215,85 @@ def _astar16(
                 continue
             g[v] = nd
             parent[v] = k
-            h = np.hypot((vr - tr) * res_y, (vc - tc) * res_x) * hscale
-            push(hkey, hnode, size, nd + h, v)
+            h = np.hypot((vr - tr) * res_y, (vc - tc) * res_x) * hscale - hoff
+            push(hkey, hnode, size, nd + max(h, 0.0), v)
             size += 1
-    if not done[dest]:
+    if not done[n]:
         return np.inf, expanded, np.empty(0, dtype=np.int64)
     count = 1
-    node = dest
-    while node != start:
+    node = best_entry
+    while parent[node] >= 0:
         k = parent[node]
         node = (node // cols - DR[k]) * cols + (node % cols - DC[k])
         count += 1
     ids = np.empty(count, dtype=np.int64)
-    node = dest
+    node = best_entry
     for i in range(count - 1, -1, -1):
         ids[i] = node
         if i > 0:
             k = parent[node]
             node = (node // cols - DR[k]) * cols + (node % cols - DC[k])
-    return g[dest], expanded, ids
+    return g[n], expanded, ids
+
+
+def find_path16_points(
+    grid: Grid, start, dest, sampling: tuple[float, float], corner_cutting: bool
+) -> PathResult:
+    """The least-cost 16-neighbour path between two *points* (centre coordinates,
+    :mod:`.segments`), planar: each joins the graph at its cell's centre and the centres
+    of that cell's 16 neighbours, the two directly when their cells are 16-neighbours.
+
+    Raises
+    ------
+    NoRoute
+        If an endpoint is NO-GO or the destination cannot be reached.
+    """
+    rows, cols = grid.shape
+    res_y, res_x = float(sampling[0]), float(sampling[1])
+    cc = bool(corner_cutting)
+    p, q = (float(start[0]), float(start[1])), (float(dest[0]), float(dest[1]))
+    a = cell_of(p[0], p[1], rows, cols)
+    b = cell_of(q[0], q[1], rows, cols)
+    if np.isinf(grid.lut[grid.codes[a]]) or np.isinf(grid.lut[grid.codes[b]]):
+        raise NoRoute(f"no route from cell {a} to cell {b}: an endpoint is NO-GO")
+    ends = []
+    for point, cell in ((p, a), (q, b)):
+        if point == (float(cell[0]), float(cell[1])):
+            ends.append((np.array([cell[0] * cols + cell[1]], dtype=np.int64), np.zeros(1)))
+        else:
+            ends.append(
+                entries_of_moves(point[0], point[1], grid.codes, grid.lut, res_y, res_x, cc, DR, DC)
+            )
+    (s_ids, s_cost), (d_ids, d_cost) = ends
+    hscale = grid.min_slowness
+    hoff = hscale * float(np.hypot(res_y, res_x)) / 2.0
+    aim = b[0] * cols + b[1]
+    cost, expanded, ids = _astar16(
+        grid.codes,
+        grid.lut,
+        np.zeros((0, 0), dtype=np.float32),
+        s_ids,
+        s_cost,
+        d_ids,
+        d_cost,
+        aim,
+        hoff,
+        res_y,
+        res_x,
+        cc,
+        hscale,
+    )
+    direct = np.inf
+    d = (abs(a[0] - b[0]), abs(a[1] - b[1]))
+    if max(d) <= 1 or sorted(d) == [1, 2]:
+        direct = segment_cost(p[0], p[1], q[0], q[1], grid.codes, grid.lut, res_y, res_x, cc)
+    if direct <= cost:
+        cost, ids = direct, np.zeros(0, dtype=np.int64)
+    if not np.isfinite(cost):
+        raise NoRoute(f"no route from cell {a} to cell {b}: it is closed off by NO-GO")
+    chain = np.column_stack((ids // cols, ids % cols)).astype(np.int64)
+    pts = through_centres(p, chain, q)
+    cells = np.vstack(([a], chain, [b])).astype(np.int64)
+    keep = np.ones(len(cells), dtype=bool)
+    keep[1:] = (np.diff(cells, axis=0) != 0).any(axis=1)
+    return PathResult(cells[keep], float(cost), int(expanded), pts, ids)

@@ -15,6 +15,7 @@ import math
 TOL = 1e-9  # cells: crossings this close are one vertex crossing; shorter pieces vanish
 STOP_SHORT_M = 0.001
 _MOVES = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)]
+_KNIGHT = [(dr, dc) for dr in (-2, -1, 1, 2) for dc in (-2, -1, 1, 2) if abs(dr) != abs(dc)]
 
 
 def _line_params(a: float, b: float) -> list[float]:
@@ -104,14 +105,16 @@ def plain_segment_cost(p, q, slowness, sampling, corner_cutting=False) -> float:
     return total
 
 
-def reference_point_route(slowness, p, q, sampling=(1.0, 1.0), corner_cutting=False):
-    """Cost of the cheapest path from point ``p`` to point ``q`` (``inf`` if none)."""
+def reference_point_route(slowness, p, q, sampling=(1.0, 1.0), corner_cutting=False, neighbours=8):
+    """Cost of the cheapest path from point ``p`` to point ``q`` (``inf`` if none), with
+    king's moves (``neighbours`` 8) or also knight's (16)."""
     rows, cols = slowness.shape
+    moves = _MOVES + (_KNIGHT if neighbours == 16 else [])
     a, b = cell_at(p[0], p[1], slowness.shape), cell_at(q[0], q[1], slowness.shape)
 
     def around(cell):
         out = [cell]
-        for dr, dc in _MOVES:
+        for dr, dc in moves:
             r, c = cell[0] + dr, cell[1] + dc
             if 0 <= r < rows and 0 <= c < cols:
                 out.append((r, c))
@@ -133,11 +136,11 @@ def reference_point_route(slowness, p, q, sampling=(1.0, 1.0), corner_cutting=Fa
         done.add(u)
         if u == "P":
             steps = [(e, cost(p, e)) for e in around(a)]
-            if max(abs(a[0] - b[0]), abs(a[1] - b[1])) <= 1:
+            if b in around(a):
                 steps.append(("Q", cost(p, q)))
         else:
             steps = [(v, cost(u, v)) for v in around(u)[1:]]
-            if max(abs(u[0] - b[0]), abs(u[1] - b[1])) <= 1:
+            if u in around(b):
                 steps.append(("Q", cost(u, q)))
         if math.isinf(slowness[u] if u != "P" else 0.0):
             continue

@@ -174,14 +174,21 @@ def entries(pr, pc, codes, lut, res_y, res_x, corner_cutting):  # pragma: no cov
     """Where a point joins the 8-neighbour graph: its cell's centre and the centres of
     that cell's neighbours, each with the cost of the segment from the point (flat
     ids and costs; blocked segments left out)."""
+    return entries_of_moves(pr, pc, codes, lut, res_y, res_x, corner_cutting, _DR, _DC)
+
+
+@numba.njit(cache=True, nogil=True)
+def entries_of_moves(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc):  # pragma: no cover
+    """:func:`entries` for the move set ``(dr, dc)`` (16 neighbours: with knight's moves)."""
     rows, cols = codes.shape
     ar, ac = cell_of(pr, pc, rows, cols)
-    ids = np.empty(9, dtype=np.int64)
-    costs = np.empty(9, dtype=np.float64)
+    m = dr.size
+    ids = np.empty(m + 1, dtype=np.int64)
+    costs = np.empty(m + 1, dtype=np.float64)
     n = 0
-    for k in range(9):
-        er = ar if k == 8 else ar + _DR[k]
-        ec = ac if k == 8 else ac + _DC[k]
+    for k in range(m + 1):
+        er = ar if k == m else ar + dr[k]
+        ec = ac if k == m else ac + dc[k]
         if er < 0 or er >= rows or ec < 0 or ec >= cols:
             continue
         c = segment_cost(pr, pc, float(er), float(ec), codes, lut, res_y, res_x, corner_cutting)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from service.engine.grid import Grid
+from service.engine.knight import find_path16_points
 from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
 from service.engine.router import SearchNeeded
 from service.engine.segments import polyline_cost, polyline_length
@@ -128,6 +129,9 @@ def least_cost(
         seen = visibility(raster, options.exposure.observers, crs, limits)
         codes, lut = exposed_grid(raster.codes, raster.lut, seen.visible, options.exposure.weight)
         grid = Grid(codes, lut)
+    if graph.neighbours == 16 and graph.elevation is None:  # planar knight's moves: exact
+        found = find_path16_points(grid, ends.p, ends.q, raster.sampling, graph.corner_cutting)
+        return Found(raster, ends, found.cells, found.cost, grid, graph, seen, found.points)
     if graph.planar_king:  # the exposure-weighted 8-neighbour grid: from the exact points
         found = shortest_path(grid, ends.p, ends.q, raster.sampling, graph)
         return Found(raster, ends, found.cells, found.cost, grid, graph, seen, found.points)
