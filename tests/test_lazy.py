@@ -84,7 +84,9 @@ def points(raster, seed, count=2):
     rng = np.random.default_rng(seed)
     free = np.argwhere(~raster.no_go)
     picks = free[rng.integers(len(free), size=count)]
-    return [raster.cell_centre(*cell) for cell in picks]
+    # Cell centres, or points anywhere in the cells (routes run from the exact points).
+    off = rng.uniform(-0.49, 0.49, size=(count, 2)) * (rng.random() < 0.5)
+    return [raster.cell_centre(*(cell + d)) for cell, d in zip(picks, off)]
 
 
 @settings(
