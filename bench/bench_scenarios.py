@@ -25,7 +25,7 @@ from service.raster.book import obstacle_of
 from service.raster.files import load_raster
 from service.raster.scenario import derive
 from tests.calls import route
-from tests.test_scenarios_memory import private_kib
+from tests.raster.test_scenarios_memory import private_kib
 
 RASTER = Path(__file__).resolve().parents[1] / "rasters" / "goteborg.tif"
 START = (314575.0, 6405775.0)

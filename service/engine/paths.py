@@ -13,6 +13,7 @@ landmarks and a reuse cache is :class:`~service.engine.router.Router`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,8 +48,8 @@ class Graph:
 
 def shortest_path(
     grid: Grid,
-    start: tuple[int, int],
-    dest: tuple[int, int],
+    start: tuple[float, float],
+    dest: tuple[float, float],
     sampling: tuple[float, float],
     graph: Graph,
     workspace: astar.Workspace | None = None,
@@ -60,11 +61,14 @@ def shortest_path(
     NoRoute
         If an endpoint is NO-GO or ``dest`` cannot be reached from ``start``.
     """
+    # The plain engines join cell centres: a point's cell (centre coordinates, floor(x + 1/2)).
+    a = (math.floor(start[0] + 0.5), math.floor(start[1] + 0.5))
+    b = (math.floor(dest[0] + 0.5), math.floor(dest[1] + 0.5))
     if graph.neighbours == 16:
-        return find_path16(grid, start, dest, sampling, graph.corner_cutting, graph.elevation)
+        return find_path16(grid, a, b, sampling, graph.corner_cutting, graph.elevation)
     if graph.elevation is not None:
         return slope_engine.find_path_3d(
-            grid, graph.elevation, start, dest, sampling, graph.corner_cutting
+            grid, graph.elevation, a, b, sampling, graph.corner_cutting
         )
     return find_path(grid, start, dest, sampling, graph.corner_cutting, workspace=workspace)
 

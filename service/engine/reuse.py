@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numba
@@ -38,7 +39,7 @@ class SearchTree:
     the path it was made for (``path_ids`` and ``path_cells`` start to root, and each
     one's cost to the root)."""
 
-    root: int
+    root: object
     ids: np.ndarray
     g: np.ndarray
     flag: np.ndarray
@@ -47,6 +48,10 @@ class SearchTree:
     path_cost: np.ndarray
     resumable: bool = True
     _hint: int = 0
+    #: For a resumable tree: ``bound(ids)`` gives a lower bound of the cost to the root of
+    #: each cell the tree did not settle (the frontier's key minus the last search's
+    #: heuristic, :func:`frontier_bound`); ``None``: no bound.
+    bound: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
     def nbytes(self) -> int:
@@ -60,6 +65,48 @@ class SearchTree:
             return self.path_cells[k:], float(self.path_cost[k])
         i = self.settled_index(cell_id)
         return None if i < 0 else self.path_from(i, cols)
+
+    def lookup_point(self, ends, cols: int) -> tuple[np.ndarray, float] | None:
+        """The exact path from the start point of ``ends`` (:class:`~.points.Ends`, its
+        destination this tree's root) as ``(chain ids, cost)``, or ``None`` unless the
+        tree settled every entry of the start.
+
+        With all entries settled the least cost is the least ``g(e) + seg(e, P)``; the
+        direct segment (an empty chain) wins when it is no dearer.
+        """
+        a = ends.start_cell
+        if ends.start == (float(a[0]), float(a[1])) and ends.direct == np.inf:
+            # A start at a centre costs what that centre does: one settled cell answers.
+            k = self._on_path(a[0] * cols + a[1])
+            if k >= 0:
+                return self.path_ids[k:], float(self.path_cost[k])
+            i = self.settled_index(a[0] * cols + a[1])
+            if i >= 0:
+                return _walk(self.ids, self.flag, int(self.ids[i]), cols), float(self.g[i])
+        ent = ends.start_ids
+        if ent.size == 0:
+            return None
+        at = np.minimum(np.searchsorted(self.ids, ent), self.ids.size - 1)
+        settled = (self.ids[at] == ent) & ((self.flag[at] & CLOSED) != 0)
+        total = np.where(settled, self.g[at] + ends.start_cost, np.inf)
+        i = int(np.argmin(total))
+        best = float(total[i])
+        if not settled.all():
+            # Entries the tree did not settle cost at least the frontier's bound: the
+            # answer is exact if even that is no cheaper than the best settled one.
+            if self.bound is None or not self.resumable:
+                return None
+            low = self.bound(ent[~settled]) + ends.start_cost[~settled]
+            if not (low >= best * (1 + 1e-12) + 1e-12).all():
+                return None
+        if ends.direct <= best:
+            return np.zeros(0, dtype=np.int64), float(ends.direct)
+        if not np.isfinite(best):
+            return None
+        k = self._on_path(int(ent[i]))
+        if k >= 0:
+            return self.path_ids[k:], best
+        return _walk(self.ids, self.flag, int(ent[i]), cols), best
 
     def _on_path(self, cell_id: int) -> int:
         """Where ``cell_id`` is on the saved path (``-1`` if it is not): looked for just
@@ -82,7 +129,7 @@ class SearchTree:
         ids = _walk(self.ids, self.flag, int(self.ids[index]), cols)
         return np.column_stack((ids // cols, ids % cols)), float(self.g[index])
 
-    def path_only(self) -> SearchTree:
+    def path_only(self) -> SearchTree:  # (a cut tree keeps no bound: not resumable)
         """The same tree cut down to the cells of its path (not resumable)."""
         keep = np.searchsorted(self.ids, np.sort(self.path_ids))
         return SearchTree(
@@ -95,6 +142,17 @@ class SearchTree:
             self.path_cost,
             resumable=False,
         )
+
+
+def frontier_bound(frontier: float, heuristic):
+    """``bound(ids)`` for :attr:`SearchTree.bound`: ``frontier - heuristic(ids)``.
+
+    When an A* search with a consistent heuristic ``h`` stops at key ``C``, every open
+    cell ``w`` has ``g(w) + h(w) >= C``; a cell ``v`` it did not settle is reached from
+    the roots through a first open cell ``w`` with its exact ``g``, so its cost is at
+    least ``g(w) + d(w, v) >= g(w) + h(w) - h(v) >= C - h(v)``.
+    """
+    return lambda ids: frontier - heuristic(ids)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -59,7 +59,7 @@ class RouteOptions:
     ``exposure`` weighs time seen by observers; ``snap`` moves an endpoint in NO-GO, or
     in a region the other endpoint cannot reach, to the nearest cell it can use, at most
     ``snap_max_m`` away (``None``: three of the raster's larger cell size), see
-    :func:`service.ops.paths.snap_ends`.
+    :func:`service.ops.snapping.snap_ends`.
     """
 
     corner_cutting: bool = False

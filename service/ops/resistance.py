@@ -18,18 +18,19 @@ import numpy as np
 from service.engine.line import straight_line_cells
 from service.engine.resistance import TimeStep, time_step_walk
 from service.engine.router import SearchNeeded
+from service.engine.walk import polyline_walk, segment_cells
 from service.errors import EndpointNoGo, NoRoute
 from service.ops.endpoints import (
     Endpoints,
     cell_echo,
+    leg,
     locate,
     locate_all,
-    map_point,
     view_around,
 )
 from service.ops.options import Limits, RouteOptions
-from service.ops.paths import NOT_SNAPPED, graph_of, least_cost, snap_ends
-from service.raster.coords import normalise_crs
+from service.ops.paths import graph_of, least_cost
+from service.ops.snapping import NOT_SNAPPED, snap_ends
 
 __all__ = ["SearchNeeded", "resistance", "resistance_along", "walk_leg"]
 
@@ -56,27 +57,39 @@ def walk_leg(
         raise SearchNeeded
     graph = graph_of(raster, options)
     view, local = view_around(raster, ends)
+    line = None  # the polyline walked exactly, when the graph is planar
     snapped = NOT_SNAPPED
     if path == "straight":
-        cells = straight_line_cells(local.start, local.dest)
+        if graph.elevation is None:
+            line = np.array([local.p, local.q])
+            cells = segment_cells(local.p, local.q, view.shape)
+        else:
+            cells = straight_line_cells(local.start, local.dest)
     elif view.no_go[local.start]:
         if options.snap:  # the destination still leaves NO-GO, for the echo
             ends, snapped = snap_ends(raster, ends, options, fixed_start=True)
             view, local = view_around(raster, ends)
-        cells = np.array([local.start], dtype=np.int64)  # stuck where it stands
+        line = np.array([local.p])  # stuck where it stands
+        cells = np.array([local.start], dtype=np.int64)
     else:
         found = least_cost(raster, ends, options, limits, search=search, fixed_start=True)
         view, local, cells = found.view, found.local, found.cells
         graph, snapped = found.graph, found.snapped
-    step = time_step_walk(
-        cells,
-        view.grid,
-        view.sampling,
-        max_speed_mps,
-        time_step_s,
-        options.corner_cutting,
-        elevation=graph.elevation,
-    )
+        line = found.points
+    if line is not None:
+        step = polyline_walk(
+            line, view.grid, view.sampling, max_speed_mps, time_step_s, options.corner_cutting
+        )
+    else:
+        step = time_step_walk(
+            cells,
+            view.grid,
+            view.sampling,
+            max_speed_mps,
+            time_step_s,
+            options.corner_cutting,
+            elevation=graph.elevation,
+        )
     return view, local, cells, step, snapped
 
 
@@ -124,12 +137,11 @@ def resistance_along(
 ) -> dict:
     """The time-step walk from ``start`` through ``dest`` and the way points ``then``.
 
-    With ``options.snap`` each leg's end is snapped as a single leg's is, and the next
-    leg starts where the last one ended; the echo is that of ``dest``.
+    Each leg starts where the last one ended (with ``options.snap``, each leg's end is
+    snapped as a single leg's is); the snap echo is that of ``dest``.
     """
     ends = locate(raster, start, dest, crs)
     later = locate_all(raster, then, crs, "then")
-    later_xy = [map_point(raster, p, normalise_crs(crs)) for p in then] if options.snap else []
     walk = {"max_speed_mps": max_speed_mps, "path": path}
     first = walk_leg(raster, ends, options, limits, time_step_s=time_step_s, **walk)
     view, local, cells, step, snapped = first
@@ -138,13 +150,12 @@ def resistance_along(
         passed += 1
         if passed == len(later) + 1:
             break
-        leg = Endpoints(view.global_cell(*local.dest), later[passed - 1])
-        if options.snap:  # the next leg starts where this one ended: the snapped point
-            leg = Endpoints(leg.start, leg.dest, None, later_xy[passed - 1])
+        r, c = view.offset  # where the last leg ended, in the whole raster
+        here = (view.global_cell(*local.dest), (local.q[0] + r, local.q[1] + c))
         try:  # with no time left, a leg of zero length is still passed
             view, local, cells, step, _ = walk_leg(
                 raster,
-                leg,
+                leg(here, later[passed - 1]),
                 options,
                 limits,
                 time_step_s=max(time_step_s - used, 0.0),

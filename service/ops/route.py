@@ -15,11 +15,13 @@ import numpy as np
 
 from service.engine.alternatives import alternative_paths
 from service.engine.paths import path_cost, step_lengths, step_means
-from service.engine.waypoints import safe_waypoints
+from service.engine.segments import polyline_cost, through_centres
+from service.engine.viewshed import exposed_grid
+from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
 from service.ops.endpoints import locate
 from service.ops.geojson import line_feature
 from service.ops.options import Limits, RouteOptions
-from service.ops.paths import Found, least_cost, path_xy, route_fields, summary
+from service.ops.paths import Found, least_cost, path_xy, real_cost, route_fields, summary
 
 
 def route(
@@ -58,7 +60,7 @@ def concealed_route(
     answer = _answer(found, options, limits, max_speed_mps, None, geojson)
     if epsilon_m is None or options.alternatives.count > 1:
         return answer
-    waypoints = _points(found, found.cells, options, limits, epsilon_m).tolist()
+    waypoints = _points(found, found.polyline, options, limits, epsilon_m).tolist()
     if geojson:
         answer["properties"].update(epsilon_m=epsilon_m, waypoints=waypoints)
         return answer
@@ -70,12 +72,14 @@ def _answer(
 ) -> dict:
     answer = summary(found, options, max_speed_mps)
     if options.exposure is not None:
-        answer.update(exposure_fields(found, found.cells, found.cost, options, max_speed_mps))
+        answer.update(
+            exposure_fields(found, found.cells, found.cost, options, max_speed_mps, found.points)
+        )
     if epsilon_m is not None:
         answer["epsilon_m"] = epsilon_m
     if options.alternatives.count > 1:
         return _with_alternatives(found, answer, options, limits, max_speed_mps, epsilon_m, geojson)
-    xy = _points(found, found.cells, options, limits, epsilon_m)
+    xy = _points(found, found.polyline, options, limits, epsilon_m)
     if geojson:
         return line_feature(found.view, xy, answer)
     return {**answer, ("path" if epsilon_m is None else "waypoints"): xy.tolist()}
@@ -84,23 +88,44 @@ def _answer(
 def _points(
     found: Found, cells: np.ndarray, options: RouteOptions, limits: Limits, epsilon_m
 ) -> np.ndarray:
-    """The path's cell centres, or its way points (no straight leg crosses NO-GO)."""
+    """The path's vertices in map coordinates, or its way points (no straight leg
+    crosses NO-GO). ``cells`` are cells or, when float, a polyline in centre
+    coordinates from the exact start to the exact destination."""
     view = found.view
     if epsilon_m is None:
         return path_xy(view, cells, limits)
     xy = view.cell_centres(cells[:, 0], cells[:, 1])
+    if cells.dtype.kind == "f":
+        grid = view.grid
+        keep = safe_waypoints_exact(
+            cells, xy, epsilon_m, grid.codes, grid.lut, options.corner_cutting
+        )
+        return xy[keep]
     return xy[safe_waypoints(cells, xy, epsilon_m, view.no_go, options.corner_cutting)]
 
 
 def exposure_fields(
-    found: Found, cells: np.ndarray, weighted: float, options: RouteOptions, max_speed_mps
+    found: Found,
+    cells: np.ndarray,
+    weighted: float,
+    options: RouteOptions,
+    max_speed_mps,
+    line: np.ndarray | None = None,
 ) -> dict:
-    """How much of a path's time observers see, measured on the real raster."""
+    """How much of a path's time observers see, measured on the real raster (along its
+    exact polyline ``line`` when given, else along its cells' centres)."""
     assert found.seen is not None and options.exposure is not None
     view, visible = found.view, found.seen.visible
     lengths = step_lengths(cells, view.sampling, found.graph)
     cost = path_cost(cells, view.grid, view.sampling, found.graph)
-    if len(cells) > 1:
+    if line is not None:
+        grid, cc = view.grid, options.corner_cutting
+        cost = polyline_cost(line, grid.codes, grid.lut, view.sampling, cc)
+        # Seen slowness is s * visible: the cost on s * (1 + visible) less the cost on s.
+        seen_grid = exposed_grid(grid.codes, grid.lut, visible, 1.0)
+        both = polyline_cost(line, seen_grid[0], seen_grid[1], view.sampling, cc)
+        exposed = max(both - cost, 0.0)
+    elif len(cells) > 1:
         seen_slowness = step_means(cells, lambda r, c: view.grid.slowness_at(r, c) * visible[r, c])
         exposed = float((lengths * seen_slowness).sum())
     else:
@@ -127,6 +152,12 @@ def _with_alternatives(
     geojson,
 ) -> dict:
     view, local, wanted = found.view, found.local, options.alternatives
+    # From exact points, the alternatives are sought between the cells and joined to the
+    # points through the cells' centres; the optimum keeps its own exact path.
+    exact = found.points is not None
+    optimum = found.cost
+    if exact:
+        optimum = path_cost(found.cells, found.grid, view.sampling, found.graph)
     routes = alternative_paths(
         found.grid,
         local.start,
@@ -137,25 +168,43 @@ def _with_alternatives(
         max_stretch=wanted.max_stretch,
         max_shared=wanted.max_shared,
         corridor_cells=wanted.corridor_cells,
-        optimum=(found.cells, found.cost),
+        optimum=(found.cells, optimum),
     )
     extra = {**wanted.echo(), "alternatives_note": routes.note, "searches": routes.searches}
     listed = []
     for rank, alternative in enumerate(routes.routes):
         cells = alternative.cells
-        real = (
-            alternative.cost
-            if found.grid is view.grid
-            else path_cost(cells, view.grid, view.sampling, found.graph)
-        )
+        line = None
+        if exact:
+            line = found.points
+            real = real_cost(found)
+            if rank > 0:
+                line = through_centres(local.p, cells, local.q)
+                grid = view.grid
+                real = polyline_cost(
+                    line, grid.codes, grid.lut, view.sampling, options.corner_cutting
+                )
+        elif found.grid is view.grid:
+            real = alternative.cost
+        else:
+            real = path_cost(cells, view.grid, view.sampling, found.graph)
         fields = {
-            **route_fields(view, cells, real, max_speed_mps, found.graph),
+            **route_fields(view, cells, real, max_speed_mps, found.graph, line),
             "shared_share": alternative.shared_share,
         }
         if options.exposure is not None:
-            fields.update(exposure_fields(found, cells, alternative.cost, options, max_speed_mps))
+            weighted = alternative.cost
+            if line is not None:
+                weighted = found.cost
+                if rank > 0:
+                    g = found.grid
+                    weighted = polyline_cost(
+                        line, g.codes, g.lut, view.sampling, options.corner_cutting
+                    )
+            fields.update(exposure_fields(found, cells, weighted, options, max_speed_mps, line))
             fields.pop("observers")
-        listed.append((rank, _points(found, cells, options, limits, epsilon_m), fields))
+        shown = cells if line is None else line
+        listed.append((rank, _points(found, shown, options, limits, epsilon_m), fields))
     key = "path" if epsilon_m is None else "waypoints"
     if geojson:
         features = [line_feature(view, xy, {"rank": rank, **fields}) for rank, xy, fields in listed]

@@ -16,7 +16,7 @@ from service.config import Settings
 from service.errors import NoRoute
 from service.ops.endpoints import Endpoints
 from service.ops.options import RouteOptions
-from service.ops.paths import nearest_cell, snap_ends
+from service.ops.snapping import nearest_cell, snap_ends
 from service.raster.files import load_raster
 
 X0, Y0 = ORIGIN
@@ -341,8 +341,8 @@ def test_the_readme_example(default_server):
             "max_speed_mps": 4,
         },
     ).json()
-    assert out["cost_m"] == pytest.approx(7418.83, abs=0.01)
-    assert out["travel_time_s"] == pytest.approx(1854.70, abs=0.01)
+    assert out["cost_m"] == pytest.approx(7453.83, abs=0.01)
+    assert out["travel_time_s"] == pytest.approx(1863.46, abs=0.01)
     assert out["snapped_start"] is None
     assert out["snapped_destination"] == {
         "point": [309250.001, 6401000.001],
