@@ -3,13 +3,13 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 
-.PHONY: serve test lint bench clean browser nginx screenshots
+.PHONY: serve test lint bench clean browser nginx postgres screenshots
 
 serve: $(VENV)/.installed
 	$(BIN)/costrasterkit serve
 
 # Lint first (ruff, ruff format --check, mypy), so CI checks style and types too.
-test: $(VENV)/.installed-test lint browser nginx
+test: $(VENV)/.installed-test lint browser nginx postgres
 	$(BIN)/python -m pytest
 
 # tests/test_page.py drives Debian's chromium through chromedriver. Installed here when
@@ -41,6 +41,18 @@ nginx:
 # docs/map.png, the README's picture of the map page, taken from the page as it is.
 screenshots: $(VENV)/.installed-test browser
 	$(BIN)/python -m tests.page.screenshots
+
+# The scenario store's PostgreSQL variant is tested against Debian's server, started by the
+# tests as the postgres user on a free loopback port (tests/postgres.py).
+postgres:
+	@if ls /usr/lib/postgresql/*/bin/initdb >/dev/null 2>&1; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "installing postgresql for the scenario store's tests"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive \
+	    apt-get install -y -qq postgresql >/dev/null; \
+	else \
+	  echo "no postgresql and not root: the PostgreSQL tests will skip"; \
+	fi
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check service tests bench client

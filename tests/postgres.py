@@ -14,7 +14,12 @@ from pathlib import Path
 
 import pytest
 
-BIN = Path("/usr/lib/postgresql/15/bin")
+#: Debian's server binaries (the newest installed version; 15 on Debian 12).
+BIN = max(
+    Path("/usr/lib/postgresql").glob("*/bin"),
+    default=Path("/usr/lib/postgresql/15/bin"),
+    key=lambda p: int(p.parent.name) if p.parent.name.isdigit() else 0,
+)
 
 
 def _free_port() -> int:
@@ -31,12 +36,18 @@ def _as_postgres(*args: str) -> list[str]:
 def postgres_server(tmp_path_factory) -> Iterator[str]:
     """``postgresql://...`` of a running cluster (the base URL, database ``postgres``)."""
     initdb = BIN / "initdb"
+    missing = None
     if not initdb.exists() or shutil.which("runuser") is None:
-        pytest.skip("Debian's postgresql is not installed")
-    try:
-        user = pwd.getpwnam("postgres")
-    except KeyError:
-        pytest.skip("no postgres user")
+        missing = "Debian's postgresql is not installed (make test installs it as root)"
+    else:
+        try:
+            user = pwd.getpwnam("postgres")
+        except KeyError:
+            missing = "no postgres user (Debian's postgresql package makes it)"
+    if missing is not None:
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"the PostgreSQL tests need a server: {missing}")
+        pytest.skip(missing)
     folder = Path(f"/tmp/costrasterkit-pg-{uuid.uuid4().hex[:8]}")
     folder.mkdir()
     os.chown(folder, user.pw_uid, user.pw_gid)
