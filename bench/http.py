@@ -60,6 +60,9 @@ class ServerProcess:
             stderr=subprocess.DEVNULL,
         )
         self.ready_s = self._wait(lambda c: c.get("/healthz").status_code == 200)
+        # /healthz answers at once; kernels compile (or load) until /readyz says ready,
+        # and nothing is timed before that.
+        self.warm_s = self._wait(lambda c: c.get("/readyz").status_code == 200, timeout=600)
         return self
 
     def _wait(self, ok, timeout: float = 120.0) -> float:
