@@ -171,10 +171,9 @@ def point_position(
 
     Raises ``PointOutsideRaster`` as :func:`point_to_cell`.
     """
-    cell = point_to_cell(raster, point, crs, what)
+    cell, (x, y) = locate_point(raster, point, crs, what)  # one transform per point
     if crs == PIXEL:
         return cell, (float(cell[0]), float(cell[1]))
-    x, y = to_map(raster, point, crs)
     col_f, row_f = raster.fractional_cell(x, y)
     row = min(max(row_f - 0.5, cell[0] - 0.5), math.nextafter(cell[0] + 0.5, -math.inf))
     col = min(max(col_f - 0.5, cell[1] - 0.5), math.nextafter(cell[1] + 0.5, -math.inf))
