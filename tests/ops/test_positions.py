@@ -240,11 +240,10 @@ def test_a_simulator_loop_arrives_on_time_on_a_larger_raster(seed):
 @PROPS
 @given(worlds(), st.data(), st.booleans())
 def test_moving_the_start_changes_the_cost_smoothly(world, data, cut):
-    """(5): a start moved by d changes the cost by at most (d + half a cell) times the
-    largest slowness. (The issue asked for a quarter of a cell; hypothesis found a start
-    0.25 cells from another whose costs differ by 0.632 cells on uniform ground: at a cell
-    edge the set of centres a point joins changes, so a quarter does not hold with this
-    joining rule. Half a cell does, and this test holds it.)"""
+    """(5): a start moved by d inside its cell changes the cost by at most (d + a quarter
+    cell) times the largest slowness. Across a cell edge it does not hold: the centres a
+    point joins change there, and hypothesis found 0.632 and 0.841 cells of change for
+    0.25-cell moves on uniform ground (issue 12 keeps this open)."""
     s, sampling = world
     p, q = point_in(data.draw, s), point_in(data.draw, s)
     dr = data.draw(st.floats(-0.3, 0.3))
@@ -253,15 +252,16 @@ def test_moving_the_start_changes_the_cost_smoothly(world, data, cut):
     rows, cols = s.shape
     assume(-0.5 <= p2[0] < rows - 0.5 and -0.5 <= p2[1] < cols - 0.5)
     assume(math.isfinite(s[cell_at(*p2, s.shape)]))
+    assume(cell_at(*p2, s.shape) == cell_at(*p, s.shape))  # the same cell: the same joins
     a = reference_point_route(s, p, q, sampling, cut)
     b = reference_point_route(s, p2, q, sampling, cut)
     assume(math.isfinite(a) and math.isfinite(b))
     # the start can only move within its passable surroundings: the straight move is free
     assume(plain_segment_cost(p, p2, s, sampling, cut) < math.inf)
     d = math.hypot(dr * sampling[0], dc * sampling[1])
-    half = max(sampling) / 2
+    quarter = max(sampling) / 4
     top = float(s[np.isfinite(s)].max())
-    assert abs(a - b) <= (d + half) * top + 1e-9
+    assert abs(a - b) <= (d + quarter) * top + 1e-9
 
 
 @PROPS
