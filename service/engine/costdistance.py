@@ -21,7 +21,7 @@ import numpy as np
 
 from service.engine.grid import Grid, as_grid
 from service.engine.heap import pop, push, room
-from service.engine.segments import cell_of, entries
+from service.engine.segments import cell_of, entries, joins_on_segment, segment_cost
 
 SOURCE, UNREACHED = 0, 255
 #: ``code -> (d_row, d_col)`` of the back-link step (row grows southward).
@@ -189,3 +189,30 @@ def point_sources(points, grid: Grid, sampling, corner_cutting: bool):
         out_cells.append(np.column_stack((ids // cols, ids % cols)))
         out_costs.append(costs)
     return np.vstack(out_cells).astype(np.int64), np.concatenate(out_costs)
+
+
+def join_near_centres(points, grid: Grid, sampling, corner_cutting: bool, cost, back, budget):
+    """Give the centres near a point on a segment their straight cost from it, in place.
+
+    A point on a move's segment joins the graph at that segment's ends only
+    (:func:`~.segments.entries`), but a route from it to a destination in a neighbouring
+    cell also goes straight (:func:`~.segments.joins_directly`). So the cost to the
+    centre of each such cell is the cheaper of the two, and those cells are sources of
+    their own (back-link :data:`SOURCE`); nothing propagates from them, as no route
+    through them would start that way.
+    """
+    rows, cols = grid.shape
+    res_y, res_x, cc = float(sampling[0]), float(sampling[1]), bool(corner_cutting)
+    dr, dc = np.array([-1, 1, 0, 0, -1, -1, 1, 1, 0]), np.array([0, 0, -1, 1, -1, 1, -1, 1, 0])
+    for p in points:
+        pr, pc = float(p[0]), float(p[1])
+        if not joins_on_segment(pr, pc, grid.codes, grid.lut, res_y, res_x, cc, dr[:8], dc[:8]):
+            continue
+        ar, ac = cell_of(pr, pc, rows, cols)
+        for r, c in zip((ar + dr).tolist(), (ac + dc).tolist()):
+            if 0 <= r < rows and 0 <= c < cols:
+                straight = segment_cost(
+                    pr, pc, float(r), float(c), grid.codes, grid.lut, res_y, res_x, cc
+                )
+                if straight < cost[r, c] and straight <= budget:
+                    cost[r, c], back[r, c] = straight, SOURCE

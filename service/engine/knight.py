@@ -22,7 +22,13 @@ import numpy as np
 from service.engine.grid import Grid
 from service.engine.heap import pop, push, room
 from service.engine.route import PathResult
-from service.engine.segments import cell_of, entries_of_moves, segment_cost, through_centres
+from service.engine.segments import (
+    cell_of,
+    entries_of_moves,
+    joins_directly,
+    segment_cost,
+    through_centres,
+)
 from service.errors import NoRoute
 
 #: Moves: 4 orthogonal, 4 diagonal, 8 knight's.
@@ -241,7 +247,8 @@ def find_path16_points(
 ) -> PathResult:
     """The least-cost 16-neighbour path between two *points* (centre coordinates,
     :mod:`.segments`), planar: each joins the graph at its cell's centre and the centres
-    of that cell's 16 neighbours, the two directly when their cells are 16-neighbours.
+    of that cell's 16 neighbours (a point on a move's segment: at that segment's ends),
+    the two directly as :func:`~.segments.joins_directly` says.
 
     Raises
     ------
@@ -284,8 +291,7 @@ def find_path16_points(
         hscale,
     )
     direct = np.inf
-    d = (abs(a[0] - b[0]), abs(a[1] - b[1]))
-    if max(d) <= 1 or sorted(d) == [1, 2]:
+    if joins_directly(p, q, grid.shape, DR, DC):
         direct = segment_cost(p[0], p[1], q[0], q[1], grid.codes, grid.lut, res_y, res_x, cc)
     if direct <= cost:
         cost, ids = direct, np.zeros(0, dtype=np.int64)

@@ -3,9 +3,11 @@
 A start ``P`` lies in cell ``a``, a destination ``Q`` in cell ``b`` (centre
 coordinates, :mod:`.segments`). The graph is the 8-neighbour cell-centre graph plus
 ``P`` and ``Q``: ``P`` joins it by straight segments to the centre of ``a`` and to the
-centres of ``a``'s neighbours (its *entries*), ``Q`` likewise from ``b``'s, and ``P``
-joins ``Q`` directly when ``b`` is ``a`` or one of its neighbours; each segment costs
-what the cells it crosses make it (:func:`~.segments.segment_cost`).
+centres of ``a``'s neighbours (its *entries*), or, when it lies on a move's segment, to
+that segment's two ends only (:func:`~.segments.entries`); ``Q`` likewise, and ``P``
+joins ``Q`` directly when ``b`` is ``a`` or one of its neighbours
+(:func:`~.segments.joins_directly`); each segment costs what the cells it crosses make
+it (:func:`~.segments.segment_cost`).
 
 The search is the same exact kernel (:mod:`.astar`) rooted at ``Q``'s entries (each at
 its segment's cost to ``Q``), run until a virtual node for ``P`` settles: it is reached
@@ -22,7 +24,7 @@ import numpy as np
 
 from service.engine import astar
 from service.engine.grid import Grid
-from service.engine.segments import cell_of, entries, is_neighbour_or_same, segment_cost
+from service.engine.segments import cell_of, entries, joins_directly, segment_cost
 
 Point = tuple[float, float]
 
@@ -59,7 +61,7 @@ def ends_of(grid: Grid, start, dest, sampling, corner_cutting: bool) -> Ends:
     s_ids, s_cost = _entries(p, a, grid, res_y, res_x, cc)
     d_ids, d_cost = _entries(q, b, grid, res_y, res_x, cc)
     direct = np.inf
-    if is_neighbour_or_same(a, b):
+    if joins_directly(p, q, codes.shape):
         direct = segment_cost(p[0], p[1], q[0], q[1], codes, lut, res_y, res_x, cc)
     return Ends(p, q, a, b, s_ids, s_cost, d_ids, d_cost, float(direct))
 

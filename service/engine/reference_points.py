@@ -105,6 +105,29 @@ def plain_segment_cost(p, q, slowness, sampling, corner_cutting=False) -> float:
     return total
 
 
+def _on(point, x, y, tolerance=1e-8) -> bool:
+    """Whether ``point`` lies on the segment ``x - y`` strictly between its ends."""
+    dr, dc = y[0] - x[0], y[1] - x[1]
+    length = math.hypot(dr, dc)
+    along = ((point[0] - x[0]) * dr + (point[1] - x[1]) * dc) / length
+    off = abs((point[0] - x[0]) * dc - (point[1] - x[1]) * dr) / length
+    return off <= tolerance and tolerance < along < length - tolerance
+
+
+def plain_segment_ends(point, moves, shape, tolerance=1e-8) -> list[tuple[int, int]]:
+    """The centres at the ends of every move segment ``point`` lies on (closer than
+    ``tolerance`` cells, strictly between the ends), found by trying every centre."""
+    rows, cols = shape
+    out: list[tuple[int, int]] = []
+    for xr in range(rows):
+        for xc in range(cols):
+            for dr, dc in moves:
+                yr, yc = xr + dr, xc + dc
+                if 0 <= yr < rows and 0 <= yc < cols and _on(point, (xr, xc), (yr, yc), tolerance):
+                    out += [e for e in ((xr, xc), (yr, yc)) if e not in out]
+    return out
+
+
 def reference_point_route(slowness, p, q, sampling=(1.0, 1.0), corner_cutting=False, neighbours=8):
     """Cost of the cheapest path from point ``p`` to point ``q`` (``inf`` if none), with
     king's moves (``neighbours`` 8) or also knight's (16)."""
@@ -123,6 +146,16 @@ def reference_point_route(slowness, p, q, sampling=(1.0, 1.0), corner_cutting=Fa
     def cost(u, v):
         return plain_segment_cost(u, v, slowness, sampling, corner_cutting)
 
+    def joins(point, cell):
+        # On a move's segment: its ends (if one can be reached), else the cell's 3 x 3.
+        ends = plain_segment_ends(point, moves, slowness.shape)
+        if any(math.isfinite(cost(point, e)) for e in ends):
+            return ends, True
+        return around(cell), False
+
+    (p_joins, _), (q_joins, _) = joins(p, a), joins(q, b)
+    direct = b in around(a)  # straight to a destination that near, even from a segment
+
     best = {"P": 0.0}
     queue = [(0.0, 0, "P")]
     done = set()
@@ -135,12 +168,12 @@ def reference_point_route(slowness, p, q, sampling=(1.0, 1.0), corner_cutting=Fa
             return d
         done.add(u)
         if u == "P":
-            steps = [(e, cost(p, e)) for e in around(a)]
-            if b in around(a):
+            steps = [(e, cost(p, e)) for e in p_joins]
+            if direct:
                 steps.append(("Q", cost(p, q)))
         else:
             steps = [(v, cost(u, v)) for v in around(u)[1:]]
-            if u in around(b):
+            if u in q_joins:
                 steps.append(("Q", cost(u, q)))
         if math.isinf(slowness[u] if u != "P" else 0.0):
             continue

@@ -24,6 +24,11 @@ import numpy as np
 #: Crossings (and pieces) closer than this many cells along a segment are one.
 TOLERANCE = 1e-9
 
+#: A point closer than this many cells to a move's segment lies on it: a position a walk
+#: returned, carried through map coordinates (a float's 1e-16 of ~6e6 m) and JSON, is
+#: within ~2e-11 of its segment on 50 m cells and ~1e-9 on 1 m cells.
+ON_SEGMENT = 1e-8
+
 # Neighbour offsets of the 8-neighbour move set (the order of astar_kernel.DR/DC).
 _DR = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
 _DC = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
@@ -171,9 +176,15 @@ def segment_cost(pr, pc, qr, qc, codes, lut, res_y, res_x, corner_cutting):  # p
 
 @numba.njit(cache=True, nogil=True)
 def entries(pr, pc, codes, lut, res_y, res_x, corner_cutting):  # pragma: no cover - compiled
-    """Where a point joins the 8-neighbour graph: its cell's centre and the centres of
-    that cell's neighbours, each with the cost of the segment from the point (flat
-    ids and costs; blocked segments left out)."""
+    """Where a point joins the 8-neighbour graph, each entry with the cost of the
+    segment from the point (flat ids and costs; blocked segments left out).
+
+    A point on a move's segment (:func:`segment_ends`) joins it at that segment's two
+    ends, as a road router joins a point on a road to the road: re-planning from a
+    position a walk returned continues the same route at the same remaining cost. Any
+    other point joins its cell's centre and the centres of that cell's neighbours (and
+    so does a point on a segment both of whose ends it cannot reach).
+    """
     return entries_of_moves(pr, pc, codes, lut, res_y, res_x, corner_cutting, _DR, _DC)
 
 
@@ -181,27 +192,118 @@ def entries(pr, pc, codes, lut, res_y, res_x, corner_cutting):  # pragma: no cov
 def entries_of_moves(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc):  # pragma: no cover
     """:func:`entries` for the move set ``(dr, dc)`` (16 neighbours: with knight's moves)."""
     rows, cols = codes.shape
+    ids, costs = _on_segment(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc)
+    if ids.size:
+        return ids, costs
     ar, ac = cell_of(pr, pc, rows, cols)
     m = dr.size
-    ids = np.empty(m + 1, dtype=np.int64)
-    costs = np.empty(m + 1, dtype=np.float64)
+    er = np.empty(m + 1, dtype=np.int64)
+    ec = np.empty(m + 1, dtype=np.int64)
     n = 0
     for k in range(m + 1):
-        er = ar if k == m else ar + dr[k]
-        ec = ac if k == m else ac + dc[k]
-        if er < 0 or er >= rows or ec < 0 or ec >= cols:
-            continue
-        c = segment_cost(pr, pc, float(er), float(ec), codes, lut, res_y, res_x, corner_cutting)
+        r = ar if k == m else ar + dr[k]
+        c = ac if k == m else ac + dc[k]
+        if 0 <= r < rows and 0 <= c < cols:
+            er[n] = r
+            ec[n] = c
+            n += 1
+    return _costed(pr, pc, er[:n], ec[:n], codes, lut, res_y, res_x, corner_cutting)
+
+
+@numba.njit(cache=True, nogil=True)
+def joins_on_segment(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc):  # pragma: no cover
+    """Whether the point joins the graph on a move's segment (see :func:`entries`): then
+    it joins nothing else, not even a nearby endpoint directly."""
+    ids, _ = _on_segment(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc)
+    return ids.size > 0
+
+
+@numba.njit(cache=True, nogil=True)
+def _on_segment(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc):  # pragma: no cover
+    rows = codes.shape[0]
+    on_r, on_c = segment_ends(pr, pc, rows, codes.shape[1], dr, dc)
+    return _costed(pr, pc, on_r, on_c, codes, lut, res_y, res_x, corner_cutting)
+
+
+@numba.njit(cache=True, nogil=True)
+def _costed(pr, pc, er, ec, codes, lut, res_y, res_x, corner_cutting):  # pragma: no cover
+    """Flat ids and segment costs from the point to the centres ``(er, ec)``, blocked
+    ones left out."""
+    cols = codes.shape[1]
+    ids = np.empty(er.size, dtype=np.int64)
+    costs = np.empty(er.size, dtype=np.float64)
+    n = 0
+    for k in range(er.size):
+        c = segment_cost(
+            pr, pc, float(er[k]), float(ec[k]), codes, lut, res_y, res_x, corner_cutting
+        )
         if c < np.inf:
-            ids[n] = er * cols + ec
+            ids[n] = er[k] * cols + ec[k]
             costs[n] = c
             n += 1
     return ids[:n], costs[:n]
 
 
+@numba.njit(cache=True, nogil=True)
+def segment_ends(pr, pc, rows, cols, dr, dc):  # pragma: no cover - compiled
+    """The centres ``(rows, cols)`` at the ends of the move segments a point lies on
+    (within :data:`ON_SEGMENT` cells of, strictly between its ends); none for a point
+    on no segment. Where segments cross (the middle of a square of centres) the point
+    lies on both, and all their ends are returned."""
+    ar, ac = cell_of(pr, pc, rows, cols)
+    reach = 1
+    for k in range(dr.size):
+        reach = max(reach, abs(dr[k]), abs(dc[k]))
+    out_r = np.empty(16, dtype=np.int64)
+    out_c = np.empty(16, dtype=np.int64)
+    n = 0
+    for xr in range(ar - reach, ar + reach + 1):
+        for xc in range(ac - reach, ac + reach + 1):
+            if xr < 0 or xr >= rows or xc < 0 or xc >= cols:
+                continue
+            for k in range(dr.size):
+                if dr[k] < 0 or (dr[k] == 0 and dc[k] < 0):
+                    continue  # each segment once, from its upper (then left) end
+                yr, yc = xr + dr[k], xc + dc[k]
+                if yr >= rows or yc < 0 or yc >= cols:
+                    continue
+                vr, vc = float(dr[k]), float(dc[k])
+                length2 = vr * vr + vc * vc
+                ur, uc = pr - xr, pc - xc
+                t = (ur * vr + uc * vc) / length2
+                off = abs(ur * vc - uc * vr) / np.sqrt(length2)
+                if off > ON_SEGMENT or t * np.sqrt(length2) <= ON_SEGMENT:
+                    continue
+                if (1.0 - t) * np.sqrt(length2) <= ON_SEGMENT or n + 2 > out_r.size:
+                    continue
+                n = _add(out_r, out_c, n, xr, xc)
+                n = _add(out_r, out_c, n, yr, yc)
+    return out_r[:n], out_c[:n]
+
+
+@numba.njit(cache=True, nogil=True)
+def _add(out_r, out_c, n, r, c):  # pragma: no cover - compiled
+    for i in range(n):
+        if out_r[i] == r and out_c[i] == c:
+            return n
+    out_r[n] = r
+    out_c[n] = c
+    return n + 1
+
+
 def is_neighbour_or_same(a: tuple[int, int], b: tuple[int, int]) -> bool:
-    """Whether cell ``b`` is ``a`` or one of its 8 neighbours (a direct segment joins)."""
+    """Whether cell ``b`` is ``a`` or one of its 8 neighbours."""
     return abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1
+
+
+def joins_directly(p, q, shape, dr=_DR, dc=_DC) -> bool:
+    """Whether points ``p`` and ``q`` are also joined by the straight segment between
+    them: when ``q``'s cell is ``p``'s or one of its neighbours in the move set
+    ``(dr, dc)``. This holds for a point on a segment too (it joins the graph only at its
+    segment's ends, but goes straight to a destination that near)."""
+    rows, cols = shape
+    a, b = cell_of(p[0], p[1], rows, cols), cell_of(q[0], q[1], rows, cols)
+    return a == b or any(a[0] + r == b[0] and a[1] + c == b[1] for r, c in zip(dr, dc))
 
 
 def polyline_length(points: np.ndarray, sampling: tuple[float, float]) -> float:

@@ -23,7 +23,12 @@ from affine import Affine
 from rasterio.features import shapes
 from rasterio.io import MemoryFile
 
-from service.engine.costdistance import UNREACHED, cost_distance, point_sources
+from service.engine.costdistance import (
+    UNREACHED,
+    cost_distance,
+    join_near_centres,
+    point_sources,
+)
 from service.errors import CostDistanceTooLarge, EndpointNoGo, UnsupportedCombination
 from service.ops.options import Limits, RouteOptions
 from service.raster.coords import map_to_lonlat, normalise_crs, point_position
@@ -77,7 +82,9 @@ class _Field:
         """From the exact points: their entry cells start at their segments' costs."""
         sampling = self.raster.sampling
         seeds, start = point_sources(self.points, self.grid, sampling, corner_cutting)
-        return cost_distance(self.grid, seeds, sampling, corner_cutting, budget, start)
+        cost, back = cost_distance(self.grid, seeds, sampling, corner_cutting, budget, start)
+        join_near_centres(self.points, self.grid, sampling, corner_cutting, cost, back, budget)
+        return cost, back
 
 
 def _locate(raster, points: Sequence[Sequence[float]], crs: str | None, what: str):

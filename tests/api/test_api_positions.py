@@ -60,6 +60,14 @@ def test_the_worked_example_walk_and_a_step_from_its_position(api):
         thirty["distance_m"], rel=1e-9
     )
     assert again["position"] == pytest.approx(thirty["position"], abs=1e-6)
+    # Past the first piece the unit stands on a centre-to-centre segment: it joins the
+    # graph there, and the route from it is the rest of the same route, to the cost.
+    # (After 25 s it is in column 1, two cells from Q's: no straight way to Q from there.)
+    on = step(P, 25)["position"]
+    assert on[1] == pytest.approx(Y0 - 55, abs=1e-9)
+    rest = api.post("/rasters/corridor/route", json={"start": on, "destination": Q}).json()
+    assert rest["cost_m"] == pytest.approx(COST - 25, rel=1e-9)
+    assert np.allclose(rest["path"][1:], [[X0 + 25, Y0 - 55], Q], rtol=0, atol=1e-9)
     whole = step(P, 1000)
     assert whole["reached_destination"] and whole["position"] == pytest.approx(Q, abs=1e-9)
     assert whole["time_s"] == pytest.approx(COST, rel=1e-12)

@@ -8,6 +8,7 @@ pixels; points anywhere in passable cells (centre coordinates: the centre of cel
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -19,18 +20,24 @@ from service.engine.grid import grid_from_slowness
 from service.engine.reference_points import (
     cell_at,
     plain_segment_cost,
+    plain_segment_ends,
     reference_point_route,
     reference_walk,
 )
 from service.engine.route import find_path
 from service.engine.router import Router, RouterConfig
-from service.engine.segments import polyline_length, segment_cost
+from service.engine.segments import joins_directly, polyline_length, segment_cost
 from service.engine.walk import polyline_walk
 from service.errors import NoRoute
 
 EIGHT = np.ones((3, 3), dtype=bool)
+EIGHT_MOVES = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
 SAMPLINGS = [(1.0, 1.0), (10.0, 20.0), (2.5, 1.0)]
-PROPS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+PROPS = settings(
+    max_examples=int(os.environ.get("PROPS_EXAMPLES", "150")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 
 
 @st.composite
@@ -86,6 +93,10 @@ def test_segment_costs_equal_the_plain_crossing(world, data, cut):
     assert fast == pytest.approx(plain, rel=1e-9, abs=1e-12) or fast == plain == math.inf
     if math.isfinite(plain):  # a point on the segment splits its cost exactly
         t = data.draw(st.floats(0.0, 1.0))
+        # a part shorter than the crossing tolerance is one piece in its midpoint's cell,
+        # which rounding may put across an edge the segment only touches
+        length = math.hypot(q[0] - p[0], q[1] - p[1])
+        assume(t == 0.0 or t == 1.0 or min(t, 1.0 - t) * length > 1e-6)
         m = (p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]))
         parts = plain_segment_cost(p, m, s, sampling, cut) + plain_segment_cost(
             m, q, s, sampling, cut
@@ -172,8 +183,16 @@ def test_stepping_is_additive_and_a_loop_arrives_on_time(world, data, cut, vmax)
     first = polyline_walk(route.polyline, grid, sampling, vmax, step, cut)
     again = router.path(first.position, q, cut)
     second = polyline_walk(again.polyline, grid, sampling, vmax, step, cut)
-    assert again.cost <= route.cost - first.time_s * vmax + 1e-9 * max(route.cost, 1)
-    if again.cost == pytest.approx(route.cost - first.time_s * vmax, rel=1e-9, abs=1e-9):
+    # (a point within ON_SEGMENT cells of a segment is on it: costs move by ~1e-8)
+    rest = route.cost - first.time_s * vmax
+    assert again.cost <= rest + 1e-7 * max(route.cost, 1)
+    on = plain_segment_ends(first.position, EIGHT_MOVES, s.shape)
+    if first.cells_passed and on and not joins_directly(first.position, q, s.shape):
+        # past its first entry and on a move's segment: it joins the graph there and the
+        # route goes on at the same remaining cost (no corner to cut; only a destination
+        # in a neighbouring cell is also joined straight)
+        assert again.cost == pytest.approx(rest, rel=1e-6, abs=1e-7)
+    if again.cost == pytest.approx(rest, rel=1e-9, abs=1e-9):
         assert first.distance_m + second.distance_m == pytest.approx(
             once.distance_m, rel=1e-6, abs=1e-9
         )
@@ -195,7 +214,7 @@ def test_stepping_is_additive_and_a_loop_arrives_on_time(world, data, cut, vmax)
     assert out.reached_destination
     # Re-planning never finds a dearer way; on these tiny rasters one corner cut may
     # save more than 1 % (the 0.99 bound is checked on a larger raster below).
-    assert clock <= total * (1 + 1e-9) + 1e-9
+    assert clock <= total * (1 + 1e-7) + 1e-7
     straight = math.hypot((q[0] - p[0]) * sampling[0], (q[1] - p[1]) * sampling[1])
     assert clock >= straight * float(s[np.isfinite(s)].min()) / vmax - 1e-9
 
@@ -231,9 +250,11 @@ def test_a_simulator_loop_arrives_on_time_on_a_larger_raster(seed):
                 break
         ratios.append(clock / (route.cost / vmax))
         assert moved <= walked + 1e-9  # a step may turn corners, never cut through them
-    # Never dearer; cheaper where a re-plan from a point on the way cuts a corner (on
-    # this high-contrast ground a short route can gain a few per cent).
-    assert max(ratios) <= 1.001 and min(ratios) >= 0.95
+    # Never dearer. From a point on a segment a re-plan continues the same route; only
+    # the first piece (start to entry, off the graph) and a destination in a neighbouring
+    # cell (joined straight) can cut a corner: most units arrive exactly on time.
+    assert max(ratios) <= 1 + 1e-9 and min(ratios) >= 0.99
+    assert sum(r == pytest.approx(1.0, rel=1e-9) for r in ratios) >= len(ratios) // 2
     assert np.median(ratios) >= 0.99
 
 
@@ -241,9 +262,11 @@ def test_a_simulator_loop_arrives_on_time_on_a_larger_raster(seed):
 @given(worlds(), st.data(), st.booleans())
 def test_moving_the_start_changes_the_cost_smoothly(world, data, cut):
     """(5): a start moved by d inside its cell changes the cost by at most (d + a quarter
-    cell) times the largest slowness. Across a cell edge it does not hold: the centres a
-    point joins change there, and hypothesis found 0.632 and 0.841 cells of change for
-    0.25-cell moves on uniform ground (issue 12 keeps this open)."""
+    cell) times the largest slowness, for starts off the move segments. Across a cell
+    edge it does not hold: the centres a point joins change there, and hypothesis found
+    0.632 and 0.841 cells of change for 0.25-cell moves on uniform ground. Nor onto a
+    segment: a point on one joins only its ends (so a re-plan continues the route it is
+    on), which costs up to a corner cut (0.60 cells found) more than a point beside it."""
     s, sampling = world
     p, q = point_in(data.draw, s), point_in(data.draw, s)
     dr = data.draw(st.floats(-0.3, 0.3))
@@ -253,6 +276,7 @@ def test_moving_the_start_changes_the_cost_smoothly(world, data, cut):
     assume(-0.5 <= p2[0] < rows - 0.5 and -0.5 <= p2[1] < cols - 0.5)
     assume(math.isfinite(s[cell_at(*p2, s.shape)]))
     assume(cell_at(*p2, s.shape) == cell_at(*p, s.shape))  # the same cell: the same joins
+    assume(not any(plain_segment_ends(x, EIGHT_MOVES, s.shape) for x in (p, p2)))
     a = reference_point_route(s, p, q, sampling, cut)
     b = reference_point_route(s, p2, q, sampling, cut)
     assume(math.isfinite(a) and math.isfinite(b))
@@ -269,13 +293,14 @@ def test_moving_the_start_changes_the_cost_smoothly(world, data, cut):
 def test_cost_distance_from_a_point_equals_the_reference(world, data, cut):
     """Reach from a point: every cell's cost is the route cost from the point to its
     centre."""
-    from service.engine.costdistance import cost_distance, point_sources
+    from service.engine.costdistance import cost_distance, join_near_centres, point_sources
 
     s, sampling = world
     grid = grid_from_slowness(s)
     p = point_in(data.draw, s)
     seeds, start = point_sources([p], grid, sampling, cut)
-    cost, _ = cost_distance(grid, seeds, sampling, cut, source_costs=start)
+    cost, back = cost_distance(grid, seeds, sampling, cut, source_costs=start)
+    join_near_centres([p], grid, sampling, cut, cost, back, np.inf)
     for r, c in np.ndindex(s.shape):
         want = reference_point_route(s, p, (float(r), float(c)), sampling, cut)
         assert cost[r, c] == pytest.approx(want, rel=1e-9, abs=1e-12) or cost[r, c] == want
