@@ -54,15 +54,19 @@ the simulator multiplies its unit's speed by `1 - resistance`.
 holding it, floor rule, is echoed as `start_cell` / `destination_cell`). It joins the
 graph of cell centres by straight segments to its own cell's centre and the centres of
 that cell's 8 neighbours (start and destination directly, when their cells are the same
-or neighbours). A straight segment costs, in every cell it crosses, the length inside that
-cell times the cell's slowness `1 / (1 - r)` (between two neighbouring centres: half in
-each); it is blocked by a NO-GO cell, or without `corner_cutting` by a grid corner passed
-diagonally between two NO-GO cells. A route is the polyline *start, cell centres,
-destination*; `cost_m`, `length_m` and `travel_time_s` include the partial first and last
-pieces. The time step walks that polyline piece by piece; `position` is the exact point
-reached and `distance_m` the polyline's length up to it, so feeding `position` back is
-additive. A unit stopped by NO-GO stands 1 mm short of the edge, inside its last passable
-cell. Cost distance and isochrones run from the exact points too. With 16 neighbours a point
+or neighbours). A point on a centre-to-centre segment (within 1e-8 cell, strictly
+between its ends, both ends passable) joins the graph at that segment's ends only: every
+`position` returned past a route's first piece lies on one, so a re-plan from it goes on
+along the same route at the same remaining cost. A straight segment costs, in every cell
+it crosses, the length inside that cell times the cell's slowness `1 / (1 - r)` (between
+two neighbouring centres: half in each); it is blocked by a NO-GO cell, or without
+`corner_cutting` by a grid corner passed diagonally between two NO-GO cells. A route is
+the polyline *start, cell centres, destination*; `cost_m`, `length_m` and
+`travel_time_s` include the partial first and last pieces. The time step walks that
+polyline piece by piece; `position` is the exact point reached and `distance_m` the
+polyline's length up to it, so feeding `position` back is additive. A unit stopped by
+NO-GO stands 1 mm short of the edge, inside its last passable cell. Cost distance,
+isochrones and path checks run from the exact points too. With 16 neighbours a point
 joins its cell's 16 neighbours too. (Slope distance and `crs: pixel` points still start
 and end at cell centres; alternatives other than the optimum join the points through
 their cells' centres.)

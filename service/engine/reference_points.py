@@ -147,9 +147,9 @@ def reference_point_route(slowness, p, q, sampling=(1.0, 1.0), corner_cutting=Fa
         return plain_segment_cost(u, v, slowness, sampling, corner_cutting)
 
     def joins(point, cell):
-        # On a move's segment: its ends (if one can be reached), else the cell's 3 x 3.
+        # On a move's segment: its ends (if all can be reached), else the cell's 3 x 3.
         ends = plain_segment_ends(point, moves, slowness.shape)
-        if any(math.isfinite(cost(point, e)) for e in ends):
+        if ends and all(math.isfinite(cost(point, e)) for e in ends):
             return ends, True
         return around(cell), False
 

@@ -183,7 +183,8 @@ def entries(pr, pc, codes, lut, res_y, res_x, corner_cutting):  # pragma: no cov
     ends, as a road router joins a point on a road to the road: re-planning from a
     position a walk returned continues the same route at the same remaining cost. Any
     other point joins its cell's centre and the centres of that cell's neighbours (and
-    so does a point on a segment both of whose ends it cannot reach).
+    so does a point on a segment one of whose ends it cannot reach: a route runs on no
+    such segment).
     """
     return entries_of_moves(pr, pc, codes, lut, res_y, res_x, corner_cutting, _DR, _DC)
 
@@ -220,9 +221,15 @@ def joins_on_segment(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc): 
 
 @numba.njit(cache=True, nogil=True)
 def _on_segment(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc):  # pragma: no cover
+    """The ends of the segments the point lies on, costed; none unless it lies on one
+    and can reach every end (a point on a segment into NO-GO, such as a unit stopped
+    there, is on no route's segment: it joins as any other point does)."""
     rows = codes.shape[0]
     on_r, on_c = segment_ends(pr, pc, rows, codes.shape[1], dr, dc)
-    return _costed(pr, pc, on_r, on_c, codes, lut, res_y, res_x, corner_cutting)
+    ids, costs = _costed(pr, pc, on_r, on_c, codes, lut, res_y, res_x, corner_cutting)
+    if ids.size < on_r.size:
+        return ids[:0], costs[:0]
+    return ids, costs
 
 
 @numba.njit(cache=True, nogil=True)

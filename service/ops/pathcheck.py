@@ -2,27 +2,32 @@
 
 For each leg between consecutive way points: is the straight line passable (no NO-GO
 cell, and unless ``corner_cutting`` no diagonal squeeze between two NO-GO cells)? If
-so, its travel time is the time-step walk along the straight cells at top speed; if
-not, where the unit would first be stopped (the point on the shared edge and the cell
-it cannot enter), and the least-cost detour between the leg's ends with its way
-points (:func:`service.engine.waypoints.safe_waypoints`), sought with the request's
-options (neighbours, slope distance; with ``slope_distance`` the straight legs are
-walked on 3-D lengths too).
+so, its travel time is the time-step walk along the straight segment from the exact
+way point to the next at top speed; if not, where the unit would first be stopped
+(1 mm short of the cell it cannot enter, as a time step stops it) and that cell, and
+the least-cost detour between the leg's exact ends with its way points (as the route's
+way points: no straight leg of them crosses NO-GO), sought with the request's options.
+With ``slope_distance`` (whose routes still join cell centres) the straight legs run
+between the way points' cells' centres on 3-D lengths.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from service.engine.line import straight_line_cells
 from service.engine.paths import step_lengths
 from service.engine.resistance import time_step_walk
-from service.engine.waypoints import safe_waypoints
+from service.engine.segments import polyline_length
+from service.engine.walk import polyline_walk
 from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
 from service.ops.endpoints import Endpoints, cell_echo, locate_all, view_around
 from service.ops.geojson import line_feature
 from service.ops.options import Limits, RouteOptions
 from service.ops.paths import graph_of, least_cost, real_cost, route_fields
+from service.ops.route import waypoints_of
 
 
 def path_check(
@@ -71,10 +76,16 @@ def path_check(
     return {**summary, "legs": [leg for leg, _ in legs]}
 
 
-def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsilon_m):
-    """``(leg fields, GeoJSON features of the leg and its detour)``."""
-    view, local = view_around(raster, ends)
-    graph = graph_of(view, options)
+def _straight(view, local, graph, options: RouteOptions, vmax):
+    """``(walk to the end or the first NO-GO, its length, its two ends in centre
+    coordinates)`` of the straight leg: from the exact way point to the exact next one
+    (the walk of :func:`~service.engine.walk.polyline_walk`, stopped 1 mm short of the
+    NO-GO cell it cannot enter), or, with slope distance, between their cells' centres
+    on 3-D step lengths."""
+    if graph.elevation is None:
+        line = np.array([local.p, local.q], dtype=np.float64)
+        step = polyline_walk(line, view.grid, view.sampling, vmax, math.inf, options.corner_cutting)
+        return step, polyline_length(line, view.sampling), line
     cells = straight_line_cells(local.start, local.dest)
     step = time_step_walk(
         cells,
@@ -85,6 +96,15 @@ def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsil
         options.corner_cutting,
         elevation=graph.elevation,
     )
+    length = float(step_lengths(cells, view.sampling, graph).sum())
+    return step, length, cells[[0, -1]].astype(np.float64)
+
+
+def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsilon_m):
+    """``(leg fields, GeoJSON features of the leg and its detour)``."""
+    view, local = view_around(raster, ends)
+    graph = graph_of(view, options)
+    step, length, line = _straight(view, local, graph, options, vmax)
     passable = step.reached_destination
     first_no_go = None
     if not passable:
@@ -101,7 +121,7 @@ def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsil
         "start_cell": cell_echo(view, local.start),
         "destination_cell": cell_echo(view, local.dest),
         "passable": passable,
-        "straight_length_m": float(step_lengths(cells, view.sampling, graph).sum()),
+        "straight_length_m": length,
         "straight_time_s": step.time_s if passable else None,
         "first_no_go": first_no_go,
         "detour": None,
@@ -115,16 +135,17 @@ def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsil
             leg["detour_error"] = {"code": exc.code, "detail": exc.detail}
         else:
             path, detour_view = found.cells, found.view
-            xy = detour_view.cell_centres(path[:, 0], path[:, 1])
-            xy = xy[safe_waypoints(path, xy, epsilon_m, detour_view.no_go, options.corner_cutting)]
+            xy = waypoints_of(found, found.polyline, options, epsilon_m)
             leg["detour"] = {
-                **route_fields(detour_view, path, real_cost(found), vmax, found.graph),
+                **route_fields(
+                    detour_view, path, real_cost(found), vmax, found.graph, found.points
+                ),
                 "waypoints": xy.tolist(),
                 **found.snapped.echo(),
             }
             features.append(
                 line_feature(detour_view, xy, {"role": "detour", "leg": index, **leg["detour"]})
             )
-    ends_xy = view.cell_centres(cells[[0, -1], 0], cells[[0, -1], 1])
+    ends_xy = view.cell_centres(line[:, 0], line[:, 1])
     features.insert(0, line_feature(view, ends_xy, {"role": "leg", **leg}))
     return leg, features

@@ -91,9 +91,16 @@ def _points(
     """The path's vertices in map coordinates, or its way points (no straight leg
     crosses NO-GO). ``cells`` are cells or, when float, a polyline in centre
     coordinates from the exact start to the exact destination."""
-    view = found.view
     if epsilon_m is None:
-        return path_xy(view, cells, limits)
+        return path_xy(found.view, cells, limits)
+    return waypoints_of(found, cells, options, epsilon_m)
+
+
+def waypoints_of(found: Found, cells: np.ndarray, options: RouteOptions, epsilon_m) -> np.ndarray:
+    """The way points of a path (cells, or a float polyline in centre coordinates) in
+    map coordinates: Ramer-Douglas-Peucker within ``epsilon_m``, split wherever a
+    straight leg would cross NO-GO."""
+    view = found.view
     xy = view.cell_centres(cells[:, 0], cells[:, 1])
     if cells.dtype.kind == "f":
         grid = view.grid

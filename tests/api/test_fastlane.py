@@ -133,7 +133,8 @@ def test_odd_requests_get_the_same_bytes_from_both_lanes(lanes, content, query, 
     same_from_both(lanes, "corridor", good if content is None else content, query, **headers)
 
 
-def walk(server: Server, steps: int) -> list[bytes]:
+def walk(server: Server, steps: int, tag: str = "") -> list[bytes]:
+    """``steps`` time steps of one unit; with ``tag``, request ids ``tag`` + 8 hex digits."""
     body = {
         "start": [600_005, 6_699_945],
         "destination": [600_115, 6_699_945],
@@ -142,8 +143,9 @@ def walk(server: Server, steps: int) -> list[bytes]:
     }
     out = []
     with httpx.Client(base_url=server.url) as client:
-        for _ in range(steps):
-            r = client.post("/rasters/corridor/resistance", json=body)
+        for i in range(steps):
+            headers = {"x-request-id": f"{tag}{i:08x}"} if tag else {}
+            r = client.post("/rasters/corridor/resistance", json=body, headers=headers)
             assert r.status_code == 200, r.text
             out.append(r.content)
             body["start"] = r.json()["position"]
@@ -161,20 +163,30 @@ def test_the_fast_lane_answers_a_walking_unit_as_the_route_does(lanes):
 def test_fast_lane_answers_are_counted_and_logged_as_the_routes(lanes, caplog):
     fast, plain = lanes
 
+    fast_tag, plain_tag = "f" * 24, "0" * 24  # 32 characters, as generated ids are
+
     def logged():
-        return [r for r in caplog.records if r.name == "costrasterkit.access"]
+        # only this test's requests: a line of an earlier test may still be on its way
+        return [
+            r
+            for r in caplog.records
+            if r.name == "costrasterkit.access"
+            and json.loads(r.getMessage())["request_id"][:24] in (fast_tag, plain_tag)
+        ]
 
     with caplog.at_level(logging.INFO, "costrasterkit.access"):
-        walk(fast, 3)
-        walk(plain, 3)
+        walk(fast, 3, fast_tag)
+        walk(plain, 3, plain_tag)
         # The server logs a request after its answer has left: wait for the last lines.
         deadline = time.monotonic() + 5
         while len(logged()) < 6 and time.monotonic() < deadline:
             time.sleep(0.01)
-    lines = [json.loads(r.getMessage()) for r in logged()]
+    lines = sorted((json.loads(r.getMessage()) for r in logged()), key=lambda x: x["request_id"])
     for line in lines:
         assert len(line.pop("request_id")) == 32 and line.pop("latency_ms") >= 0
-    assert lines[:3] == lines[3:] and lines[0]["endpoint"] == "/rasters/{name}/resistance"
+    # sorted by id: the plain lane's three, then the fast lane's
+    assert len(lines) == 6 and lines[:3] == lines[3:]
+    assert lines[0]["endpoint"] == "/rasters/{name}/resistance"
     for server in lanes:
         text = httpx.get(f"{server.url}/metrics").text
         assert (

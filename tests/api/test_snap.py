@@ -204,7 +204,10 @@ def test_path_check_detours_snap(api, method):
     leg = call(api, method, "path/check", body).json()["legs"][0]
     assert leg["detour"] is None and leg["detour_error"]["code"] == "endpoint_no_go"
     leg = call(api, method, "path/check", {**body, "snap": True}).json()["legs"][0]
-    assert leg["detour"]["waypoints"][-1] == pytest.approx(xy(8.5, 2.5))
+    # the detour ends where the route snaps to: 1 mm inside the last passable cell
+    end = leg["detour"]["waypoints"][-1]
+    assert end == pytest.approx(leg["detour"]["snapped_destination"]["point"], abs=1e-9)
+    assert end == pytest.approx([xy(9, 2.5)[0] - 0.001, xy(9, 2.5)[1]], abs=1e-9)
     assert leg["detour"]["snapped_destination"]["col"] == 8
     pocket = call(api, method, "path/check", {**body, "waypoints": [FAR_LAND, POCKET]}).json()
     assert pocket["legs"][0]["detour_error"]["code"] == "no_route"

@@ -453,8 +453,10 @@ def check_costraster_snaps_by_default(urls):
     assert points[0] == centre(0, 5), points
     close(points[-1][0], shore[0])
     close(points[-1][1], shore[1])
-    checked = terrain.check_path([centre(0, 2), centre(8, 2)], 4.0)  # detours: cell centres
-    assert checked["legs"][0]["detour"]["waypoints"][-1] == list(centre(7, 2)), checked
+    checked = terrain.check_path([centre(0, 2), centre(8, 2)], 4.0)  # detours: the same
+    end = checked["legs"][0]["detour"]["waypoints"][-1]
+    close(end[0], shore[0])
+    close(end[1], shore[1])
     # A destination across the wall of "walled": it joins the start's side.
     walled = ck.costRaster("walled", 90, 12.5, urls["server"], coordinates="pixel")
     r = walled.timesliceResistance((1.5, 1.5), (6.5, 1.5), 60, 4)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from calls import path_check
+from calls import path_check, route
 from conftest import ORIGIN, write_raster
 
 from service.engine.line import straight_line_cells
@@ -42,8 +42,9 @@ def test_open_leg_time_and_blocked_leg_with_detour(rasters):
     assert not blocked["passable"] and blocked["straight_time_s"] is None
     hit = blocked["first_no_go"]
     assert (hit["cell"]["col"], hit["cell"]["row"], hit["reason"]) == (5, 2, "no_go_cell")
-    assert hit["point"] == [X0 + 50.0, centre(2, 0)[1]]  # the edge of the wall cell
-    assert hit["distance_m"] == pytest.approx(45.0)
+    # 1 mm short of the wall cell's edge, as a time step stops a unit
+    assert hit["point"] == pytest.approx([X0 + 50.0 - 0.001, centre(2, 0)[1]], abs=1e-9)
+    assert hit["distance_m"] == pytest.approx(45.0 - 0.001)
     detour = blocked["detour"]
     slowness = raster.grid.slowness()
     want = reference_least_cost(slowness, (2, 0), (2, 9), (10.0, 10.0))
@@ -66,12 +67,16 @@ def cell_of(xy):
     return (int((Y0 - xy[1]) // 10), int((xy[0] - X0) // 10))
 
 
-def test_straight_time_is_the_walk_time_of_the_straight_cells(rasters):
-    out = path_check(rasters["half"], [centre(0, 0), centre(3, 7)], max_speed_mps=1.0)
-    cells = straight_line_cells((0, 0), (3, 7))
-    steps = np.hypot(*(np.diff(cells, axis=0) * 10.0).T)
-    assert out["all_passable"] and out["legs"][0]["first_no_go"] is None
-    assert out["straight_time_s"] == pytest.approx(steps.sum() * 2.0)  # half speed
+def test_straight_time_is_the_walk_time_of_the_straight_segment(rasters):
+    """From the exact way point to the next: the straight segment itself, not a chain of
+    cells (with slope distance, whose routes join centres, the chain of cells)."""
+    start, end = centre(0, 0), (X0 + 73.0, Y0 - 38.0)
+    out = path_check(rasters["half"], [start, end], max_speed_mps=1.0)
+    length = np.hypot(end[0] - start[0], end[1] - start[1])
+    leg = out["legs"][0]
+    assert out["all_passable"] and leg["first_no_go"] is None
+    assert leg["straight_length_m"] == pytest.approx(length, rel=1e-12)
+    assert out["straight_time_s"] == pytest.approx(length * 2.0, rel=1e-12)  # half speed
     assert out["total_time_s"] == out["straight_time_s"]
 
 
@@ -104,3 +109,28 @@ def test_geojson_has_a_feature_per_leg_and_detour(rasters):
     assert roles == [("leg", 0), ("detour", 0), ("leg", 1)]
     assert out["properties"]["blocked_legs"] == [0]
     assert out["features"][0]["properties"]["detour"]["cost_m"] > 0
+
+
+def test_a_blocked_leg_between_exact_points_detours_from_and_to_them(rasters):
+    """Way points off the centres: the detour begins and ends at them, costs what the
+    exact route between them costs, and none of its straight legs crosses NO-GO."""
+    from service.engine.segments import segment_cost
+
+    raster = rasters["wall"]
+    start, end = (X0 + 13.0, Y0 - 21.0), (X0 + 88.0, Y0 - 27.5)
+    out = path_check(raster, [start, end], max_speed_mps=1.0)
+    leg = out["legs"][0]
+    assert not leg["passable"] and leg["first_no_go"]["cell"]["col"] == 5
+    x, _ = leg["first_no_go"]["point"]
+    assert X0 + 50.0 - 0.001 <= x < X0 + 50.0  # 1 mm short along the slanted leg
+    detour = leg["detour"]
+    want = route(raster, list(start), list(end))
+    assert detour["cost_m"] == pytest.approx(want["cost_m"], rel=1e-12)
+    assert detour["waypoints"][0] == pytest.approx(list(start), abs=1e-9)
+    assert detour["waypoints"][-1] == pytest.approx(list(end), abs=1e-9)
+    grid = raster.grid
+    for a, b in zip(detour["waypoints"], detour["waypoints"][1:]):
+        pa, pb = (Y0 - a[1]) / 10 - 0.5, (a[0] - X0) / 10 - 0.5
+        qa, qb = (Y0 - b[1]) / 10 - 0.5, (b[0] - X0) / 10 - 0.5
+        cost = segment_cost(pa, pb, qa, qb, grid.codes, grid.lut, 10.0, 10.0, False)
+        assert np.isfinite(cost)

@@ -39,11 +39,11 @@ class PathCheckRequest(SnapFields):
 
 class NoGoHit(BaseModel):
     point: tuple[float, float] = Field(
-        description="where the unit is stopped: the edge shared with the cell it cannot enter"
+        description="where the unit is stopped: 1 mm short of the cell it cannot enter"
     )
     cell: Cell
     reason: Literal["no_go_cell", "diagonal_squeeze"]
-    distance_m: float = Field(description="distance along the straight cells to the point")
+    distance_m: float = Field(description="distance along the straight leg to the point")
 
 
 class Detour(SnapEcho):
@@ -67,7 +67,7 @@ class LegCheck(BaseModel):
     passable: bool = Field(description="the straight line meets no NO-GO cell or squeeze")
     straight_length_m: float
     straight_time_s: float | None = Field(
-        description="walk time of the straight cells at max_speed_mps, if passable"
+        description="walk time of the straight leg at max_speed_mps, if passable"
     )
     first_no_go: NoGoHit | None
     detour: Detour | None = Field(
