@@ -22,10 +22,10 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
-from service.engine.astar import CLOSED, DC, DIRECTION, DR, ROOT
+from service.engine import reuse_kernel as kernel
+from service.engine.astar import CLOSED, NO_BOUNDS, Target, bound_at
 
 #: Bytes a saved cell takes: id (int64), cost (float64), flag (int8).
 CELL_BYTES = 17
@@ -50,8 +50,8 @@ class SearchTree:
     _hint: int = 0
     #: For a resumable tree: ``bound(ids)`` gives a lower bound of the cost to the root of
     #: each cell the tree did not settle (the frontier's key minus the last search's
-    #: heuristic, :func:`frontier_bound`); ``None``: no bound.
-    bound: Callable[[np.ndarray], np.ndarray] | None = None
+    #: heuristic, :class:`FrontierBound`); ``None``: no bound.
+    bound: FrontierBound | Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
     def nbytes(self) -> int:
@@ -69,7 +69,50 @@ class SearchTree:
     def lookup_point(self, ends, cols: int) -> tuple[np.ndarray, float] | None:
         """The exact path from the start point of ``ends`` (:class:`~.points.Ends`, its
         destination this tree's root) as ``(chain ids, cost)``, or ``None`` unless the
-        tree settled every entry of the start.
+        tree settled every entry of the start (or its frontier bounds the rest).
+
+        One compiled call (:func:`.reuse_kernel.lookup`); the NumPy reference is
+        :meth:`lookup_point_reference`.
+        """
+        bound = self.bound
+        if bound is not None and not isinstance(bound, FrontierBound):
+            return self.lookup_point_reference(ends, cols)
+        a = ends.start_cell
+        centre = -1
+        if ends.direct == np.inf and ends.start == (float(a[0]), float(a[1])):
+            centre = a[0] * cols + a[1]
+        b = bound if bound is not None and self.resumable else NO_FRONTIER
+        kind, cost, chain, k = kernel.lookup(
+            self.ids,
+            self.g,
+            self.flag,
+            self.path_ids,
+            self.path_cost,
+            self._hint,
+            centre,
+            ends.start_ids,
+            ends.start_cost,
+            ends.direct,
+            b is not NO_FRONTIER,
+            b.frontier,
+            b.aim,
+            b.hoff,
+            b.dk,
+            cols,
+            b.res_y,
+            b.res_x,
+            b.hscale,
+            b.tables,
+            b.row_of,
+        )
+        if kind == kernel.MISS:
+            return None
+        if k >= 0:
+            self._hint = k
+        return chain, float(cost)
+
+    def lookup_point_reference(self, ends, cols: int) -> tuple[np.ndarray, float] | None:
+        """:meth:`lookup_point` in NumPy, step by step (the reference the tests hold it to).
 
         With all entries settled the least cost is the least ``g(e) + seg(e, P)``; the
         direct segment (an empty chain) wins when it is no dearer.
@@ -82,7 +125,8 @@ class SearchTree:
                 return self.path_ids[k:], float(self.path_cost[k])
             i = self.settled_index(a[0] * cols + a[1])
             if i >= 0:
-                return _walk(self.ids, self.flag, int(self.ids[i]), cols), float(self.g[i])
+                chain = kernel.walk_to_root(self.ids, self.flag, int(self.ids[i]), cols)
+                return chain, float(self.g[i])
         ent = ends.start_ids
         if ent.size == 0:
             return None
@@ -96,7 +140,10 @@ class SearchTree:
             # answer is exact if even that is no cheaper than the best settled one.
             if self.bound is None or not self.resumable:
                 return None
-            low = self.bound(ent[~settled]) + ends.start_cost[~settled]
+            bound = self.bound
+            low = (bound.reference if isinstance(bound, FrontierBound) else bound)(
+                ent[~settled]
+            ) + ends.start_cost[~settled]
             if not (low >= best * (1 + 1e-12) + 1e-12).all():
                 return None
         if ends.direct <= best:
@@ -106,12 +153,12 @@ class SearchTree:
         k = self._on_path(int(ent[i]))
         if k >= 0:
             return self.path_ids[k:], best
-        return _walk(self.ids, self.flag, int(ent[i]), cols), best
+        return kernel.walk_to_root(self.ids, self.flag, int(ent[i]), cols), best
 
     def _on_path(self, cell_id: int) -> int:
         """Where ``cell_id`` is on the saved path (``-1`` if it is not): looked for just
         after the last hit first, where a unit walking the path will be."""
-        k = _find_on_path(self.path_ids, self._hint, cell_id)
+        k = kernel.find_on_path(self.path_ids, self._hint, cell_id)
         if k >= 0:
             self._hint = k
         return k
@@ -126,7 +173,7 @@ class SearchTree:
     def path_from(self, index: int, cols: int) -> tuple[np.ndarray, float]:
         """The exact least-cost path ``(n, 2)`` from the settled cell at ``index`` to the
         root, and its cost."""
-        ids = _walk(self.ids, self.flag, int(self.ids[index]), cols)
+        ids = kernel.walk_to_root(self.ids, self.flag, int(self.ids[index]), cols)
         return np.column_stack((ids // cols, ids % cols)), float(self.g[index])
 
     def path_only(self) -> SearchTree:  # (a cut tree keeps no bound: not resumable)
@@ -144,47 +191,81 @@ class SearchTree:
         )
 
 
-def frontier_bound(frontier: float, heuristic):
-    """``bound(ids)`` for :attr:`SearchTree.bound`: ``frontier - heuristic(ids)``.
+def polyline(ends, chain_ids: np.ndarray, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`.points.polyline` (its reference), compiled: ``(points, cells)`` of the path
+    ``[P, centres of the chain, Q]`` from the :class:`~.points.Ends` of a lookup."""
+    (pr, pc), (qr, qc) = ends.start, ends.dest
+    (ar, ac), (br, bc) = ends.start_cell, ends.dest_cell
+    return kernel.polyline(pr, pc, qr, qc, ar, ac, br, bc, chain_ids, cols)
+
+
+@dataclass(frozen=True, eq=False)
+class FrontierBound:
+    """What a saved search's frontier proves about the cells it did not settle:
+    ``bound(ids) = frontier - h(ids)``, ``h`` the heuristic of that search toward its
+    target point (in cell ``aim``, shifted by ``hoff`` and ``dk``; :mod:`.astar`).
 
     When an A* search with a consistent heuristic ``h`` stops at key ``C``, every open
     cell ``w`` has ``g(w) + h(w) >= C``; a cell ``v`` it did not settle is reached from
     the roots through a first open cell ``w`` with its exact ``g``, so its cost is at
     least ``g(w) + d(w, v) >= g(w) + h(w) - h(v) >= C - h(v)``.
     """
-    return lambda ids: frontier - heuristic(ids)
+
+    frontier: float
+    aim: int
+    hoff: float
+    dk: np.ndarray
+    res_y: float
+    res_x: float
+    hscale: float
+    tables: np.ndarray
+    row_of: np.ndarray
+    cols: int
+
+    @classmethod
+    def of(cls, frontier: float, target: Target, cols: int, sampling, hscale, bounds):
+        tables, row_of = bounds
+        return cls(
+            float(frontier),
+            int(target.aim),
+            float(target.hoff),
+            np.ascontiguousarray(target.dk, dtype=np.float64),
+            float(sampling[0]),
+            float(sampling[1]),
+            float(hscale),
+            tables,
+            row_of,
+            int(cols),
+        )
+
+    def __call__(self, ids: np.ndarray) -> np.ndarray:
+        """The bound at ``ids`` (compiled, :func:`.reuse_kernel.frontier_low`)."""
+        return kernel.frontier_low(
+            self.frontier,
+            self.aim,
+            self.hoff,
+            self.dk,
+            np.ascontiguousarray(ids, dtype=np.int64),
+            self.cols,
+            self.res_y,
+            self.res_x,
+            self.hscale,
+            self.tables,
+            self.row_of,
+        )
+
+    def reference(self, ids: np.ndarray) -> np.ndarray:
+        """The same in NumPy: ``frontier - astar.bound_at`` (the tests' reference)."""
+        target = Target(-1, self.aim, self.hoff, self.dk, np.zeros(0, np.int64), np.zeros(0))
+        sampling = (self.res_y, self.res_x)
+        bounds = (self.tables, self.row_of)
+        return self.frontier - bound_at(target, ids, self.cols, sampling, self.hscale, bounds)
 
 
-@numba.njit(cache=True, nogil=True)
-def _find_on_path(path_ids, hint, cell_id):  # pragma: no cover - compiled
-    """The first ``k`` with ``path_ids[k] == cell_id`` in the 256 after ``hint``, else in
-    the whole path, else ``-1`` (two NumPy scans cost microseconds; this, a few loads)."""
-    n = path_ids.size
-    for k in range(hint, min(hint + 256, n)):
-        if path_ids[k] == cell_id:
-            return k
-    for k in range(n):
-        if path_ids[k] == cell_id:
-            return k
-    return -1
-
-
-@numba.njit(cache=True, nogil=True)
-def _walk(ids, flag, start, cols):  # pragma: no cover - compiled
-    out = np.empty(64, dtype=np.int64)
-    n = 0
-    node = start
-    while True:
-        if n == out.size:
-            grown = np.empty(2 * out.size, dtype=np.int64)
-            grown[:n] = out[:n]
-            out = grown
-        out[n] = node
-        n += 1
-        k = flag[np.searchsorted(ids, node)] & DIRECTION
-        if k == ROOT:
-            return out[:n]
-        node = (node // cols - DR[k]) * cols + (node % cols - DC[k])
+#: No bound: what :meth:`SearchTree.lookup_point` passes for a tree without one.
+NO_FRONTIER = FrontierBound(
+    np.inf, 0, 0.0, np.zeros(1), 1.0, 1.0, 1.0, NO_BOUNDS[0], NO_BOUNDS[1], 1
+)
 
 
 class TreeCache:

@@ -27,7 +27,7 @@ from service.engine import astar, points
 from service.engine import route as engine_route
 from service.engine.grid import Grid
 from service.engine.landmarks import Landmarks, build_landmarks, plan, table_bytes
-from service.engine.reuse import SearchTree, TreeCache, frontier_bound
+from service.engine.reuse import FrontierBound, SearchTree, TreeCache, polyline
 from service.engine.tables import TableStore, table_key
 
 log = logging.getLogger("costrasterkit")
@@ -137,7 +137,7 @@ class Router:
             found = tree.lookup_point(ends, cols)
             if found is not None:
                 self.cache.count(hit=True)
-                pts, cells = points.polyline(ends, found[0], cols)
+                pts, cells = polyline(ends, found[0], cols)
                 return Route(cells, found[1], 0, "reuse", points=pts)
         if not search:
             raise SearchNeeded
@@ -183,10 +183,8 @@ class Router:
             ends, self.grid.shape, self.sampling, self.grid.min_slowness, bounds
         )
         frontier = float(ws.g[ws.n])  # the start point's key when it settled
-        cols, sampling, hscale = self.grid.shape[1], self.sampling, self.grid.min_slowness
-        return frontier_bound(
-            frontier, lambda ids: astar.bound_at(target, ids, cols, sampling, hscale, bounds)
-        )
+        cols, hscale = self.grid.shape[1], self.grid.min_slowness
+        return FrontierBound.of(frontier, target, cols, self.sampling, hscale, bounds)
 
     @contextmanager
     def _workspace(self):
