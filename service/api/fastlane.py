@@ -6,18 +6,18 @@ Most requests a running simulation sends are one shape: ``POST
 search tree the raster already holds. FastAPI spends more on such a request (matching
 the path among forty routes, solving four dependencies, building a ``Request``) than the
 walk itself costs. This ASGI middleware, innermost of ours, answers exactly that case
-with the same parts the route uses: the same ``json.loads`` and
-``ResistanceRequest.model_validate`` FastAPI runs, the same registry lookup, the same
-``ops.resistance(search=False)`` and the same serialiser. Any doubt (a query string,
+with the same parts the route uses: the same ``ResistanceRequest`` validation (on the
+bytes in one call, ``model_validate_json``, where FastAPI runs ``json.loads`` and then
+validates; ``tests/api/test_fastlane_parse.py`` holds the two equal wherever the first
+accepts), the same registry lookup, the same ``ops.resistance(search=False)`` and the
+same serialiser. Any doubt (a query string,
 another content type, a body that does not validate, an unknown raster, ``then``, a
 step that needs a search, any domain error) hands the request, body intact, to the app
 behind, so every answer but the common one comes from the route itself.
-``tests/test_fastlane.py`` holds the two equal, byte for byte.
+``tests/api/test_fastlane.py`` holds the two equal, byte for byte.
 """
 
 from __future__ import annotations
-
-import json
 
 import pydantic_core
 from pydantic import ValidationError
@@ -96,8 +96,9 @@ class ResistanceFastLane:
     @staticmethod
     def _answer(scope, name: str, raw: bytes) -> bytes | None:
         """The 200 body, or None when the route must answer."""
-        try:
-            body = ResistanceRequest.model_validate(json.loads(raw))
+        try:  # bytes to a request in one call (tests/api/test_fastlane_parse.py: what it
+            # accepts, the route's json.loads and model_validate read the same)
+            body = ResistanceRequest.model_validate_json(raw)
         except (ValueError, RecursionError, ValidationError):  # and JSON/Unicode errors
             return None
         if body.then or body.scenario is not None:  # legs and scenarios: the route's work
