@@ -23,10 +23,12 @@ from service.engine.costdistance import cost_distance
 from service.engine.grid import Grid
 from service.engine.landmarks import build_landmarks
 from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
+from service.engine.placing import own_crs_position
 from service.engine.resistance import time_step_walk
 from service.engine.router import Router, RouterConfig
 from service.engine.viewshed import add_viewshed
-from service.engine.waypoints import safe_waypoints
+from service.engine.walk import polyline_walk, segment_cells
+from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
 
 SIDE = 12
 SAMPLING = (1.0, 1.0)
@@ -57,9 +59,14 @@ def _routers(grid: Grid, labels: np.ndarray) -> None:
         router.landmarks = landmarks
         for corner_cutting in (False, True):
             dest = (SIDE - 1, SIDE - 1)
-            router.path((SIDE - 2, SIDE - 2), dest, corner_cutting)  # a short search
+            router.path((SIDE - 2, SIDE - 2), dest, corner_cutting)  # the direct segment
+            router.path((SIDE - 3, SIDE - 3), dest, corner_cutting)  # a short search, saved
             router.path((0, 0), dest, corner_cutting)  # resumes the tree toward dest
-            router.path((1, 0), dest, corner_cutting)  # read off the tree
+            route = router.path((1, 0), dest, corner_cutting)  # read off the tree
+            polyline_walk(route.polyline, grid, SAMPLING, 1.0, 4.0, corner_cutting)
+            line = route.polyline
+            safe_waypoints_exact(line, line[:, ::-1], 0.5, grid.codes, grid.lut, corner_cutting)
+            segment_cells(line[0], line[-1], grid.shape)  # a straight path's cells
 
 
 def _graphs(corner_cutting: bool) -> list[Graph]:
@@ -93,6 +100,7 @@ def warm_up() -> None:
     for writable in (False, True):
         visible = np.zeros((SIDE, SIDE), dtype=bool)
         add_viewshed(visible, _heights(writable), (0, 0), SAMPLING, 1.0, 1.0, 9.0)
+    own_crs_position(5.0, 5.0, 1.0, 0.0, -1.0, 10.0, SIDE, SIDE)
     grid, _labels = _grid(np.uint8)
     found = shortest_path(grid, start, dest, SAMPLING, Graph())
     xy = found.cells[:, ::-1].astype(np.float64)

@@ -11,12 +11,12 @@ import math
 from collections.abc import Sequence
 from functools import lru_cache
 
-import numba
 import numpy as np
 from rasterio.crs import CRS
 from rasterio.errors import CRSError, RasterioError
 from rasterio.warp import transform as warp_transform
 
+from service.engine.placing import own_crs_position
 from service.errors import InvalidInput, PointOutsideRaster
 from service.raster.georef import Georeferenced
 
@@ -170,9 +170,9 @@ def point_position(
     spans half a cell either way). A ``pixel`` point names a cell: its position is that
     cell's centre. A point on the raster's outer edge is kept on the edge of its cell.
 
-    A point in the raster's own CRS (``crs`` None) is placed by one compiled call,
-    :func:`_own_crs_position`; :func:`point_position_reference` is the plain version it
-    is held equal to, and the one that words the error.
+    A point in the raster's own CRS (``crs`` None) is placed by one compiled call
+    (:func:`~service.engine.placing.own_crs_position`); :func:`point_position_reference`
+    is the plain version it is held equal to, and the one that words the error.
 
     Raises ``PointOutsideRaster`` as :func:`point_to_cell`.
     """
@@ -180,7 +180,7 @@ def point_position(
         x, y = float(point[0]), float(point[1])
         t = raster.transform
         rows, cols = raster.shape
-        r, c, pr, pc = _own_crs_position(x, y, t.a, t.c, t.e, t.f, rows, cols)
+        r, c, pr, pc = own_crs_position(x, y, t.a, t.c, t.e, t.f, rows, cols)
         if r >= 0:
             return (r, c), (pr, pc)
     return point_position_reference(raster, point, crs, what)
@@ -197,39 +197,3 @@ def point_position_reference(
     row = min(max(row_f - 0.5, cell[0] - 0.5), math.nextafter(cell[0] + 0.5, -math.inf))
     col = min(max(col_f - 0.5, cell[1] - 0.5), math.nextafter(cell[1] + 0.5, -math.inf))
     return cell, (float(row), float(col))
-
-
-@numba.njit(cache=True, nogil=True)
-def _edge_floor(value, size, tolerance):  # pragma: no cover - compiled
-    """:func:`_floor_on_edge`, with -1 for any value outside (floored only inside)."""
-    if not np.isfinite(value):
-        return -1
-    if -tolerance <= value < 0:
-        return 0
-    if size <= value <= size + tolerance:
-        return size - 1
-    if value < 0 or value >= size:
-        return -1
-    return int(np.floor(value))
-
-
-@numba.njit(cache=True, nogil=True)
-def _own_crs_position(x, y, a, c, e, f, rows, cols):  # pragma: no cover - compiled
-    """``(row, col, row point, col point)`` of the map point ``(x, y)`` on the north-up
-    grid ``x = a * col + c``, ``y = e * row + f`` (``row`` -1: outside or not finite),
-    as :func:`point_position_reference` computes them."""
-    col_f = (x - c) / a
-    row_f = (y - f) / e
-    tol_x = 0.0
-    if np.isfinite(x):
-        tol_x = 16 * np.spacing(max(abs(x), 1.0)) / abs(a) + 1e-9
-    tol_y = 0.0
-    if np.isfinite(y):
-        tol_y = 16 * np.spacing(max(abs(y), 1.0)) / abs(e) + 1e-9
-    col = _edge_floor(col_f, cols, tol_x)
-    row = _edge_floor(row_f, rows, tol_y)
-    if row < 0 or col < 0:
-        return -1, -1, 0.0, 0.0
-    pr = min(max(row_f - 0.5, row - 0.5), np.nextafter(row + 0.5, -np.inf))
-    pc = min(max(col_f - 0.5, col - 0.5), np.nextafter(col + 0.5, -np.inf))
-    return row, col, pr, pc
