@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import logging
 import threading
 import time
@@ -33,6 +34,21 @@ def share(registry: Registry) -> None:
             raster.grid.min_slowness  # noqa: B018 - cached on first use
             raster.components(False)
             raster.components(True)
+
+
+def settle_heap() -> None:
+    """Move every object alive now (modules, compiled kernels, the app, the rasters'
+    bookkeeping: some 200 000 of them) out of the garbage collector's sight.
+
+    A full collection walks them all, about 90 ms here, and the allocations of a busy
+    service (a 1000-unit batch makes some 50 000 objects) trigger one every few
+    seconds: a 90 ms stall of every request in flight. Frozen, they are never walked;
+    what requests allocate is collected as before. After a reload, the frozen objects
+    are thawed first, so that the old rasters (held in reference cycles) are freed.
+    """
+    gc.unfreeze()
+    gc.collect()
+    gc.freeze()
 
 
 @dataclass
@@ -95,6 +111,7 @@ class ServiceState:
                 share(self.registry)
             except Exception:  # a failed warm-up leaves the work to the first requests
                 log.exception("warm-up failed")
+            settle_heap()
             log.info("kernels and region labels ready in %.1f s", time.perf_counter() - began)
             self.warm.set()
 
@@ -139,6 +156,8 @@ class ServiceState:
             self.registry = fresh
             if old is not None:
                 old.stop(timeout=0)  # the old tables are dropped with the old rasters
+            if self.warm.is_set():
+                settle_heap()  # the old rasters freed, the new ones frozen
             names = ", ".join(fresh.names())
             self.last_reload = ReloadStatus(time.time(), True, f"serving {names}")
             log.info("reloaded rasters: %s", names)
