@@ -16,6 +16,7 @@ from rasterio.crs import CRS
 from rasterio.errors import CRSError, RasterioError
 from rasterio.warp import transform as warp_transform
 
+from service.engine.placing import own_crs_position
 from service.errors import InvalidInput, PointOutsideRaster
 from service.raster.georef import Georeferenced
 
@@ -169,8 +170,26 @@ def point_position(
     spans half a cell either way). A ``pixel`` point names a cell: its position is that
     cell's centre. A point on the raster's outer edge is kept on the edge of its cell.
 
+    A point in the raster's own CRS (``crs`` None) is placed by one compiled call
+    (:func:`~service.engine.placing.own_crs_position`); :func:`point_position_reference`
+    is the plain version it is held equal to, and the one that words the error.
+
     Raises ``PointOutsideRaster`` as :func:`point_to_cell`.
     """
+    if crs is None:
+        x, y = float(point[0]), float(point[1])
+        t = raster.transform
+        rows, cols = raster.shape
+        r, c, pr, pc = own_crs_position(x, y, t.a, t.c, t.e, t.f, rows, cols)
+        if r >= 0:
+            return (r, c), (pr, pc)
+    return point_position_reference(raster, point, crs, what)
+
+
+def point_position_reference(
+    raster: Georeferenced, point: Sequence[float], crs: str | None, what: str
+) -> tuple[tuple[int, int], tuple[float, float]]:
+    """:func:`point_position` in plain Python (any CRS; raises with the message)."""
     cell, (x, y) = locate_point(raster, point, crs, what)  # one transform per point
     if crs == PIXEL:
         return cell, (float(cell[0]), float(cell[1]))
