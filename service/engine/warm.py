@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from service.engine.alternatives import alternative_paths
-from service.engine.costdistance import cost_distance
+from service.engine.costdistance import cost_distance, join_near_centres
 from service.engine.grid import Grid
 from service.engine.landmarks import build_landmarks
 from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
@@ -86,7 +86,9 @@ def warm_up() -> None:
             _routers(grid, labels)
             for corner_cutting in (False, True):
                 cost_distance(grid, [start], SAMPLING, corner_cutting, 30.0)
-                cost_distance(grid, [start, dest], SAMPLING, corner_cutting)
+                cost, back = cost_distance(grid, [start, dest], SAMPLING, corner_cutting)
+                on = [(0.0, 0.5)]  # a point on a segment: its near centres joined straight
+                join_near_centres(on, grid, SAMPLING, corner_cutting, cost, back, 30.0)
         for corner_cutting in (False, True):
             for graph in _graphs(corner_cutting):
                 found = shortest_path(grid, start, dest, SAMPLING, graph)
