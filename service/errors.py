@@ -14,6 +14,9 @@ Tree::
     │   └── CostDistanceTooLarge             cost_distance_too_large
     ├── BatchTooLarge         (ValueError)   batch_too_large
     ├── NoElevation           (ValueError)   no_elevation
+    ├── InvalidObjective      (ValueError)   invalid_objective
+    │   ├── UnknownLayer                     unknown_layer
+    │   └── NoLayers                         no_layers
     ├── SearchTooLarge        (ValueError)   search_too_large
     ├── Overloaded            (RuntimeError) overloaded        (carries retry_after_s)
     ├── RequestTimeout        (TimeoutError) timeout
@@ -91,6 +94,24 @@ class BatchTooLarge(CostRasterKitError, ValueError):
 
 class NoElevation(CostRasterKitError, ValueError):
     code = "no_elevation"
+
+
+class InvalidObjective(CostRasterKitError, ValueError):
+    """Objective weights that would make some step cost nothing or less."""
+
+    code = "invalid_objective"
+
+
+class UnknownLayer(InvalidObjective):
+    """An objective term names a layer the raster's layer stack does not hold."""
+
+    code = "unknown_layer"
+
+
+class NoLayers(InvalidObjective):
+    """Layer terms on a raster not composed from a layer stack."""
+
+    code = "no_layers"
 
 
 class SearchTooLarge(CostRasterKitError, ValueError):

@@ -11,10 +11,18 @@ from service.ops import pathcheck, reach, sight
 from service.ops import resistance as resistance_ops
 from service.ops import route as route_ops
 from service.ops.endpoints import locate  # noqa: F401 - re-exported for the tests
-from service.ops.options import Alternatives, Exposure, Limits, Observer, RouteOptions
+from service.ops.options import (
+    Alternatives,
+    Exposure,
+    Limits,
+    Objective,
+    Observer,
+    RouteOptions,
+)
 
 __all__ = [
     "Limits",
+    "Objective",
     "Observer",
     "RouteOptions",
     "concealed_route",
@@ -42,11 +50,15 @@ _ALTERNATIVE_NAMES = {
 
 
 def options(kw: dict, observers=None, exposure_weight=5.0) -> RouteOptions:
-    """Pop the route options out of ``kw``."""
+    """Pop the route options out of ``kw`` (``objective``: an :class:`Objective`; with
+    ``observers``, the concealed route's objective, time 1 plus their exposure)."""
     plain = {k: kw.pop(k) for k in _OPTION_NAMES if k in kw}
     wanted = {v: kw.pop(k) for k, v in _ALTERNATIVE_NAMES.items() if k in kw}
-    exposure = None if observers is None else Exposure(tuple(observers), exposure_weight)
-    return RouteOptions(**plain, alternatives=Alternatives(**wanted), exposure=exposure)
+    objective = kw.pop("objective", None)
+    if observers is not None:
+        exposure = Exposure(tuple(observers), exposure_weight)
+        objective = Objective(1.0, exposure, crs=kw.get("crs"))
+    return RouteOptions(**plain, alternatives=Alternatives(**wanted), objective=objective)
 
 
 def _limits(kw: dict) -> Limits:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import heapq
 import math
 
+import numpy as np
+
 _MOVES = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)]
 
 
@@ -250,3 +252,21 @@ def reference_time_step16(
             clock += need
             distance += part
     return distance, clock, False, True
+
+
+def reference_objective_slowness(slowness, time, terms):
+    """The slowness an objective searches: ``slowness * (time + sum w * values)`` per cell,
+    by plain loops (``terms``: ``(weight, values)`` pairs; NO-GO stays ``inf``). The
+    plain reference Dijkstras on it give the objective's optimum."""
+    rows, cols = slowness.shape
+    out = np.full((rows, cols), np.inf)
+    for r in range(rows):
+        for c in range(cols):
+            s = float(slowness[r, c])
+            if math.isinf(s):
+                continue
+            m = float(time)
+            for weight, values in terms:
+                m += float(weight) * float(values[r, c])
+            out[r, c] = s * m
+    return out

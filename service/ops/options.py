@@ -50,14 +50,43 @@ class Exposure:
 
 
 @dataclass(frozen=True)
+class Objective:
+    """What a least-cost path minimises: ``time`` times travel time, plus ``exposure.weight``
+    times the time observers see, plus ``weight`` times the time-integral of each named
+    layer (``layers``: ``(name, weight)`` pairs), see :mod:`service.ops.objective`.
+
+    ``crs`` is that of the observers' points (``None``: the raster's own).
+    """
+
+    time: float = 1.0
+    exposure: Exposure | None = None
+    layers: tuple[tuple[str, float], ...] = ()
+    crs: str | None = None
+
+    @property
+    def time_only(self) -> bool:
+        """No term but time: the plain search, its cost scaled by ``time``."""
+        return self.exposure is None and not self.layers
+
+    def echo(self) -> dict:
+        """The weights, as the answers repeat them."""
+        return {
+            "time": self.time,
+            "exposure_weight": None if self.exposure is None else self.exposure.weight,
+            "layer": dict(self.layers),
+        }
+
+
+@dataclass(frozen=True)
 class RouteOptions:
     """How a least-cost path is sought, for every operation that seeks one.
 
-    ``neighbours`` 8 (king's moves) or 16 (also knight's moves); ``corner_cutting``
-    lets a diagonal pass between two NO-GO cells; ``slope_distance`` makes step lengths
-    3-D over the raster's elevation; ``alternatives`` asks for several routes;
-    ``exposure`` weighs time seen by observers; ``snap`` moves an endpoint in NO-GO, or
-    in a region the other endpoint cannot reach, to the nearest cell it can use, at most
+    ``neighbours`` 8 (king's moves) or 16 (also knight's moves); ``corner_cutting`` lets a
+    diagonal pass between two NO-GO cells; ``slope_distance`` makes step lengths 3-D over
+    the raster's elevation; ``alternatives`` asks for several routes; ``objective`` weighs
+    more than time (time seen by observers, layers; ``None``: time alone; the concealed
+    route's is ``time 1`` plus its exposure); ``snap`` moves an endpoint in NO-GO, or in a
+    region the other endpoint cannot reach, to the nearest cell it can use, at most
     ``snap_max_m`` away (``None``: three of the raster's larger cell size), see
     :func:`service.ops.snapping.snap_ends`.
     """
@@ -66,9 +95,18 @@ class RouteOptions:
     neighbours: int = 8
     slope_distance: bool = False
     alternatives: Alternatives = field(default_factory=Alternatives)
-    exposure: Exposure | None = None
+    objective: Objective | None = None
     snap: bool = False
     snap_max_m: float | None = None
+
+    @property
+    def exposure(self) -> Exposure | None:
+        """The objective's exposure term, if any."""
+        return None if self.objective is None else self.objective.exposure
+
+    def objective_echo(self) -> dict | None:
+        """The objective's weights as answers echo them (``None`` without one)."""
+        return None if self.objective is None else self.objective.echo()
 
     def echo(self) -> dict:
         """The options every answer repeats, as they were applied."""

@@ -21,8 +21,9 @@ from service.engine.waypoints import safe_waypoints
 from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
 from service.ops.endpoints import Endpoints, cell_echo, locate_all, view_around
 from service.ops.geojson import line_feature
+from service.ops.objective import objective_fields, require_layers, require_time
 from service.ops.options import Limits, RouteOptions
-from service.ops.paths import graph_of, least_cost, real_cost, route_fields
+from service.ops.paths import graph_of, least_cost, objective_cost, real_cost, route_fields
 
 
 def path_check(
@@ -36,7 +37,11 @@ def path_check(
     epsilon_m=12.5,
     geojson=False,
 ) -> dict:
-    """Each leg's straight passability and time, and detours for the blocked ones."""
+    """Each leg's straight passability and time, and detours for the blocked ones (sought
+    with ``options.objective`` when given, which must name layers the raster has)."""
+    if options.objective is not None:
+        require_layers(raster, options.objective)
+        require_time(raster, options.objective)
     located = locate_all(raster, waypoints, crs, "waypoints")
     cells = [cell for cell, _ in located]
     at = [point for _, point in located]  # the way points themselves (detours, snapping)
@@ -52,6 +57,7 @@ def path_check(
         "raster": raster.name,
         "crs": raster.crs_name,
         **options.echo(),
+        "objective": options.objective_echo(),
         "max_speed_mps": max_speed_mps,
         "epsilon_m": epsilon_m,
         "leg_count": len(legs),
@@ -117,11 +123,16 @@ def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsil
             path, detour_view = found.cells, found.view
             xy = detour_view.cell_centres(path[:, 0], path[:, 1])
             xy = xy[safe_waypoints(path, xy, epsilon_m, detour_view.no_go, options.corner_cutting)]
+            real = real_cost(found)
             leg["detour"] = {
-                **route_fields(detour_view, path, real_cost(found), vmax, found.graph),
+                **route_fields(detour_view, path, real, vmax, found.graph),
                 "waypoints": xy.tolist(),
                 **found.snapped.echo(),
             }
+            if options.objective is not None:
+                total = objective_cost(found, options)
+                terms = objective_fields(found, options, vmax, path, found.points, total, real)
+                leg["detour"].update(terms)
             features.append(
                 line_feature(detour_view, xy, {"role": "detour", "leg": index, **leg["detour"]})
             )

@@ -3,7 +3,9 @@
 :func:`least_cost` takes the request's :class:`~service.ops.options.RouteOptions` whole
 and picks the search: the raster's router (landmarks, reuse cache) or window search for
 the 8-neighbour planar graph, the plain engine search for 16 neighbours, slope-true
-distance or a weighted (exposure) grid. Every route-like operation calls it, so every
+distance or an objective's weighted grid (:mod:`.objective`: landmarks and the reuse
+cache serve only an objective of time alone, a constant multiple of the time cost; their
+bounds and trees hold for nothing else). Every route-like operation calls it, so every
 option reaches every answer; a combination no engine offers is refused here with
 ``unsupported_combination``. With ``options.snap`` it first moves an endpoint that
 cannot be used to the nearest one that can (:func:`snap_ends`).
@@ -20,12 +22,12 @@ from service.engine.knight import find_path16_points
 from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
 from service.engine.router import SearchNeeded
 from service.engine.segments import polyline_cost, polyline_length
-from service.engine.viewshed import exposed_grid
 from service.errors import NoRoute, RequestTooLarge, UnsupportedCombination
 from service.ops.endpoints import Endpoints, cell_echo, require_passable, view_around
+from service.ops.objective import objective_grid, require_layers, require_time
 from service.ops.options import Limits, RouteOptions
 from service.ops.snapping import NOT_SNAPPED, Snapped, snap_ends
-from service.ops.visibility import Visibility, visibility
+from service.ops.visibility import Visibility
 from service.raster.files import require_elevation
 from service.raster.memory import CostRaster
 
@@ -36,6 +38,7 @@ __all__ = [
     "Snapped",
     "graph_of",
     "least_cost",
+    "objective_cost",
     "path_xy",
     "real_cost",
     "route_fields",
@@ -48,12 +51,12 @@ __all__ = [
 class Found:
     """A least-cost path in the cells of ``view``, with what it was sought on.
 
-    ``cost`` is the searched cost: on ``grid``, which is the view's own unless the
-    options weigh exposure (``seen``); ``graph`` the moves it may make. ``points`` is
-    the path as a polyline in the view's centre coordinates, from the exact start point
-    through cell centres to the exact destination point (the 8-neighbour planar graph);
-    the other engines still join the endpoints' cell centres, so there it is the
-    centres of ``cells``.
+    ``cost`` is the searched cost: on ``grid``, which is the view's own unless the options'
+    objective weighs more than time (``seen``: its viewshed); ``graph`` the moves it may
+    make. ``points`` is the path as a polyline in the view's centre coordinates, from the
+    exact start point through cell centres to the exact destination point (the 8-neighbour
+    planar graph); the other engines still join the endpoints' cell centres, so there it is
+    the centres of ``cells``.
     """
 
     view: CostRaster
@@ -91,17 +94,26 @@ def least_cost(
 ) -> Found:
     """The least-cost path between the two cells, as ``options`` ask.
 
-    ``search=False`` answers only from the reuse cache (raises ``SearchNeeded``
-    otherwise): cheap enough for the event loop. ``crs`` is that of the observers'
-    points when ``options.exposure`` is set. With ``options.snap`` the endpoints are
-    first snapped (:func:`snap_ends`; ``fixed_start`` keeps the start where it is).
+    ``search=False`` answers only from the reuse cache (raises ``SearchNeeded`` otherwise):
+    cheap enough for the event loop. ``crs`` is that of the observers' points when the
+    objective has exposure and does not name its own ``crs``. With ``options.snap`` the
+    endpoints are first snapped (:func:`snap_ends`; ``fixed_start`` keeps the start where it
+    is).
 
     Raises ``EndpointNoGo``, ``NoRoute`` (at once when NO-GO separates the endpoints),
     ``NoElevation``, ``UnsupportedCombination``, ``SearchTooLarge``, and for a raster read
     window by window ``RequestTooLarge`` if the route needs more than its window limit.
     """
     lazy = raster.storage != "memory"
-    plain = options.neighbours == 8 and not options.slope_distance and options.exposure is None
+    objective = options.objective
+    plain = (
+        options.neighbours == 8
+        and not options.slope_distance
+        and (objective is None or objective.time_only)
+    )
+    if objective is not None:  # before any search: a bad objective is the caller's error
+        require_layers(raster, objective)
+        require_time(raster, objective)
     if not search and (lazy or not plain):
         raise SearchNeeded
     if lazy and options.neighbours == 16:
@@ -136,16 +148,15 @@ def least_cost(
     # through passable ones, so the 8-neighbour regions hold for 16 neighbours too.
     _require_connected(raster, ends, options.corner_cutting)
     grid, seen = raster.grid, None
-    if options.exposure is not None:
-        seen = visibility(raster, options.exposure.observers, crs, limits)
-        codes, lut = exposed_grid(raster.codes, raster.lut, seen.visible, options.exposure.weight)
-        grid = Grid(codes, lut)
+    if objective is not None:
+        weighted = objective_grid(raster, ends, options, limits, crs)
+        grid, seen = weighted.grid, weighted.seen
     if graph.neighbours == 16 and graph.elevation is None:  # planar knight's moves: exact
         found = find_path16_points(grid, ends.p, ends.q, raster.sampling, graph.corner_cutting)
         return Found(
             raster, ends, found.cells, found.cost, grid, graph, seen, found.points, snapped
         )
-    if graph.planar_king:  # the exposure-weighted 8-neighbour grid: from the exact points
+    if graph.planar_king:  # the objective's 8-neighbour grid: from the exact points
         found = shortest_path(grid, ends.p, ends.q, raster.sampling, graph)
         return Found(
             raster, ends, found.cells, found.cost, grid, graph, seen, found.points, snapped
@@ -164,8 +175,16 @@ def _require_connected(raster, ends: Endpoints, corner_cutting: bool) -> None:
         )
 
 
+def objective_cost(found: Found, options: RouteOptions) -> float:
+    """The searched path's objective (its cost on the objective's grid): a time-only
+    objective searched on the real grid scales the cost by its time weight."""
+    if options.objective is not None and found.grid is found.view.grid:
+        return options.objective.time * found.cost
+    return found.cost
+
+
 def real_cost(found: Found) -> float:
-    """The path's cost on the real raster (the searched one unless exposure weighed it)."""
+    """The path's cost on the real raster (the searched one unless an objective weighed it)."""
     view = found.view
     if found.grid is view.grid:
         return found.cost

@@ -19,7 +19,7 @@ from service.engine.line import straight_line_cells
 from service.engine.resistance import TimeStep, time_step_walk
 from service.engine.router import SearchNeeded
 from service.engine.walk import polyline_walk, segment_cells
-from service.errors import EndpointNoGo, NoRoute
+from service.errors import EndpointNoGo, NoRoute, UnsupportedCombination
 from service.ops.endpoints import (
     Endpoints,
     cell_echo,
@@ -28,6 +28,7 @@ from service.ops.endpoints import (
     locate_all,
     view_around,
 )
+from service.ops.objective import require_layers, require_time
 from service.ops.options import Limits, RouteOptions
 from service.ops.paths import graph_of, least_cost
 from service.ops.snapping import NOT_SNAPPED, snap_ends
@@ -108,6 +109,7 @@ def resistance(
 ) -> dict:
     """The time-step walk along the straight line or the least-cost path (see
     :func:`walk_leg` for ``search``)."""
+    check_objective(raster, options, path)
     ends = locate(raster, start, dest, crs)
     view, local, cells, step, snapped = walk_leg(
         raster,
@@ -140,6 +142,7 @@ def resistance_along(
     Each leg starts where the last one ended (with ``options.snap``, each leg's end is
     snapped as a single leg's is); the snap echo is that of ``dest``.
     """
+    check_objective(raster, options, path)
     ends = locate(raster, start, dest, crs)
     later = locate_all(raster, then, crs, "then")
     walk = {"max_speed_mps": max_speed_mps, "path": path}
@@ -179,6 +182,21 @@ def resistance_along(
     }
 
 
+def check_objective(raster, options: RouteOptions, path: str) -> None:
+    """An objective names layers the raster has and weighs a least-cost path (a straight
+    one has no choice to weigh: ``UnsupportedCombination``)."""
+    objective = options.objective
+    if objective is None:
+        return
+    if path == "straight":
+        raise UnsupportedCombination(
+            "objective weighs the choice of a least-cost path; path 'straight' has none "
+            "(leave objective out, or ask for path 'least_cost')"
+        )
+    require_layers(raster, objective)
+    require_time(raster, objective)
+
+
 def _answer(
     raster, view, local: Endpoints, cells, step: TimeStep, path, options: RouteOptions
 ) -> dict:
@@ -192,6 +210,7 @@ def _answer(
         "crs": raster.crs_name,
         "path": path,
         **options.echo(),
+        "objective": options.objective_echo(),
         "resistance": step.resistance,
         "speed_factor": step.speed_factor,
         "mean_speed_mps": step.mean_speed_mps,

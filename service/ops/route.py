@@ -20,6 +20,7 @@ from service.engine.viewshed import exposed_grid
 from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
 from service.ops.endpoints import locate
 from service.ops.geojson import line_feature
+from service.ops.objective import objective_fields
 from service.ops.options import Limits, RouteOptions
 from service.ops.paths import Found, least_cost, path_xy, real_cost, route_fields, summary
 
@@ -39,7 +40,7 @@ def route(
     """The least-cost route: summary plus the cell-centre path, or (with ``epsilon_m``)
     its way points; a GeoJSON Feature, or with alternatives a FeatureCollection."""
     found = least_cost(raster, locate(raster, start, dest, crs), options, limits, crs=crs)
-    return _answer(found, options, limits, max_speed_mps, epsilon_m, geojson)
+    return _answer(found, options, limits, max_speed_mps, epsilon_m, geojson, concealed=False)
 
 
 def concealed_route(
@@ -57,7 +58,7 @@ def concealed_route(
     """A route with ``options.exposure``: always the full path, and with ``epsilon_m``
     its way points as well (as ``/route/concealed`` answers)."""
     found = least_cost(raster, locate(raster, start, dest, crs), options, limits, crs=crs)
-    answer = _answer(found, options, limits, max_speed_mps, None, geojson)
+    answer = _answer(found, options, limits, max_speed_mps, None, geojson, concealed=True)
     if epsilon_m is None or options.alternatives.count > 1:
         return answer
     waypoints = _points(found, found.polyline, options, limits, epsilon_m).tolist()
@@ -68,17 +69,30 @@ def concealed_route(
 
 
 def _answer(
-    found: Found, options: RouteOptions, limits: Limits, max_speed_mps, epsilon_m, geojson
+    found: Found,
+    options: RouteOptions,
+    limits: Limits,
+    max_speed_mps,
+    epsilon_m,
+    geojson,
+    *,
+    concealed: bool,
 ) -> dict:
+    """The answer of ``/route`` (and way points): the summary with the ``objective`` block
+    (null without one); of ``/route/concealed``: the summary with its exposure fields."""
     answer = summary(found, options, max_speed_mps)
-    if options.exposure is not None:
-        answer.update(
-            exposure_fields(found, found.cells, found.cost, options, max_speed_mps, found.points)
+    terms = _exposure if concealed else _objective
+    answer.update(
+        terms(
+            found, options, max_speed_mps, found.cells, found.points, found.cost, answer["cost_m"]
         )
+    )
     if epsilon_m is not None:
         answer["epsilon_m"] = epsilon_m
     if options.alternatives.count > 1:
-        return _with_alternatives(found, answer, options, limits, max_speed_mps, epsilon_m, geojson)
+        return _with_alternatives(
+            found, answer, options, limits, max_speed_mps, epsilon_m, geojson, terms
+        )
     xy = _points(found, found.polyline, options, limits, epsilon_m)
     if geojson:
         return line_feature(found.view, xy, answer)
@@ -142,6 +156,21 @@ def exposure_fields(
     }
 
 
+def _exposure(found: Found, options: RouteOptions, max_speed_mps, cells, line, weighted, _real):
+    """The concealed route's exposure fields (without its observers, for an alternative)."""
+    return exposure_fields(found, cells, weighted, options, max_speed_mps, line)
+
+
+def _objective(found: Found, options: RouteOptions, max_speed_mps, cells, line, weighted, real):
+    """The ``objective`` block (``None`` without an objective); ``real``: the path's cost
+    on the real raster, its time term."""
+    if options.objective is None:
+        return {"objective": None}
+    if found.grid is found.view.grid:  # time alone, searched on the real grid
+        weighted = options.objective.time * weighted
+    return objective_fields(found, options, max_speed_mps, cells, line, weighted, real)
+
+
 def _with_alternatives(
     found: Found,
     answer: dict,
@@ -150,6 +179,7 @@ def _with_alternatives(
     max_speed_mps,
     epsilon_m,
     geojson,
+    terms,
 ) -> dict:
     view, local, wanted = found.view, found.local, options.alternatives
     # From exact points, the alternatives are sought between the cells and joined to the
@@ -192,7 +222,7 @@ def _with_alternatives(
             **route_fields(view, cells, real, max_speed_mps, found.graph, line),
             "shared_share": alternative.shared_share,
         }
-        if options.exposure is not None:
+        if options.objective is not None:
             weighted = alternative.cost
             if line is not None:
                 weighted = found.cost
@@ -201,8 +231,8 @@ def _with_alternatives(
                     weighted = polyline_cost(
                         line, g.codes, g.lut, view.sampling, options.corner_cutting
                     )
-            fields.update(exposure_fields(found, cells, weighted, options, max_speed_mps, line))
-            fields.pop("observers")
+            fields.update(terms(found, options, max_speed_mps, cells, line, weighted, real))
+            fields.pop("observers", None)
         shown = cells if line is None else line
         listed.append((rank, _points(found, shown, options, limits, epsilon_m), fields))
     key = "path" if epsilon_m is None else "waypoints"

@@ -39,6 +39,7 @@ class LazyCostRaster(Georeferenced):
 
     storage = "lazy"
     elevation = None  # windows carry no elevation
+    layers = None  # nor layers
     #: Cells around the endpoints' box in the first window (a quarter of their distance
     #: if that is more); each window that cannot prove the path optimal doubles it.
     first_margin = 64

@@ -25,6 +25,7 @@ from service.engine.router import Route, Router, RouterConfig
 from service.engine.segments import cell_of
 from service.errors import NoRoute, RasterLoadError
 from service.raster.georef import Georeferenced
+from service.raster.stacklayers import StackLayers
 
 DEFAULT_MAX_COST = 90
 NAME_PATTERN = re.compile(r"^[a-z0-9_-]+$")
@@ -54,6 +55,8 @@ class CostRaster(Georeferenced):
     #: Ground height (m) per cell, float32 on the same grid, NaN where unknown; or None.
     elevation: np.ndarray | None = field(default=None, repr=False)
     routing: RouterConfig = field(default_factory=RouterConfig, repr=False)
+    #: The layer stack's layers an objective may weigh (composed rasters), or None.
+    layers: StackLayers | None = field(default=None, repr=False)
     no_go: np.ndarray = field(init=False, repr=False)
     codes: np.ndarray = field(init=False, repr=False)
     lut: np.ndarray = field(init=False, repr=False)
@@ -201,6 +204,7 @@ class CostRaster(Georeferenced):
             "source": self.source,
             "storage": self.storage,
             "has_elevation": self.elevation is not None,
+            "layers": None if self.layers is None else self.layers.names,
             "memory_bytes": self.nbytes,
             "land_bounds": self.land_bounds,
             **self.router.stats(),

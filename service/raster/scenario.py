@@ -308,6 +308,7 @@ def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Deriv
         nodata=base.nodata,
         source=base.source,
         elevation=base.elevation,
+        layers=base.layers,
         routing=dataclasses.replace(
             base.routing, cache_bytes=min(base.routing.cache_bytes, SCENARIO_CACHE_BYTES)
         ),

@@ -18,6 +18,7 @@ from service.build.profiles import Profile, load_profile
 from service.engine.router import RouterConfig
 from service.errors import RasterLoadError
 from service.raster.memory import NAME_PATTERN, CostRaster
+from service.raster.stacklayers import StackLayers
 
 __all__ = ["STACK_SUFFIX", "compose_stack", "load_profiles", "load_stacks", "stack_paths"]
 
@@ -69,6 +70,7 @@ def compose_stack(
     except BuildError as exc:
         raise RasterLoadError(str(exc)) from None
     rasters = {}
+    stacked = StackLayers.of(layers, path.name)
     for profile in profiles:
         name = f"{area}-{profile.name}"
         composed = compose(layers, profile)
@@ -81,6 +83,7 @@ def compose_stack(
             elevation=_heights(layers),
             source=f"{path.name} + {PROFILES_FOLDER}/{profile.source or profile.name}",
             routing=routing or RouterConfig(),
+            layers=stacked,
         )
     return rasters
 

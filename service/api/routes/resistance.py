@@ -29,11 +29,14 @@ from service.api.schemas.resistance import ResistanceRequest, ResistanceResponse
 from service.errors import (
     EndpointNoGo,
     InvalidInput,
+    InvalidObjective,
     NoElevation,
+    NoLayers,
     NoRoute,
     PointOutsideRaster,
     RequestTooLarge,
     SearchTooLarge,
+    UnknownLayer,
     UnsupportedCombination,
 )
 from service.ops import resistance as ops
@@ -50,6 +53,9 @@ QUERY_ERRORS = error_responses(
     SearchTooLarge,
     UnsupportedCombination,
     RequestTooLarge,
+    InvalidObjective,
+    UnknownLayer,
+    NoLayers,
 )
 
 

@@ -17,12 +17,12 @@ from service.api.schemas.common import (
     ScenarioEcho,
     ScenarioId,
     SnapEcho,
-    SnapFields,
     Speed,
 )
+from service.api.schemas.objective import ObjectiveEcho, ObjectiveFields, ObjectiveTerms
 
 
-class PathCheckRequest(SnapFields):
+class PathCheckRequest(ObjectiveFields):
     model_config = ConfigDict(
         extra="forbid", json_schema_extra={"examples": [EXAMPLE["path_check"]]}
     )
@@ -53,6 +53,9 @@ class Detour(SnapEcho):
     mean_resistance: float
     cell_count: int
     waypoints: list[tuple[float, float]]
+    objective: ObjectiveTerms | None = Field(
+        None, description="with an objective: the detour's total and terms"
+    )
 
 
 class LegError(BaseModel):
@@ -83,6 +86,9 @@ class PathCheckSummary(BaseModel):
     corner_cutting: bool
     neighbours: int
     slope_distance: bool
+    objective: ObjectiveEcho | None = Field(
+        None, description="the objective's weights detours were sought with (null: time)"
+    )
     max_speed_mps: float
     epsilon_m: float
     leg_count: int

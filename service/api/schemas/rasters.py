@@ -59,6 +59,11 @@ class RasterInfo(BaseModel):
     has_elevation: bool | None = Field(
         None, description="elevation is kept beside the costs (viewsheds, slope_distance)"
     )
+    layers: list[str] | None = Field(
+        None,
+        description="layers an objective may weigh (a raster composed from a layer stack); "
+        "null: none",
+    )
     memory_bytes: int | None = Field(None, description="bytes held in RAM for this raster")
     land_bounds: list[float] | None = Field(
         None,

@@ -16,12 +16,12 @@ from service.api.schemas.common import (
     PointsRequest,
     ScenarioEcho,
     SnapEcho,
-    SnapFields,
     Speed,
 )
+from service.api.schemas.objective import ObjectiveEcho, ObjectiveFields
 
 
-class ResistanceRequest(PointsRequest, SnapFields):
+class ResistanceRequest(PointsRequest, ObjectiveFields):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["resistance"]]})
 
     time_step_s: Finite = Field(
@@ -45,6 +45,9 @@ class ResistanceResponse(SnapEcho):
     corner_cutting: bool
     neighbours: int = Field(8, description="8 or 16 (with knight's moves)")
     slope_distance: bool = False
+    objective: ObjectiveEcho | None = Field(
+        None, description="the objective's weights the path was sought with (null: time)"
+    )
     resistance: float = Field(description="1 - speed_factor; multiply speed by 1 - this")
     speed_factor: float = Field(description="mean_speed_mps / max_speed_mps, 0..1")
     mean_speed_mps: float

@@ -15,9 +15,9 @@ from service.api.schemas.common import (
     RouteFeature,
     ScenarioEcho,
     SnapEcho,
-    SnapFields,
     Speed,
 )
+from service.api.schemas.objective import ObjectiveFields, ObjectiveTerms
 from service.ops.options import Alternatives, RouteOptions
 
 MAX_ALTERNATIVES = 5
@@ -53,7 +53,7 @@ class AlternativesFields(BaseModel):
         )
 
 
-class RouteRequest(PointsRequest, SnapFields, AlternativesFields):
+class RouteRequest(PointsRequest, ObjectiveFields, AlternativesFields):
     model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["route"]]})
 
     max_speed_mps: Speed | None = None
@@ -88,13 +88,23 @@ class RouteSummary(SnapEcho):
     destination_cell: Cell
 
 
-class RouteResponse(RouteSummary):
+class ObjectiveAnswer(BaseModel):
+    objective: ObjectiveTerms | None = Field(
+        None, description="with an objective: its weights, total and each term; else null"
+    )
+
+
+class RoutePath(RouteSummary):
     path: list[tuple[float, float]] = Field(
         description="the exact start, the cell centres between, the exact destination"
     )
 
 
-class WaypointsResponse(RouteSummary):
+class RouteResponse(RoutePath, ObjectiveAnswer):
+    pass
+
+
+class WaypointsResponse(RouteSummary, ObjectiveAnswer):
     epsilon_m: float
     waypoints: list[tuple[float, float]] = Field(
         description="from the exact start to the exact destination; no straight leg crosses NO-GO"
@@ -114,11 +124,11 @@ class AlternativeFields(BaseModel):
     )
 
 
-class RouteAlternative(AlternativeFields):
+class RouteAlternative(AlternativeFields, ObjectiveAnswer):
     path: list[tuple[float, float]]
 
 
-class WaypointsAlternative(AlternativeFields):
+class WaypointsAlternative(AlternativeFields, ObjectiveAnswer):
     waypoints: list[tuple[float, float]]
 
 

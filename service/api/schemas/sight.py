@@ -9,7 +9,6 @@ from pydantic import BaseModel, ConfigDict, Field
 from service.api.examples import EXAMPLE
 from service.api.schemas.common import (
     Cell,
-    Coordinate,
     CrsField,
     Finite,
     PointsRequest,
@@ -18,39 +17,14 @@ from service.api.schemas.common import (
     SnapFields,
     Speed,
 )
+from service.api.schemas.objective import MAX_OBSERVERS, ObserverSpec, observers_of
 from service.api.schemas.route import (
     AlternativeFields,
     AlternativesFields,
     AlternativesSummary,
-    RouteResponse,
+    RoutePath,
 )
-from service.ops.options import Exposure, Observer, RouteOptions
-
-#: At most this many observers a request.
-MAX_OBSERVERS = 16
-
-
-Metres = Annotated[float, Field(ge=0, le=10_000, allow_inf_nan=False)]
-
-
-class ObserverSpec(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-    point: Coordinate
-    eye_height_m: Metres = Field(2.0, description="eye above the ground (m)")
-    target_height_m: Metres = Field(
-        2.0, description="height above ground of what is looked for (m)"
-    )
-    range_m: Annotated[float, Field(gt=0, le=100_000, allow_inf_nan=False)] = Field(
-        3000.0, description="farthest cell centre seen (m)"
-    )
-
-
-def observers_of(specs: list[ObserverSpec]) -> tuple[Observer, ...]:
-    """The operations' observers from the request's."""
-    return tuple(
-        Observer(tuple(o.point), o.eye_height_m, o.target_height_m, o.range_m) for o in specs
-    )
+from service.ops.options import Exposure, Objective, Observer, RouteOptions
 
 
 class ViewshedRequest(BaseModel):
@@ -82,7 +56,11 @@ class ConcealedRequest(PointsRequest, SnapFields, AlternativesFields):
         return RouteOptions(
             **self.option_values(),
             alternatives=self.alternatives_options(),
-            exposure=Exposure(observers_of(self.observers), self.exposure_weight),
+            objective=Objective(
+                time=1.0,
+                exposure=Exposure(observers_of(self.observers), self.exposure_weight),
+                crs=self.crs,
+            ),
         )
 
 
@@ -124,7 +102,7 @@ class ExposureFields(BaseModel):
     visible_cells_on_path: int
 
 
-class ConcealedResponse(ExposureFields, RouteResponse):
+class ConcealedResponse(ExposureFields, RoutePath):
     observers: list[ObserverEcho]
     epsilon_m: float | None = None
     waypoints: list[tuple[float, float]] | None = Field(
