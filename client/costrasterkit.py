@@ -58,6 +58,7 @@ connection and for each read). Errors are raised, never replaced by a default va
         +-- InvalidRequest      (ValueError)   validation_error
         +-- RequestTooLarge     (ValueError)   request_too_large, search_too_large, ...
         +-- NoElevation         (ValueError)   no_elevation
+        +-- InvalidObjective    (ValueError)   invalid_objective, unknown_layer, no_layers
 
 ``ServiceUnavailable`` covers everything transient: connection refused or reset, a
 server that dies mid-answer, 502/503/504, timeouts. Its ``retry_after`` is the seconds of
@@ -288,6 +289,12 @@ class NoElevation(APIError, ValueError):
     """no_elevation: a viewshed or slope_distance asked of a raster without elevation."""
 
 
+class InvalidObjective(APIError, ValueError):
+    """invalid_objective, unknown_layer, no_layers: an ``objective`` the raster cannot
+    weigh (a weight that makes some cell cost 0 or less, a layer it does not have, layer
+    terms on a raster without a layer stack); ``.code`` says which."""
+
+
 _ERROR_CLASSES = {
     "raster_not_found": RasterNotFound,
     "point_outside_raster": PointOutsideRaster,
@@ -299,6 +306,9 @@ _ERROR_CLASSES = {
     "search_too_large": RequestTooLarge,
     "batch_too_large": RequestTooLarge,
     "no_elevation": NoElevation,
+    "invalid_objective": InvalidObjective,
+    "unknown_layer": InvalidObjective,
+    "no_layers": InvalidObjective,
 }
 
 
@@ -419,6 +429,44 @@ def _observers(observers):
     return out
 
 
+#: The keys of an objective.
+_OBJECTIVE_KEYS = ("time", "exposure", "layer")
+
+
+def _objective(value, what="objective"):
+    """An objective, checked: a dict with any of ``time`` (a number), ``exposure``
+    (``{"weight": number, "observers": [...]}``, observers as for ``concealed_route``) and
+    ``layer`` (``{name: weight}``); None stays None."""
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise TypeError("%s must be a dict such as {'time': 1, 'layer': {'forest': -0.3}}, "
+                        "got %r" % (what, value))
+    unknown = sorted(str(k) for k in value if k not in _OBJECTIVE_KEYS)
+    if unknown:
+        raise TypeError("%s has unknown keys %s; it takes %s"
+                        % (what, ", ".join(unknown), ", ".join(_OBJECTIVE_KEYS)))
+    out = {}
+    if value.get("time") is not None:
+        out["time"] = _number(value["time"], what + " time")
+    exposure = value.get("exposure")
+    if exposure is not None:
+        if not isinstance(exposure, dict) or "observers" not in exposure:
+            raise TypeError("%s exposure must be a dict with 'observers' (and 'weight'), got "
+                            "%r" % (what, exposure))
+        out["exposure"] = _put({"observers": _observers(exposure["observers"])},
+                               weight=_optional_number(exposure.get("weight"),
+                                                       what + " exposure weight"))
+    layer = value.get("layer")
+    if layer is not None:
+        if not isinstance(layer, dict):
+            raise TypeError("%s layer must be a dict {name: weight}, got %r" % (what, layer))
+        out["layer"] = dict((_word(name, what + " layer name"),
+                             _number(weight, "%s layer %s weight" % (what, name)))
+                            for name, weight in layer.items())
+    return out
+
+
 def _put(body, **options):
     """Copy the options that are not ``None`` into ``body``."""
     for key, value in options.items():
@@ -435,9 +483,10 @@ def _snap_options(snap, snap_max_m, what=""):
 
 def _route_options(max_speed_mps, corner_cutting, format, neighbours, slope_distance,
                    alternatives, max_stretch, max_shared, corridor_cells, snap=None,
-                   snap_max_m=None):
+                   snap_max_m=None, objective=None):
     """The options ``route`` and ``waypoints`` share, checked."""
-    return {"snap": _flag(snap, "snap"),
+    return {"objective": _objective(objective),
+            "snap": _flag(snap, "snap"),
             "snap_max_m": _optional_number(snap_max_m, "snap_max_m", minimum=0),
             "max_speed_mps": _optional_number(max_speed_mps, "max_speed_mps", above=0),
             "corner_cutting": _flag(corner_cutting, "corner_cutting"),
@@ -455,12 +504,13 @@ def _route_options(max_speed_mps, corner_cutting, format, neighbours, slope_dist
 #: The keys of one resistance query (a ``POST /rasters/{name}/resistance`` body).
 _QUERY_KEYS = ("start", "destination", "time_step_s", "max_speed_mps", "path", "crs",
                "corner_cutting", "then", "neighbours", "slope_distance", "snap",
-               "snap_max_m")
+               "snap_max_m", "objective")
 
 
 def _resistance_query(start, destination, time_step_s, max_speed_mps, path=None, crs=None,
                       corner_cutting=None, then=None, neighbours=None,
-                      slope_distance=None, snap=None, snap_max_m=None, what=""):
+                      slope_distance=None, snap=None, snap_max_m=None, objective=None,
+                      what=""):
     """One resistance request body, checked (``what`` prefixes the messages)."""
     body = {"start": _point(start, what + "start"),
             "destination": _point(destination, what + "destination"),
@@ -471,6 +521,7 @@ def _resistance_query(start, destination, time_step_s, max_speed_mps, path=None,
                 then=_points(then, what + "then way point"),
                 neighbours=_optional_number(neighbours, what + "neighbours", integral=True),
                 slope_distance=_flag(slope_distance, what + "slope_distance"),
+                objective=_objective(objective, what + "objective"),
                 **_snap_options(snap, snap_max_m, what))
 
 
@@ -558,7 +609,8 @@ class Client(object):
 
     def resistance(self, raster, start, destination, time_step_s, max_speed_mps,
                    path=None, crs=None, corner_cutting=None, then=None, neighbours=None,
-                   slope_distance=None, snap=None, snap_max_m=None, scenario=None):
+                   slope_distance=None, snap=None, snap_max_m=None, scenario=None,
+                   objective=None):
         """``POST /rasters/{raster}/resistance``: one time step along ``path``.
 
         ``path``: ``"least_cost"`` (the service's default) or ``"straight"``; ``then``:
@@ -569,12 +621,13 @@ class Client(object):
         ``snap=True``: a destination in NO-GO or out of the unit's reach is moved to the
         nearest cell the unit can reach, at most ``snap_max_m`` metres away (the answer's
         ``snapped_destination`` says where; the start never moves: in NO-GO the answer is
-        resistance 1.0).
+        resistance 1.0); ``objective``: what the least-cost path minimises, as for
+        :meth:`route` (the walk still spends real time along it).
         """
         body = _resistance_query(start, destination, time_step_s, max_speed_mps, path=path,
                                  crs=crs, corner_cutting=corner_cutting, then=then,
                                  neighbours=neighbours, slope_distance=slope_distance,
-                                 snap=snap, snap_max_m=snap_max_m)
+                                 snap=snap, snap_max_m=snap_max_m, objective=objective)
         _put(body, scenario=_scenario(scenario))
         where = _raster_path(raster)
         key = "%s/%.15g,%.15g" % ((where[len("/rasters/"):],) + tuple(body["destination"]))
@@ -582,13 +635,13 @@ class Client(object):
 
     def resistance_batch(self, raster, queries, path=None, crs=None, corner_cutting=None,
                          neighbours=None, slope_distance=None, snap=None, snap_max_m=None,
-                         scenario=None):
+                         scenario=None, objective=None):
         """``POST /rasters/{raster}/resistance/batch``: many time steps in one request.
 
         ``queries``: dicts with the keywords of :meth:`resistance` (``start``,
         ``destination``, ``time_step_s``, ``max_speed_mps`` and any of ``path``, ``crs``,
         ``corner_cutting``, ``then``, ``neighbours``, ``slope_distance``, ``snap``,
-        ``snap_max_m``); the keyword
+        ``snap_max_m``, ``objective``); the keyword
         arguments here apply to every query that leaves them out. All are checked before
         the request (TypeError/ValueError naming ``queries[i]``).
 
@@ -603,7 +656,7 @@ class Client(object):
         """
         defaults = {"path": path, "crs": crs, "corner_cutting": corner_cutting,
                     "neighbours": neighbours, "slope_distance": slope_distance,
-                    "snap": snap, "snap_max_m": snap_max_m}
+                    "snap": snap, "snap_max_m": snap_max_m, "objective": objective}
         listed = _sequence(queries, "queries", "a list of dicts")
         body = _put({"queries": [_batch_query(i, q, defaults) for i, q in enumerate(listed)]},
                     scenario=_scenario(scenario))
@@ -630,7 +683,7 @@ class Client(object):
     def route(self, raster, start, destination, max_speed_mps=None, crs=None,
               corner_cutting=None, format=None, alternatives=None, max_stretch=None,
               max_shared=None, corridor_cells=None, neighbours=None, slope_distance=None,
-              snap=None, snap_max_m=None, scenario=None):
+              snap=None, snap_max_m=None, scenario=None, objective=None):
         """``POST /rasters/{raster}/route``: the least-cost route (``format="geojson"``;
         ``neighbours=16`` adds knight's moves; ``slope_distance=True``: 3-D lengths).
 
@@ -639,35 +692,43 @@ class Client(object):
         ``snap=True`` moves an endpoint in NO-GO, or cut off from the other, to the
         nearest usable cell at most ``snap_max_m`` away (``snapped_start``,
         ``snapped_destination`` in the answer; farther: ``NoRoute``).
+
+        ``objective``: what the route minimises, e.g. ``{"time": 1, "exposure":
+        {"weight": 5, "observers": [(x, y)]}, "layer": {"forest": -0.3}}`` (observers in
+        ``crs``; layers of a raster composed from a layer stack); the answer's
+        ``objective`` then gives the total and each term (``time_s``,
+        ``exposed_time_s``, ``layer_time_s``). Refusals: ``InvalidObjective``.
         """
         options = _route_options(max_speed_mps, corner_cutting, format, neighbours,
                                  slope_distance, alternatives, max_stretch, max_shared,
-                                 corridor_cells, snap, snap_max_m)
+                                 corridor_cells, snap, snap_max_m, objective)
         return self._query(raster, "route", start, destination, crs, scenario=scenario,
                            **options)
 
     def waypoints(self, raster, start, destination, epsilon_m=None, max_speed_mps=None,
                   crs=None, corner_cutting=None, format=None, alternatives=None,
                   max_stretch=None, max_shared=None, corridor_cells=None, neighbours=None,
-                  slope_distance=None, snap=None, snap_max_m=None, scenario=None):
+                  slope_distance=None, snap=None, snap_max_m=None, scenario=None,
+                  objective=None):
         """``POST /rasters/{raster}/waypoints``: the route's way points and its summary
-        (``alternatives``, ``neighbours``, ``slope_distance`` and ``snap`` as in
-        :meth:`route`)."""
+        (``alternatives``, ``neighbours``, ``slope_distance``, ``snap`` and ``objective``
+        as in :meth:`route`)."""
         options = _route_options(max_speed_mps, corner_cutting, format, neighbours,
                                  slope_distance, alternatives, max_stretch, max_shared,
-                                 corridor_cells, snap, snap_max_m)
+                                 corridor_cells, snap, snap_max_m, objective)
         options["epsilon_m"] = _optional_number(epsilon_m, "epsilon_m", minimum=0)
         return self._query(raster, "waypoints", start, destination, crs, scenario=scenario,
                            **options)
 
     def path_check(self, raster, waypoints, max_speed_mps, crs=None, corner_cutting=None,
                    epsilon_m=None, format=None, neighbours=None, slope_distance=None,
-                   snap=None, snap_max_m=None, scenario=None):
+                   snap=None, snap_max_m=None, scenario=None, objective=None):
         """``POST /rasters/{raster}/path/check``: each leg's straight passability, first
         NO-GO point, straight time, and the least-cost detour of a blocked leg
         (``neighbours`` and ``slope_distance`` as in :meth:`route`, for the detours;
         ``slope_distance`` makes the straight legs 3-D long too; with ``snap=True`` also
-        to and from a way point in NO-GO, as :meth:`route` snaps)."""
+        to and from a way point in NO-GO, as :meth:`route` snaps; ``objective`` as in
+        :meth:`route`, for the detours)."""
         body = {"waypoints": _points(waypoints),
                 "max_speed_mps": _number(max_speed_mps, "max_speed_mps", above=0)}
         _put(body, crs=_word(crs, "crs"), corner_cutting=_flag(corner_cutting, "corner_cutting"),
@@ -675,6 +736,7 @@ class Client(object):
              format=_word(format, "format"),
              neighbours=_optional_number(neighbours, "neighbours", integral=True),
              slope_distance=_flag(slope_distance, "slope_distance"),
+             objective=_objective(objective),
              scenario=_scenario(scenario), **_snap_options(snap, snap_max_m))
         return self._call(_raster_path(raster) + "/path/check", body)
 

@@ -620,6 +620,48 @@ def check_costraster_concealed_waypoints(urls):
     assert plain == [(0, 1), (7, 1)], plain
 
 
+def check_objective(urls):
+    """``objective=`` reaches route, way points, resistance (and batch, then), path check;
+    the concealed route is its time 1 + exposure case; refusals are InvalidObjective."""
+    client = ck.Client(urls["server"])
+    seen = {"time": 1, "exposure": {"weight": 5, "observers": [OBSERVER]}}
+    route = client.route("corridor", (0, 1), (7, 1), crs="pixel", max_speed_mps=4,
+                         objective=seen)
+    concealed = client.concealed_route("corridor", (0, 1), (7, 1), [OBSERVER], crs="pixel",
+                                       max_speed_mps=4)
+    block = route["objective"]
+    assert route["path"] == concealed["path"], (route, concealed)
+    close(block["cost_m"], concealed["weighted_cost_m"])
+    close(block["exposed_cost_m"], concealed["exposed_cost_m"])
+    close(block["cost_m"], block["time_cost_m"] + 5 * block["exposed_cost_m"])
+    assert block["layer"] == {} and block["exposure_weight"] == 5, block
+    twice = client.waypoints("corridor", (0, 0), (7, 9), crs="pixel", objective={"time": 2})
+    plain = client.waypoints("corridor", (0, 0), (7, 9), crs="pixel")
+    close(twice["objective"]["cost_m"], 2 * plain["cost_m"])
+    assert plain["objective"] is None, plain
+    step = client.resistance("corridor", (0, 1), (7, 1), 1e5, 4, crs="pixel", objective=seen)
+    close(step["time_s"], route["travel_time_s"])
+    assert step["objective"]["exposure_weight"] == 5, step
+    batch = client.resistance_batch("corridor", [
+        {"start": (0, 1), "destination": (7, 1), "time_step_s": 1e5, "max_speed_mps": 4},
+        {"start": (0, 1), "destination": (7, 1), "time_step_s": 1e5, "max_speed_mps": 4,
+         "objective": {"layer": {"forest": 1}}},
+    ], crs="pixel", objective=seen)
+    close(batch[0]["time_s"], route["travel_time_s"])
+    assert isinstance(batch[1], ck.InvalidObjective) and batch[1].code == "no_layers", batch
+    check = client.path_check("corridor", [(0, 1), (10, 1)], 4, crs="pixel", objective=seen)
+    assert check["objective"]["exposure_weight"] == 5, check
+    error = raises(ck.InvalidObjective, client.route, "corridor", (0, 1), (7, 1), crs="pixel",
+                   objective={"layer": {"forest": -0.3}})
+    assert error.code == "no_layers" and error.status == 422, error
+    error = raises(ck.InvalidObjective, client.route, "corridor", (0, 1), (7, 1), crs="pixel",
+                   objective={"time": 0})
+    assert error.code == "invalid_objective" and "time" in error.detail, error
+    raises(TypeError, client.route, "corridor", (0, 1), (7, 1), objective=[1])
+    raises(TypeError, client.route, "corridor", (0, 1), (7, 1), objective={"tme": 1})
+    raises(ValueError, client.route, "corridor", (0, 1), (7, 1), objective={"time": float("nan")})
+
+
 def check_slope_distance(urls):
     client = ck.Client(urls["server"])
     flat = client.route("corridor", (0, 0), (7, 9), crs="pixel")
