@@ -22,6 +22,25 @@ EXAMPLE: dict[str, Any] = {
     "line": {"start": START, "destination": DESTINATION},
     "path_check": {"waypoints": [START, [317000.0, 6400000.0], DESTINATION], "max_speed_mps": 4},
     "viewshed": {"observers": [{"point": [316575.0, 6400775.0], "range_m": 3000}]},
+    "route_objective": {
+        "start": START,
+        "destination": DESTINATION,
+        "max_speed_mps": 4,
+        "objective": {
+            "time": 1,
+            "exposure": {"weight": 5, "observers": [{"point": [316575.0, 6400775.0]}]},
+        },
+    },
+    "resistance_objective": {
+        "start": START,
+        "destination": DESTINATION,
+        "time_step_s": 60,
+        "max_speed_mps": 4,
+        "objective": {
+            "time": 1,
+            "exposure": {"weight": 5, "observers": [{"point": [316575.0, 6400775.0]}]},
+        },
+    },
     "concealed": {
         "start": START,
         "destination": DESTINATION,

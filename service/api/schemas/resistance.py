@@ -22,7 +22,9 @@ from service.api.schemas.objective import ObjectiveEcho, ObjectiveFields
 
 
 class ResistanceRequest(PointsRequest, ObjectiveFields):
-    model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["resistance"]]})
+    model_config = ConfigDict(
+        json_schema_extra={"examples": [EXAMPLE["resistance"], EXAMPLE["resistance_objective"]]}
+    )
 
     time_step_s: Finite = Field(
         gt=0, le=MAX_TIME_STEP_S, description="length of the simulation time step (s)"

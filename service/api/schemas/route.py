@@ -54,7 +54,9 @@ class AlternativesFields(BaseModel):
 
 
 class RouteRequest(PointsRequest, ObjectiveFields, AlternativesFields):
-    model_config = ConfigDict(json_schema_extra={"examples": [EXAMPLE["route"]]})
+    model_config = ConfigDict(
+        json_schema_extra={"examples": [EXAMPLE["route"], EXAMPLE["route_objective"]]}
+    )
 
     max_speed_mps: Speed | None = None
     format: Format = "json"
@@ -100,11 +102,11 @@ class RoutePath(RouteSummary):
     )
 
 
-class RouteResponse(RoutePath, ObjectiveAnswer):
+class RouteResponse(ObjectiveAnswer, RoutePath):
     pass
 
 
-class WaypointsResponse(RouteSummary, ObjectiveAnswer):
+class WaypointsResponse(ObjectiveAnswer, RouteSummary):
     epsilon_m: float
     waypoints: list[tuple[float, float]] = Field(
         description="from the exact start to the exact destination; no straight leg crosses NO-GO"
@@ -124,11 +126,11 @@ class AlternativeFields(BaseModel):
     )
 
 
-class RouteAlternative(AlternativeFields, ObjectiveAnswer):
+class RouteAlternative(ObjectiveAnswer, AlternativeFields):
     path: list[tuple[float, float]]
 
 
-class WaypointsAlternative(AlternativeFields, ObjectiveAnswer):
+class WaypointsAlternative(ObjectiveAnswer, AlternativeFields):
     waypoints: list[tuple[float, float]]
 
 
