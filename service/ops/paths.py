@@ -114,6 +114,13 @@ def least_cost(
     if objective is not None:  # before any search: a bad objective is the caller's error
         require_layers(raster, objective)
         require_time(raster, objective)
+        if lazy and not objective.time_only:
+            if objective.exposure is not None:
+                require_elevation(raster, "an objective's exposure")
+            raise UnsupportedCombination(
+                f"an objective other than time alone is not offered on raster {raster.name!r}, "
+                "which is read window by window"
+            )
     if not search and (lazy or not plain):
         raise SearchNeeded
     if lazy and options.neighbours == 16:
@@ -144,13 +151,14 @@ def least_cost(
             points=route.polyline,
             snapped=snapped,
         )
-    # A memory raster from here on. Knight's moves only join cells that are 4-connected
-    # through passable ones, so the 8-neighbour regions hold for 16 neighbours too.
-    _require_connected(raster, ends, options.corner_cutting)
+    # A memory raster from here on. A bad objective is refused before a closed-off
+    # destination is. Knight's moves only join cells that are 4-connected through
+    # passable ones, so the 8-neighbour regions hold for 16 neighbours too.
     grid, seen = raster.grid, None
     if objective is not None:
         weighted = objective_grid(raster, ends, options, limits, crs)
         grid, seen = weighted.grid, weighted.seen
+    _require_connected(raster, ends, options.corner_cutting)
     if graph.neighbours == 16 and graph.elevation is None:  # planar knight's moves: exact
         found = find_path16_points(grid, ends.p, ends.q, raster.sampling, graph.corner_cutting)
         return Found(

@@ -118,7 +118,17 @@ def cases(draw):
         exposure = Exposure((obs,), draw(weights))
     time = draw(st.sampled_from([1.0, 0.5, 2.0, 0.0]))
     objective = Objective(time, exposure, layers)
-    point = st.tuples(st.floats(0.01, cols * RES - 0.01), st.floats(-rows * RES + 0.01, -0.01))
+    # Points strictly inside cells: one exactly on a cell's edge or corner belongs to the
+    # cell east/south of it (floor) while the point reference also reaches it from the
+    # cells it touches, a disagreement of the positions code, not of objectives.
+    inside = st.floats(0.01, 0.99)
+    point = st.builds(
+        lambda c, fc, r, fr: ((c + fc) * RES, -(r + fr) * RES),
+        st.integers(0, cols - 1),
+        inside,
+        st.integers(0, rows - 1),
+        inside,
+    )
     graph = {
         "neighbours": draw(st.sampled_from([8, 16])),
         "slope_distance": draw(st.booleans()),
@@ -311,3 +321,23 @@ def test_concealed_is_the_objective_of_time_and_exposure(case):
     block = answer["objective"]
     assert block["cost_m"] == concealed["weighted_cost_m"]
     assert block["exposed_cost_m"] == pytest.approx(concealed["exposed_cost_m"], rel=1e-9, abs=1e-9)
+
+
+def test_a_raster_read_window_by_window_takes_time_alone(make_raster):
+    from service.engine.router import RouterConfig
+    from service.errors import NoElevation
+    from service.raster.files import open_raster
+
+    values = np.full((6, 6), 20, dtype=np.uint8)
+    path = make_raster("lazy", values)
+    lazy = open_raster(path, 90, 1, RouterConfig(), None)
+    assert lazy.storage == "lazy"
+    x0, y0 = 600_000.0, 6_700_000.0
+    a, b = (x0 + 5, y0 - 5), (x0 + 55, y0 - 45)
+    plain = route(lazy, a, b)
+    timed = route(lazy, a, b, objective=Objective(time=2.0))
+    assert timed["objective"]["cost_m"] == pytest.approx(2 * plain["cost_m"], rel=1e-12)
+    with pytest.raises(NoLayers):
+        route(lazy, a, b, objective=Objective(layers=(("forest", 1.0),)))
+    with pytest.raises(NoElevation):
+        route(lazy, a, b, objective=Objective(exposure=Exposure((Observer(a),), 1.0)))
