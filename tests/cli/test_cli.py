@@ -202,6 +202,7 @@ def test_info_file(tmp_path):
         "no_go_share": 0.075,
         "source": "alpha.tif",
         "has_elevation": False,
+        "layers": None,
     }
     x0, y0, x1, y1 = meta["land_bounds"]  # the largest passable region, inside the raster
     assert 600000.0 <= x0 < x1 <= 600120.0 and 6699900.0 <= y0 < y1 <= 6700000.0

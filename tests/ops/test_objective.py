@@ -300,21 +300,25 @@ def test_straight_resistance_refuses_an_objective():
         )
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=60,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
 @given(cases())
 def test_concealed_is_the_objective_of_time_and_exposure(case):
     arrays, objective, p, q, graph = case
     raster = make(*arrays)
-    assume(objective.exposure is not None and objective.exposure.weight >= 0)
+    assume(objective.exposure is not None)
     slowness = raster.slowness
     start, dest = to_cells([p])[0], to_cells([q])[0]
     assume(math.isfinite(slowness[start]) and math.isfinite(slowness[dest]))
-    observers, weight = objective.exposure.observers, objective.exposure.weight
+    observers, weight = objective.exposure.observers, abs(objective.exposure.weight)
     try:
         concealed = concealed_route(raster, p, q, observers, weight, max_speed_mps=2.0, **graph)
     except NoRoute:
         return
-    as_objective = Objective(1.0, objective.exposure)
+    as_objective = Objective(1.0, Exposure(observers, weight))
     answer = route(raster, p, q, objective=as_objective, max_speed_mps=2.0, **graph)
     assert answer["path"] == concealed["path"]
     assert answer["cost_m"] == concealed["cost_m"]
