@@ -158,6 +158,13 @@ def kinds() -> list[tuple[str, str, str, dict, dict]]:
         ),
         ("layer stack route", "POST", "/rasters/goteborg-tracked/route", A, B),
         (
+            "objective route (layer slope)",
+            "POST",
+            "/rasters/goteborg-tracked/route",
+            {**A, "objective": {"time": 1, "layer": {"slope": 0.05}}},
+            {**B, "objective": {"time": 1, "layer": {"slope": 0.05}}},
+        ),
+        (
             "helsinki route (small, no landmarks)",
             "POST",
             "/rasters/helsinki/route",

@@ -7,8 +7,10 @@ landmark tables built first, as the service does): the same cold route queries (
 destinations: no reuse cache) as plain routes (ALT), with the objective of time alone
 (``time: 2``: the same router, its cost scaled), with ``layer: {slope: 0.05}`` (a
 per-cell grid, plain octile A*), and with an observer's exposure added (viewshed, then
-the same). Prints medians, the ratios to the plain route, and how much of an objective
-route is building its grid (multiplier, positivity check, viewshed).
+the same). Prints medians, the ratios to the plain route (the objective's grid already
+made, as for every request after its first), the time to make an objective's grid
+(multiplier, positivity check, viewshed: once per raster and objective, then kept), and
+a unit stepping with it toward one destination (its router's tree answers).
 """
 
 from __future__ import annotations
@@ -37,6 +39,18 @@ OBJECTIVES = {
         exposure=Exposure((OBSERVER,), 5.0), layers=(("slope", 0.05),)
     ),
 }
+
+
+def stepping(raster, dest, objective, steps: int = 10) -> float:
+    """Median ms of the routes from points along the route toward ``dest`` (a unit that
+    re-plans each step): after the first, read off the objective's router's tree."""
+    first = route(raster, START, dest, objective=objective)["path"]
+    times = []
+    for point in first[1 : steps + 1]:
+        began = time.perf_counter()
+        route(raster, point, dest, objective=objective)
+        times.append((time.perf_counter() - began) * 1000)
+    return statistics.median(times)
 
 
 def timed(raster, destinations, objective) -> list[float]:
@@ -84,10 +98,15 @@ def main(argv=None) -> int:
         options = RouteOptions(objective=objective)
         spent = []
         for _ in range(3):
+            raster.derived.clear()  # made afresh: what the first request of it pays
             began = time.perf_counter()
             objective_grid(raster, ends, options, Limits(), None)
             spent.append((time.perf_counter() - began) * 1000)
-        print(f"  grid of {name:24s}: median {statistics.median(spent):6.1f} ms")
+        steps = stepping(raster, xy[0], objective)
+        print(
+            f"  {name:24s}: grid made in {statistics.median(spent):6.1f} ms (once per raster "
+            f"and objective); a unit stepping toward one destination {steps:5.2f} ms a step"
+        )
     print(f"plain route medians: {', '.join(f'{p:.1f}' for p in plain_all)} ms")
     return 0
 

@@ -323,12 +323,27 @@ def polyline_cost(
     points: np.ndarray, codes: np.ndarray, lut: np.ndarray, sampling, corner_cutting: bool
 ) -> float:
     """Summed segment costs of a polyline in centre coordinates (``inf`` if blocked)."""
-    pts = np.asarray(points, dtype=np.float64)
+    pts = np.ascontiguousarray(points, dtype=np.float64)
     res_y, res_x = float(sampling[0]), float(sampling[1])
+    return float(_polyline_cost(pts, codes, lut, res_y, res_x, bool(corner_cutting)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _polyline_cost(pts, codes, lut, res_y, res_x, corner_cutting):  # pragma: no cover
     total = 0.0
-    for (pr, pc), (qr, qc) in zip(pts[:-1].tolist(), pts[1:].tolist()):
-        total += segment_cost(pr, pc, qr, qc, codes, lut, res_y, res_x, bool(corner_cutting))
-    return float(total)
+    for k in range(pts.shape[0] - 1):
+        total += segment_cost(
+            pts[k, 0],
+            pts[k, 1],
+            pts[k + 1, 0],
+            pts[k + 1, 1],
+            codes,
+            lut,
+            res_y,
+            res_x,
+            corner_cutting,
+        )
+    return total
 
 
 def through_centres(start, cells: np.ndarray, dest) -> np.ndarray:

@@ -26,6 +26,7 @@ from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
 from service.engine.placing import own_crs_position
 from service.engine.resistance import time_step_walk
 from service.engine.router import Router, RouterConfig
+from service.engine.segments import polyline_cost
 from service.engine.viewshed import add_viewshed
 from service.engine.walk import polyline_walk, segment_cells
 from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
@@ -66,6 +67,7 @@ def _routers(grid: Grid, labels: np.ndarray) -> None:
             polyline_walk(route.polyline, grid, SAMPLING, 1.0, 4.0, corner_cutting)
             line = route.polyline
             safe_waypoints_exact(line, line[:, ::-1], 0.5, grid.codes, grid.lut, corner_cutting)
+            polyline_cost(line, grid.codes, grid.lut, SAMPLING, corner_cutting)
             segment_cells(line[0], line[-1], grid.shape)  # a straight path's cells
 
 
@@ -82,8 +84,8 @@ def warm_up() -> None:
     start, dest = (0, 0), (SIDE - 1, SIDE - 1)
     for dtype in (np.uint8, np.uint16, np.uint32):
         grid, labels = _grid(dtype)
-        if dtype != np.uint32:  # rasters' codes; uint32 only in the alternatives' grids
-            _routers(grid, labels)
+        _routers(grid, labels)  # uint32: an objective's grid, one table entry a cell
+        if dtype != np.uint32:  # rasters' codes
             for corner_cutting in (False, True):
                 cost_distance(grid, [start], SAMPLING, corner_cutting, 30.0)
                 cost, back = cost_distance(grid, [start, dest], SAMPLING, corner_cutting)

@@ -33,6 +33,7 @@ from service.engine.objective import (
     valued_grid,
 )
 from service.engine.paths import path_cost
+from service.engine.router import Router, RouterConfig
 from service.engine.segments import polyline_cost
 from service.errors import InvalidObjective, NoLayers, UnknownLayer, UnsupportedCombination
 from service.ops.endpoints import Endpoints
@@ -42,10 +43,12 @@ from service.ops.visibility import Visibility, visibility
 
 @dataclass(frozen=True, eq=False)
 class Weighted:
-    """The grid an objective searches, and the viewshed its exposure term used."""
+    """The grid an objective searches, the viewshed its exposure term used, and the
+    router that keeps its search trees (``None``: search it afresh)."""
 
     grid: Grid
     seen: Visibility | None = None
+    router: Router | None = None
 
 
 def require_layers(raster, objective: Objective) -> None:
@@ -81,7 +84,9 @@ def require_time(raster, objective: Objective) -> None:
 def objective_grid(
     raster, ends: Endpoints, options: RouteOptions, limits: Limits, crs: str | None
 ) -> Weighted:
-    """The grid ``options.objective`` searches on (a memory raster).
+    """The grid ``options.objective`` searches on (a memory raster), made once per
+    raster, objective and observers' CRS and kept in :attr:`raster.derived` with a
+    router of its own, so a unit stepping with an objective searches it only once.
 
     Raises ``NoLayers``, ``UnknownLayer``, ``InvalidObjective`` (a passable cell the start
     reaches would cost 0 or less), ``UnsupportedCombination`` (a raster read window by
@@ -98,22 +103,85 @@ def objective_grid(
     require_time(raster, objective)
     if objective.time_only:
         return Weighted(scaled_grid(raster.grid, objective.time))
+    observers_crs = objective.crs if objective.crs is not None else crs
+    prepared = raster.derived.get(
+        ("objective", repr(objective), observers_crs),
+        lambda: _prepare(raster, objective, observers_crs, limits),
+    )
+    prepared.require_positive(raster, ends, options)
+    return prepared.weighted
+
+
+@dataclass(eq=False)
+class _Prepared:
+    """An objective's grid on one raster, and the passable cells it would make cost 0 or
+    less (``None``: none), with the regions holding them per corner mode."""
+
+    weighted: Weighted
+    objective: Objective
+    nonpositive: np.ndarray | None
+    regions: dict
+
+    def require_positive(self, raster, ends: Endpoints, options: RouteOptions) -> None:
+        if self.nonpositive is None:
+            return
+        cc = bool(options.corner_cutting)
+        labels = raster.components(cc)
+        if cc not in self.regions:
+            self.regions[cc] = frozenset(np.unique(labels[self.nonpositive]).tolist())
+        if int(labels[ends.start]) in self.regions[cc]:
+            at = int(np.argmax(self.nonpositive & (labels == labels[ends.start])))
+            seen = self.weighted.seen
+            _refuse(
+                raster, at, self.objective, seen, _multiplier_at(raster, self.objective, seen, at)
+            )
+
+
+def _prepare(raster, objective: Objective, observers_crs, limits: Limits):
+    """``(_Prepared, bytes)`` for :class:`~service.raster.derived.DerivedCache`."""
     seen = None
     if objective.exposure is not None:
-        observers_crs = objective.crs if objective.crs is not None else crs
         seen = visibility(raster, objective.exposure.observers, observers_crs, limits)
     if not objective.layers:  # two multipliers: the compact table (the concealed route's)
         assert objective.exposure is not None and seen is not None
         off, on = objective.time, objective.time + objective.exposure.weight
-        _require_positive(raster, ends, options, seen, off, on)
+        bad = None
+        if not (off > 0 and on > 0):
+            bad = ~raster.no_go & np.where(seen.visible, on <= 0, off <= 0)
         if off > 0 and on > 0:
-            return Weighted(masked_grid(raster.grid, seen.visible, off, on), seen)
-        return Weighted(multiplied_grid(raster.grid, np.where(seen.visible, on, off)), seen)
-    multiplier = np.full(raster.shape, float(objective.time))
-    for weight, values in term_values(raster, objective, seen):
-        multiplier += weight * values
-    _require_cells_positive(raster, ends, options, multiplier, seen)
-    return Weighted(multiplied_grid(raster.grid, multiplier), seen)
+            grid = masked_grid(raster.grid, seen.visible, off, on)
+        else:
+            grid = multiplied_grid(raster.grid, np.where(seen.visible, on, off))
+    else:
+        multiplier = np.full(raster.shape, float(objective.time))
+        for weight, values in term_values(raster, objective, seen):
+            multiplier += weight * values
+        bad = ~raster.no_go & ~(multiplier > 0)
+        grid = multiplied_grid(raster.grid, multiplier)
+        del multiplier
+    if bad is not None and not bad.any():
+        bad = None
+    config = RouterConfig(workspaces=1, cache_bytes=_TREES, landmarks=0)
+    router = Router(grid, raster.sampling, raster.components, config)
+    weighted = Weighted(grid, seen, router)
+    size = grid.codes.nbytes + grid.lut.nbytes + _TREES + raster.values.size * 16
+    size += 0 if seen is None else seen.visible.nbytes
+    size += 0 if bad is None else bad.nbytes
+    return _Prepared(weighted, objective, bad, {}), size
+
+
+#: Bytes of search trees an objective's router keeps for units stepping with it.
+_TREES = 32 * 1024 * 1024
+
+
+def _multiplier_at(raster, objective: Objective, seen, at: int) -> float:
+    row, col = divmod(at, raster.shape[1])
+    m = float(objective.time)
+    if objective.exposure is not None:
+        m += objective.exposure.weight * float(seen.visible[row, col])
+    for name, weight in objective.layers:
+        m += weight * float(raster.layers.values(name, (row, row + 1, col, col + 1))[0, 0])
+    return m
 
 
 def term_values(raster, objective: Objective, seen: Visibility | None):
@@ -123,28 +191,6 @@ def term_values(raster, objective: Objective, seen: Visibility | None):
         yield objective.exposure.weight, seen.visible.astype(np.float64)
     for name, weight in objective.layers:
         yield weight, raster.layers.values(name)
-
-
-def _reach(raster, ends: Endpoints, options: RouteOptions) -> np.ndarray:
-    labels = raster.components(options.corner_cutting)
-    return labels == labels[ends.start]
-
-
-def _require_positive(raster, ends, options, seen: Visibility, off: float, on: float) -> None:
-    if off > 0 and on > 0:
-        return
-    bad = _reach(raster, ends, options) & np.where(seen.visible, on <= 0, off <= 0)
-    if bad.any():
-        at = int(np.argmax(bad))
-        _refuse(raster, at, options.objective, seen, on if seen.visible.flat[at] else off)
-
-
-def _require_cells_positive(raster, ends, options, multiplier, seen) -> None:
-    reach = _reach(raster, ends, options)
-    bad = reach & ~(multiplier > 0)
-    if bad.any():
-        at = int(np.argmax(bad))
-        _refuse(raster, at, options.objective, seen, float(multiplier.flat[at]))
 
 
 def _refuse(raster, at: int, objective, seen, m: float):

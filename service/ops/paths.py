@@ -154,15 +154,20 @@ def least_cost(
     # A memory raster from here on. A bad objective is refused before a closed-off
     # destination is. Knight's moves only join cells that are 4-connected through
     # passable ones, so the 8-neighbour regions hold for 16 neighbours too.
-    grid, seen = raster.grid, None
+    grid, seen, router = raster.grid, None, None
     if objective is not None:
         weighted = objective_grid(raster, ends, options, limits, crs)
-        grid, seen = weighted.grid, weighted.seen
+        grid, seen, router = weighted.grid, weighted.seen, weighted.router
     _require_connected(raster, ends, options.corner_cutting)
     if graph.neighbours == 16 and graph.elevation is None:  # planar knight's moves: exact
         found = find_path16_points(grid, ends.p, ends.q, raster.sampling, graph.corner_cutting)
         return Found(
             raster, ends, found.cells, found.cost, grid, graph, seen, found.points, snapped
+        )
+    if graph.planar_king and router is not None:  # its own router keeps its trees
+        route = router.path(ends.p, ends.q, graph.corner_cutting, budget=limits.max_search_cells)
+        return Found(
+            raster, ends, route.cells, route.cost, grid, graph, seen, route.polyline, snapped
         )
     if graph.planar_king:  # the objective's 8-neighbour grid: from the exact points
         found = shortest_path(grid, ends.p, ends.q, raster.sampling, graph)

@@ -24,6 +24,7 @@ from service.engine.grid import Grid, code_dtype
 from service.engine.router import Route, Router, RouterConfig
 from service.engine.segments import cell_of
 from service.errors import NoRoute, RasterLoadError
+from service.raster.derived import DerivedCache
 from service.raster.georef import Georeferenced
 from service.raster.stacklayers import StackLayers
 
@@ -90,9 +91,16 @@ class CostRaster(Georeferenced):
         """Least-cost routing on this raster (caches and preprocessing state)."""
         return Router(self.grid, self.sampling, self.components, self.routing)
 
+    @cached_property
+    def derived(self) -> DerivedCache:
+        """What requests derived from this raster and reuse (objective grids, their
+        routers)."""
+        return DerivedCache()
+
     @property
     def nbytes(self) -> int:
-        """Bytes held for this raster (values, codes, mask, labels, landmark tables)."""
+        """Bytes held for this raster (values, codes, mask, labels, landmark tables, what
+        requests derived from it)."""
         arrays = [self.values, self.no_go, *self._labels.values()]
         if self.elevation is not None:
             arrays.append(self.elevation)
@@ -100,6 +108,8 @@ class CostRaster(Georeferenced):
             arrays.append(self.codes)
         total = sum(int(a.nbytes) for a in arrays)
         landmarks = self.__dict__.get("router") and self.router.landmarks
+        derived = self.__dict__.get("derived")
+        total += derived.nbytes if derived is not None else 0
         return total + (landmarks.nbytes if landmarks else 0)
 
     @property

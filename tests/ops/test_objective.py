@@ -345,3 +345,46 @@ def test_a_raster_read_window_by_window_takes_time_alone(make_raster):
         route(lazy, a, b, objective=Objective(layers=(("forest", 1.0),)))
     with pytest.raises(NoElevation):
         route(lazy, a, b, objective=Objective(exposure=Exposure((Observer(a),), 1.0)))
+
+
+def test_an_objective_is_prepared_once_per_raster_and_its_trees_are_reused():
+    """A unit stepping with an objective: the weighted grid is made once (kept in
+    ``raster.derived``), the second route is read off the first one's tree, equal to a
+    fresh search on the same grid; another objective, or another raster, is apart."""
+    values = np.full((30, 40), 30, dtype=np.uint8)
+    values[5:25, 20] = 90
+    forest = np.zeros((30, 40), dtype=np.uint8)
+    forest[:15, :] = 100
+    raster = make(values, forest, np.zeros((30, 40), np.uint32), None, None)
+    seek = Objective(layers=(("forest", -0.5),))
+    first = route(raster, (15, -155), (385, -145), objective=seek)
+    again = route(raster, (25, -155), (385, -145), objective=seek)
+    assert raster.derived.misses == 1 and raster.derived.hits == 1 and len(raster.derived) == 1
+    fresh = make(values, forest, np.zeros((30, 40), np.uint32), None, None)
+    want = route(fresh, (25, -155), (385, -145), objective=seek)
+    for key in ("cost_m", "time_cost_m"):
+        assert again["objective"][key] == pytest.approx(want["objective"][key], rel=1e-12)
+    forest_cost = again["objective"]["layer_cost_m"]["forest"]
+    assert forest_cost == pytest.approx(want["objective"]["layer_cost_m"]["forest"], rel=1e-12)
+    # (the path itself may be another of the same cost: ties fall differently in a tree)
+    assert again["path"][0] == [25, -155] and again["path"][-1] == [385, -145]
+    assert first["objective"]["layer_cost_m"]["forest"] > 0  # it went through the forest
+    shun = route(raster, (25, -155), (385, -145), objective=Objective(layers=(("forest", 0.5),)))
+    assert len(raster.derived) == 2 and shun["objective"]["cost_m"] > again["objective"]["cost_m"]
+
+
+def test_a_prepared_objective_still_refuses_per_region():
+    """The cells an objective makes free are found once; each request is refused only
+    when its start's region holds one."""
+    values = np.full((3, 5), 30, dtype=np.uint8)
+    values[:, 2] = 90  # a full wall
+    forest = np.zeros((3, 5), dtype=np.uint8)
+    forest[:, 4] = 100  # free under forest -1, east of the wall only
+    raster = make(values, forest, np.zeros((3, 5), np.uint32), None, None)
+    bad = Objective(layers=(("forest", -1.0),))
+    west = route(raster, (5, -5), (15, -25), objective=bad)
+    assert west["objective"]["layer_cost_m"] == {"forest": 0.0}
+    for _ in range(2):
+        with pytest.raises(InvalidObjective, match=r"cell \[col 4, row 0\]"):
+            route(raster, (35, -5), (45, -25), objective=bad)
+    assert raster.derived.misses == 1
