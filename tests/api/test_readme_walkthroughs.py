@@ -1,4 +1,5 @@
-"""The README's objective walk-through, run with curl against a real server."""
+"""The README's curl walk-throughs (scenarios, objectives), run against a real server:
+each ``curl`` line of a marked block, and the fragments its ``# -> `` lines expect."""
 
 from __future__ import annotations
 
@@ -6,17 +7,16 @@ import re
 import shlex
 import subprocess
 
+import pytest
 from conftest import DEFAULT_RASTERS, REPO, Server
 
 from service.config import Settings
 
-MARK = "objective-walkthrough"
 
-
-def walkthrough() -> list[tuple[str, list[str]]]:
-    """``(command, expected fragments)`` in the README's order."""
+def walkthrough(mark: str) -> list[tuple[str, list[str]]]:
+    """``(command, expected fragments)`` of the block ``<!-- mark -->``, in order."""
     text = (REPO / "README.md").read_text()
-    block = text.split(f"<!-- {MARK} -->")[1].split(f"<!-- /{MARK} -->")[0]
+    block = text.split(f"<!-- {mark} -->")[1].split(f"<!-- /{mark} -->")[0]
     steps: list[tuple[str, list[str]]] = []
     command = ""
     for line in block.splitlines():
@@ -30,8 +30,9 @@ def walkthrough() -> list[tuple[str, list[str]]]:
     return steps
 
 
-def test_readme_objective_walkthrough(tmp_path):
-    steps = walkthrough()
+@pytest.mark.parametrize("mark", ["scenario-walkthrough", "objective-walkthrough"])
+def test_readme_walkthrough(tmp_path, mark):
+    steps = walkthrough(mark)
     assert len(steps) == 8 and all(expected for _, expected in steps)
     settings = Settings(rasters=DEFAULT_RASTERS, state_dir=tmp_path / "state")
     with Server(settings) as s:
