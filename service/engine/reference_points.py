@@ -102,6 +102,14 @@ def plain_segment_cost(p, q, slowness, sampling, corner_cutting=False) -> float:
             return math.inf
         total += (t1 - t0) * metres * s
         prev = cell
+    if not corner_cutting and prev is not None:  # an end on a corner leaves/enters its cell
+        first = next(iter(plain_pieces(p, q, slowness.shape)))[2]
+        for own, piece in (
+            (cell_at(*p, slowness.shape), first),
+            (cell_at(*q, slowness.shape), prev),
+        ):
+            if own[0] != piece[0] and own[1] != piece[1] and _squeeze(own, piece, slowness):
+                return math.inf
     return total
 
 
@@ -126,6 +134,23 @@ def plain_segment_ends(point, moves, shape, tolerance=1e-8) -> list[tuple[int, i
                 if 0 <= yr < rows and 0 <= yc < cols and _on(point, (xr, xc), (yr, yc), tolerance):
                     out += [e for e in ((xr, xc), (yr, yc)) if e not in out]
     return out
+
+
+def plain_region(slowness, cell, corner_cutting=False) -> set[tuple[int, int]]:
+    """The passable cells connected to ``cell``: through edges, or also through corners
+    with corner cutting (a flood fill)."""
+    rows, cols = slowness.shape
+    steps = _MOVES if corner_cutting else _MOVES[:4]
+    seen, todo = {cell}, [cell]
+    while todo:
+        r, c = todo.pop()
+        for dr, dc in steps:
+            n = (r + dr, c + dc)
+            if 0 <= n[0] < rows and 0 <= n[1] < cols and n not in seen:
+                if math.isfinite(slowness[n]):
+                    seen.add(n)
+                    todo.append(n)
+    return seen
 
 
 def reference_point_route(slowness, p, q, sampling=(1.0, 1.0), corner_cutting=False, neighbours=8):
@@ -153,6 +178,13 @@ def reference_point_route(slowness, p, q, sampling=(1.0, 1.0), corner_cutting=Fa
             return ends, True
         return around(cell), False
 
+    # A point belongs to the cell holding it (floor rule): that cell must be passable and
+    # the two cells in one region, even for a point on an edge or corner another
+    # region's cell touches.
+    if math.isinf(slowness[a]) or math.isinf(slowness[b]):
+        return math.inf
+    if b not in plain_region(slowness, a, corner_cutting):
+        return math.inf
     (p_joins, _), (q_joins, _) = joins(p, a), joins(q, b)
     direct = b in around(a)  # straight to a destination that near, even from a segment
 

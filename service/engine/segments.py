@@ -171,6 +171,17 @@ def segment_cost(pr, pc, qr, qc, codes, lut, res_y, res_x, corner_cutting):  # p
                 return np.inf
         total += (t_end[k] - t0) * metres * s
         t0 = t_end[k]
+    if not corner_cutting:
+        # An end on a grid corner belongs to its own cell (floor rule): leaving it into
+        # the diagonal cell of its first piece (or arriving from that of its last) is a
+        # diagonal move, squeezed between two NO-GO cells as any other.
+        n = t_end.size
+        ar, ac = cell_of(pr, pc, rows, cols)
+        br, bc = cell_of(qr, qc, rows, cols)
+        if squeezed(ar, ac, pr_[0], pc_[0], codes, lut):
+            return np.inf
+        if squeezed(pr_[n - 1], pc_[n - 1], br, bc, codes, lut):
+            return np.inf
     return total
 
 

@@ -118,10 +118,9 @@ def cases(draw):
         exposure = Exposure((obs,), draw(weights))
     time = draw(st.sampled_from([1.0, 0.5, 2.0, 0.0]))
     objective = Objective(time, exposure, layers)
-    # Points strictly inside cells: one exactly on a cell's edge or corner belongs to the
-    # cell east/south of it (floor) while the point reference also reaches it from the
-    # cells it touches, a disagreement of the positions code, not of objectives.
-    inside = st.floats(0.01, 0.99)
+    # Anywhere in a cell, its edges and corners included (a point there belongs to the
+    # cell east/south of it, floor rule, in the reference as in the service).
+    inside = st.one_of(st.sampled_from([0.0, 0.5]), st.floats(0.0, 0.99))
     point = st.builds(
         lambda c, fc, r, fr: ((c + fc) * RES, -(r + fr) * RES),
         st.integers(0, cols - 1),

@@ -325,3 +325,20 @@ def test_16_neighbour_route_costs_equal_the_reference(world, data, cut):
     assert tuple(line[0]) == p and tuple(line[-1]) == q
     pieces = [plain_segment_cost(a, b, s, sampling, cut) for a, b in zip(line[:-1], line[1:])]
     assert sum(pieces) == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+def test_a_point_on_a_corner_belongs_to_its_floor_cell_in_the_reference_too():
+    """A destination exactly on the corner of a cell sealed off by a diagonal wall: it
+    belongs to that cell (floor rule), so there is no route, though a segment from the
+    start's side could touch the corner; the reference says so too."""
+    s = np.ones((3, 6))
+    s[0, 4] = s[1, 3] = s[2, 2] = np.inf
+    p, q = (-0.4, -0.4), (1.5, 2.5)  # the corner shared by cells (1, 2) and (2, 3)
+    assert cell_at(*q, s.shape) == (2, 3)
+    assert reference_point_route(s, p, q, (10.0, 10.0), False) == math.inf
+    with pytest.raises(NoRoute):
+        router_of(s, (10.0, 10.0)).path(p, q, False)
+    # with corner cutting the corner is passable, and both agree on the cost
+    want = reference_point_route(s, p, q, (10.0, 10.0), True)
+    got = router_of(s, (10.0, 10.0)).path(p, q, True).cost
+    assert got == pytest.approx(want, rel=1e-9)
