@@ -2,8 +2,9 @@
 
 :class:`Router` answers ``path(start, dest, corner_cutting)`` exactly, the fastest way
 available: from a cached search tree toward ``dest`` (:mod:`service.engine.reuse`), by
-resuming one, or by a fresh A* — with landmark tables (ALT) once the background
-preprocessing has made them, with the octile bound until then. Searches run in one of
+resuming one, or by a fresh search: bidirectional A* with landmark tables (ALT,
+:mod:`.bidirectional`) once the background preprocessing has made them, A* with the
+octile bound until then. Searches run in one of
 ``workspaces`` reusable workspaces (the numba kernels release the GIL, so that many run
 in parallel; more requests wait their turn instead of allocating more memory).
 
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from service.engine import astar, points
+from service.engine import astar, bidirectional, points
 from service.engine import route as engine_route
 from service.engine.grid import Grid
 from service.engine.landmarks import Landmarks, build_landmarks, plan, table_bytes
@@ -61,8 +62,9 @@ class Route:
     exact destination; ``cells`` the cells of its vertices.
 
     ``method`` is ``"reuse"`` (read off a cached tree), ``"alt"`` (A* with landmark
-    tables) or ``"astar"`` (A* with the octile bound); ``resumed`` says whether a cached
-    tree was grown rather than a fresh search started.
+    tables: bidirectional when fresh, one-way when a cached tree is resumed) or
+    ``"astar"`` (A* with the octile bound); ``resumed`` says whether a cached tree was
+    grown rather than a fresh search started.
     """
 
     cells: np.ndarray
@@ -99,7 +101,8 @@ class Router:
         self.config = config or RouterConfig()
         self.cache = TreeCache(self.config.cache_bytes)
         self._workspaces: queue.LifoQueue[astar.Workspace] = queue.LifoQueue()
-        self._made = 0
+        self._backward: queue.LifoQueue = queue.LifoQueue()
+        self._made = [0, 0]  # forward (or plain) and backward workspaces made
         self._made_lock = threading.Lock()
         self.preprocessing_state = "queued" if self.wants_landmarks() else "off"
 
@@ -144,6 +147,8 @@ class Router:
         landmarks = self.landmarks
         bounds = astar.NO_BOUNDS if landmarks is None else landmarks.bounds
         resume = tree if tree is not None and tree.resumable else None
+        if landmarks is not None and resume is None:
+            return self._meet(ends, key, corner_cutting, bounds, budget)
         with self._workspace() as ws:
             searched = engine_route.search(
                 self.grid,
@@ -177,6 +182,33 @@ class Router:
             points=searched.points,
         )
 
+    def _meet(self, ends, key, corner_cutting: bool, bounds, budget: int) -> Route:
+        """A fresh search with landmarks: bidirectional ALT (:mod:`.bidirectional`); the
+        destination's side is cached as a tree toward it (exact, resumable)."""
+        cols = self.grid.shape[1]
+        with self._workspace() as forward, self._workspace(backward=True) as back:
+            found, met = bidirectional.find_route(
+                self.grid,
+                (forward, back[0], back[1]),
+                ends,
+                self.sampling,
+                corner_cutting,
+                self.grid.min_slowness,
+                bounds,
+                budget,
+            )
+            if self.cache.max_bytes > 0 and met.chain.size:
+                settled, g, flag = bidirectional.tree_arrays(back[0], met, cols)
+                path_cells = np.column_stack((met.chain // cols, met.chain % cols))
+                saved = SearchTree(
+                    ends.dest, settled, g, flag, met.chain, path_cells, met.chain_cost
+                )
+                if saved.nbytes > self.cache.entry_limit:
+                    saved = saved.path_only()
+                self.cache.put(key, saved)
+        self.cache.count(hit=False)
+        return Route(found.cells, found.cost, found.expanded, "alt", points=found.points)
+
     def _frontier(self, ends, ws: astar.Workspace, bounds):
         """The bound a saved search proves for the cells it did not settle."""
         target = points.target_of(
@@ -189,19 +221,26 @@ class Router:
         )
 
     @contextmanager
-    def _workspace(self):
+    def _workspace(self, backward: bool = False):
+        """A workspace (``backward``: a second one with the potentials of a bidirectional
+        search, from a pool of its own, always taken after a first: no deadlock)."""
+        pool = self._backward if backward else self._workspaces
         try:
-            ws = self._workspaces.get_nowait()
+            ws = pool.get_nowait()
         except queue.Empty:
             with self._made_lock:
-                fresh = self._made < max(self.config.workspaces, 1)
-                self._made += int(fresh)
-            rows, cols = self.grid.shape
-            ws = astar.Workspace(rows * cols) if fresh else self._workspaces.get()
+                fresh = self._made[backward] < max(self.config.workspaces, 1)
+                self._made[backward] += int(fresh)
+            ws = self._new_workspace(backward) if fresh else pool.get()
         try:
             yield ws
         finally:
-            self._workspaces.put(ws)
+            pool.put(ws)
+
+    def _new_workspace(self, backward: bool):
+        rows, cols = self.grid.shape
+        ws = astar.Workspace(rows * cols)
+        return (ws, bidirectional.Potentials(rows * cols)) if backward else ws
 
     # -- preprocessing ------------------------------------------------------------------
 
