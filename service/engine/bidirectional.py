@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from service.engine import astar, points
+from service.engine import astar, astar_kernel, points
 from service.engine import bidirectional_kernel as kernel
 from service.engine.grid import Grid
 from service.engine.route import PathResult
@@ -36,20 +36,35 @@ from service.errors import NoRoute, SearchTooLarge
 BUDGET = kernel.BUDGET
 
 
-class Potentials:
-    """The potential of each cell a search touched, computed once (12 bytes a cell,
-    lazily paged): ``value[v]`` counts when ``stamp[v]`` is the forward side's generation."""
+class BiWorkspace:
+    """Scratch memory of bidirectional searches on ``n`` cells: one 32-byte record a cell
+    (lazily paged; layout in :mod:`.bidirectional_kernel`), two heaps, two visited lists."""
 
     def __init__(self, n: int) -> None:
-        self.value = np.empty(n + 1, dtype=np.float64)
-        self.stamp = np.zeros(n + 1, dtype=np.uint32)
+        self.n = n
+        buf = np.zeros((n + 1) * 32, dtype=np.uint8)
+        self.rec = buf.view(np.float64).reshape(n + 1, 4)
+        self.word = buf.view(np.uint32).reshape(n + 1, 8)
+        self.heaps = [np.empty(4096, dtype=t) for t in (np.float64, np.int32) * 2]
+        self.visited = [np.empty(4096, dtype=np.int64), np.empty(4096, dtype=np.int64)]
+        self.nvis = [0, 0]
         self.gen = 0
 
-    def sync(self, gen: int) -> None:
-        """Follow the forward workspace's generation (cleared when it wraps round)."""
-        if gen <= self.gen:
-            self.stamp[:] = 0
-        self.gen = gen
+    def begin(self) -> int:
+        """Start a new search generation (clears the states when it would overflow)."""
+        self.gen += 1
+        if self.gen >= astar_kernel.GEN_LIMIT:
+            self.word[:] = 0
+            self.gen = 1
+        self.nvis = [0, 0]
+        return self.gen
+
+    def saved(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The backward side as :meth:`~.astar.Workspace.saved`: visited ids (sorted),
+        their cost to the destination and flag."""
+        ids = np.sort(self.visited[1][: self.nvis[1]])
+        flag = (self.word[ids, kernel.STATE + 1] & astar.FLAG_MASK).astype(np.int8)
+        return ids, self.rec[ids, 1].copy(), flag
 
 
 @dataclass(frozen=True)
@@ -68,17 +83,15 @@ class Meeting:
 
 def search(
     grid: Grid,
-    forward: astar.Workspace,
-    backward: astar.Workspace,
+    ws: BiWorkspace,
     ends: points.Ends,
     sampling: tuple[float, float],
     corner_cutting: bool,
     hscale: float,
     bounds: tuple = astar.NO_BOUNDS,
     budget: int = 0,
-    potentials: Potentials | None = None,
 ) -> Meeting:
-    """Search between the points of ``ends`` in two workspaces (see the module text)."""
+    """Search between the points of ``ends`` in ``ws`` (see the module text)."""
     rows, cols = grid.shape
     n = rows * cols
     toward_start = points.target_of(ends, grid.shape, sampling, hscale, bounds)
@@ -87,17 +100,17 @@ def search(
         n, aim_dest, ends.dest_ids, ends.dest_cost, sampling, hscale, bounds
     )
     tables, row_of = bounds
-    potentials = potentials or Potentials(n)
-    forward.begin()
-    potentials.sync(forward.gen)
-    backward.begin()
+    roots = np.concatenate((ends.start_ids, ends.dest_ids)).astype(np.int64)
+    g0 = np.concatenate((ends.start_cost, ends.dest_cost)).astype(np.float64)
+    side_of = np.repeat(np.array([0, 1], dtype=np.int64), (ends.start_ids.size, ends.dest_ids.size))
+    gen = ws.begin()
+    hkf, hnf, hkb, hnb = ws.heaps
     out = kernel.search(
         grid.codes,
         grid.lut,
-        np.ascontiguousarray(ends.start_ids, dtype=np.int64),
-        np.ascontiguousarray(ends.start_cost, dtype=np.float64),
-        np.ascontiguousarray(ends.dest_ids, dtype=np.int64),
-        np.ascontiguousarray(ends.dest_cost, dtype=np.float64),
+        roots,
+        g0,
+        side_of,
         toward_dest.aim,
         toward_dest.hoff,
         toward_dest.dk,
@@ -110,40 +123,36 @@ def search(
         hscale,
         tables,
         row_of,
-        forward.g,
-        forward.state,
-        forward.gen,
-        forward.hkey,
-        forward.hnode,
-        forward.visited,
-        backward.g,
-        backward.state,
-        backward.gen,
-        backward.hkey,
-        backward.hnode,
-        backward.visited,
-        potentials.value,
-        potentials.stamp,
+        ws.rec,
+        ws.word,
+        gen,
+        hkf,
+        hnf,
+        hkb,
+        hnb,
+        ws.visited[0],
+        ws.visited[1],
         int(budget),
     )
     status, mu, a, b, expanded = out[:5]
-    forward.hkey, forward.hnode, forward.visited, forward.nvis = out[5:9]
-    backward.hkey, backward.hnode, backward.visited, backward.nvis = out[9:13]
+    hkf, hnf, visf, nvf, hkb, hnb, visb, nvb = out[5:]
+    ws.heaps = [hkf, hnf, hkb, hnb]
+    ws.visited, ws.nvis = [visf, visb], [nvf, nvb]
     if status != astar.FOUND:
         empty = np.zeros(0, dtype=np.int64)
         return Meeting(int(status), np.inf, empty, np.zeros(0), int(expanded))
-    head = astar.trace_ids(forward, int(a), cols)[::-1]  # start's entry .. a
-    tail = astar.trace_ids(backward, int(b), cols)  # b .. destination's entry
+    head = kernel.trace(ws.word, 0, int(a), cols)[::-1]  # start's entry .. a
+    tail = kernel.trace(ws.word, 1, int(b), cols)  # b .. destination's entry
     if a == b:
         tail = tail[1:]
     chain = np.concatenate((head, tail))
-    chain_cost = np.concatenate((mu - forward.g[head], backward.g[tail]))
+    chain_cost = np.concatenate((mu - ws.rec[head, 0], ws.rec[tail, 1]))
     return Meeting(int(status), float(mu), chain, chain_cost, int(expanded))
 
 
 def find_route(
     grid: Grid,
-    sides: tuple[astar.Workspace, astar.Workspace, Potentials],
+    ws: BiWorkspace,
     ends: points.Ends,
     sampling: tuple[float, float],
     corner_cutting: bool,
@@ -166,10 +175,7 @@ def find_route(
         raise NoRoute(
             f"no route from cell {ends.start_cell} to cell {ends.dest_cell}: an endpoint is NO-GO"
         )
-    forward, backward, potentials = sides
-    met = search(
-        grid, forward, backward, ends, sampling, corner_cutting, hscale, bounds, budget, potentials
-    )
+    met = search(grid, ws, ends, sampling, corner_cutting, hscale, bounds, budget)
     if met.status == BUDGET:
         raise SearchTooLarge(
             f"the route search touched more than {budget} cells and was stopped "
@@ -188,7 +194,7 @@ def find_route(
 
 
 def tree_arrays(
-    backward: astar.Workspace, met: Meeting, cols: int
+    ws: BiWorkspace, met: Meeting, cols: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """What the reuse cache keeps of a meeting: ``(ids, g, flag)`` as
     :meth:`~.astar.Workspace.saved`, of the backward side plus the chain's forward half.
@@ -198,7 +204,7 @@ def tree_arrays(
     resumed search may settle them from there (a label that is a real path's cost is
     always allowed), and a lookup finds them on the saved path.
     """
-    ids, g, flag = backward.saved()
+    ids, g, flag = ws.saved()
     chain = met.chain
     if chain.size == 0:
         return ids, g, flag

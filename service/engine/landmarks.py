@@ -11,10 +11,13 @@ Tables are computed on the corner-cutting graph (a superset of the default graph
 steps, with the same costs): a potential that is 1-Lipschitz there is 1-Lipschitz on
 the default graph too, so one table set serves both modes exactly.
 
-Landmarks sit on the rim of each large connected region (the farthest cell from its
-centroid in each of ``k`` angular sectors). Slot ``j`` of the table holds, for every
-region, the distance to that region's ``j``-th landmark: regions are disjoint, so one
-multi-source search per slot fills them all.
+Landmarks are chosen *farthest* first: a large region's first landmark is its cell
+farthest from its centroid, each next one the cell farthest in cost from the landmarks
+chosen so far (the distances are those the tables are made of, so this costs one pass
+a slot). The older choice, the rim of each region in ``k`` angular sectors
+(:func:`choose_landmarks`), remains as ``selection="rim"``. Slot ``j`` of the table
+holds, for every region, the distance to that region's ``j``-th landmark: regions are
+disjoint, so one multi-source search per slot fills them all.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import numba
 import numpy as np
 
 from service.engine.astar import DC, DR
+from service.engine.dial import dial
 from service.engine.grid import Grid
 
 
@@ -152,6 +156,7 @@ def build_landmarks(
     should_stop: Callable[[], bool] | None = None,
     progress: Callable[[int], None] | None = None,
     compact: bool | None = None,
+    selection: str = "farthest",
 ) -> Landmarks | None:
     """Compute the tables (``None`` if stopped early or no region is large enough).
 
@@ -170,16 +175,24 @@ def build_landmarks(
     compact : bool, optional
         Rows only for cells of regions with landmarks (default: when that saves a
         quarter of the memory, see :func:`plan`).
+    selection : ``"farthest"`` or ``"rim"``
+        ``"farthest"``: each region's first landmark is its cell farthest from its
+        centroid, each next one the cell farthest (in cost) from those chosen so far;
+        ``"rim"``: :func:`choose_landmarks`. On the seeded 4096 x 4096 terrain farthest
+        landmarks let A* expand a fifth fewer cells (``bench/bench_cold.py``).
 
     Raises
     ------
     ValueError
-        If ``count < 1``.
+        If ``count < 1`` or ``selection`` is neither.
     """
     if count < 1:
         raise ValueError(f"need at least one landmark, got {count}")
+    if selection not in ("farthest", "rim"):
+        raise ValueError(f"landmark selection must be 'farthest' or 'rim', got {selection!r}")
     began = time.perf_counter()
-    roots = choose_landmarks(labels, count, min_region)
+    farthest = selection == "farthest"
+    roots = choose_landmarks(labels, 1 if farthest else count, min_region)
     if roots.shape[1] == 0:
         return None
     rows, cols = grid.shape
@@ -202,12 +215,20 @@ def build_landmarks(
     smax = float(finite.max()) if finite.size else 1.0
     width = min(res_y, res_x) * smin  # no step costs less: cells in a bucket are final
     kappa = 0.0
+    if farthest:
+        roots = np.concatenate((roots, np.empty((count - 1, roots.shape[1]), np.int64)))
+        slot = _region_slots(labels, min_region)
+        nearest = np.full(rows * cols, np.inf)
     for j in range(count):
         if should_stop is not None and should_stop():
             return None
-        top = _dial(
+        if farthest and j > 0:
+            roots[j] = _farthest_cells(labels.ravel(), slot, roots.shape[1], nearest)
+        top = dial(
             grid.codes, grid.lut, roots[j], res_y, res_x, width, np.hypot(res_y, res_x) * smax, dist
         )
+        if farthest:
+            np.minimum(nearest, dist, out=nearest)
         column, kappa_j = _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of)
         tables[:, j] = column
         kappa = max(kappa, kappa_j)
@@ -215,6 +236,30 @@ def build_landmarks(
             progress(j + 1)
     cells = np.stack((roots // cols, roots % cols), axis=-1)
     return Landmarks(tables, row_of, cells, kappa, time.perf_counter() - began)
+
+
+def _region_slots(labels: np.ndarray, min_region: int) -> np.ndarray:
+    """Region label -> its column in the landmark roots (``-1``: too small for any)."""
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    big = np.flatnonzero(sizes >= max(min_region, 1))
+    slot = np.full(sizes.size, -1, dtype=np.int64)
+    slot[big] = np.arange(big.size)
+    return slot
+
+
+@numba.njit(cache=True, nogil=True)
+def _farthest_cells(labels, slot, m, nearest):  # pragma: no cover - compiled
+    """Per region, the cell with the largest ``nearest`` (its cost to the landmarks so
+    far); the first such cell in raster order on ties."""
+    best = np.full(m, -1.0)
+    cell = np.zeros(m, dtype=np.int64)
+    for v in range(labels.size):
+        i = slot[labels[v]]
+        if i >= 0 and nearest[v] > best[i]:
+            best[i] = nearest[v]
+            cell[i] = v
+    return cell
 
 
 def _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of):
@@ -282,102 +327,3 @@ def _violations(codes, lut, tables, row_of, res_y, res_x):  # pragma: no cover -
                     if not abs(a - b) <= w:
                         bad += 1
     return bad
-
-
-@numba.njit(cache=True, nogil=True)
-def _dial(codes, lut, roots, res_y, res_x, width, max_step, dist):  # pragma: no cover
-    """Exact multi-source Dijkstra with a bucket queue (Dial); fills ``dist``.
-
-    Buckets are ``width`` wide and no step costs less than ``width``, so a cell taken
-    from the current bucket can no longer improve: each cell is settled once, in O(1).
-    Cells sit in doubly linked bucket lists (21 bytes a cell with ``dist``); returns
-    the largest finite distance.
-    """
-    rows, cols = codes.shape
-    n = rows * cols
-    flat = codes.ravel()
-    nb = int(max_step / width) + 2
-    head = np.full(nb, -1, dtype=np.int32)
-    nxt = np.empty(n, dtype=np.int32)
-    prv = np.empty(n, dtype=np.int32)
-    bk = np.empty(n, dtype=np.int32)  # the bucket each queued cell sits in
-    state = np.zeros(n, dtype=np.int8)  # 0 unseen, 1 queued, 2 settled
-    half = np.empty(8, dtype=np.float64)
-    for k in range(8):
-        half[k] = np.hypot(DR[k] * res_y, DC[k] * res_x) / 2.0
-    dist[:] = np.inf
-    queued = 0
-    for v in roots:
-        if state[v] == 0:
-            dist[v] = 0.0
-            state[v] = 1
-            bk[v] = 0
-            _link(head, nxt, prv, 0, v)
-            queued += 1
-    top = 0.0
-    bucket = 0
-    current = 0  # absolute bucket number
-    while queued > 0:
-        u = head[bucket]
-        if u < 0:
-            bucket += 1
-            current += 1
-            if bucket == nb:
-                bucket = 0
-            continue
-        head[bucket] = nxt[u]
-        if nxt[u] >= 0:
-            prv[nxt[u]] = -1
-        queued -= 1
-        state[u] = 2
-        du = dist[u]
-        top = du
-        ur = u // cols
-        uc = u - ur * cols
-        su = lut[flat[u]]
-        for k in range(8):
-            vr = ur + DR[k]
-            vc = uc + DC[k]
-            if vr < 0 or vr >= rows or vc < 0 or vc >= cols:
-                continue
-            v = vr * cols + vc
-            if state[v] == 2:
-                continue
-            sv = lut[flat[v]]
-            if sv == np.inf:
-                continue
-            nd = du + half[k] * (su + sv)
-            if nd < dist[v]:
-                if state[v] == 1:
-                    _unlink(head, nxt, prv, bk[v], v)
-                else:
-                    state[v] = 1
-                    queued += 1
-                dist[v] = nd
-                # Rounding can put nd a hair below the current bucket: keep it there.
-                b = max(int(nd / width), current) % nb
-                bk[v] = b
-                _link(head, nxt, prv, b, v)
-    return top
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _link(head, nxt, prv, b, v):  # pragma: no cover
-    h = head[b]
-    nxt[v] = h
-    prv[v] = -1
-    if h >= 0:
-        prv[h] = v
-    head[b] = v
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _unlink(head, nxt, prv, b, v):  # pragma: no cover
-    p = prv[v]
-    q = nxt[v]
-    if p >= 0:
-        nxt[p] = q
-    else:
-        head[b] = q
-    if q >= 0:
-        prv[q] = p

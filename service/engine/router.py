@@ -186,10 +186,10 @@ class Router:
         """A fresh search with landmarks: bidirectional ALT (:mod:`.bidirectional`); the
         destination's side is cached as a tree toward it (exact, resumable)."""
         cols = self.grid.shape[1]
-        with self._workspace() as forward, self._workspace(backward=True) as back:
+        with self._workspace(backward=True) as ws:
             found, met = bidirectional.find_route(
                 self.grid,
-                (forward, back[0], back[1]),
+                ws,
                 ends,
                 self.sampling,
                 corner_cutting,
@@ -198,7 +198,7 @@ class Router:
                 budget,
             )
             if self.cache.max_bytes > 0 and met.chain.size:
-                settled, g, flag = bidirectional.tree_arrays(back[0], met, cols)
+                settled, g, flag = bidirectional.tree_arrays(ws, met, cols)
                 path_cells = np.column_stack((met.chain // cols, met.chain % cols))
                 saved = SearchTree(
                     ends.dest, settled, g, flag, met.chain, path_cells, met.chain_cost
@@ -222,8 +222,7 @@ class Router:
 
     @contextmanager
     def _workspace(self, backward: bool = False):
-        """A workspace (``backward``: a second one with the potentials of a bidirectional
-        search, from a pool of its own, always taken after a first: no deadlock)."""
+        """A workspace (``backward``: one of bidirectional searches, from a pool of its own)."""
         pool = self._backward if backward else self._workspaces
         try:
             ws = pool.get_nowait()
@@ -239,8 +238,8 @@ class Router:
 
     def _new_workspace(self, backward: bool):
         rows, cols = self.grid.shape
-        ws = astar.Workspace(rows * cols)
-        return (ws, bidirectional.Potentials(rows * cols)) if backward else ws
+        n = rows * cols
+        return bidirectional.BiWorkspace(n) if backward else astar.Workspace(n)
 
     # -- preprocessing ------------------------------------------------------------------
 

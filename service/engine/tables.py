@@ -33,7 +33,7 @@ from service.engine.landmarks import Landmarks
 log = logging.getLogger("costrasterkit")
 
 #: Bumped whenever the tables' meaning or layout changes.
-FORMAT = 1
+FORMAT = 2  # 2: farthest landmark selection
 _ARRAYS = ("tables", "row_of", "cells")
 
 

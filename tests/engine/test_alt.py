@@ -43,12 +43,21 @@ def skimage_cost(s, start, dest, res) -> float:
 
 @settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    rasters(max_side=18), st.booleans(), st.integers(1, 8), st.booleans(), st.sampled_from([1, 6])
+    rasters(max_side=18),
+    st.booleans(),
+    st.integers(1, 8),
+    st.booleans(),
+    st.sampled_from([1, 6]),
+    st.sampled_from(["farthest", "rim"]),
 )
-def test_alt_and_dijkstra_equal_the_references(case, corner_cutting, count, compact, min_region):
+def test_alt_and_dijkstra_equal_the_references(
+    case, corner_cutting, count, compact, min_region, selection
+):
     s, start, dest, res = case
     grid = grid_from_slowness(s)
-    marks = build_landmarks(grid, res, labels_of(s), count, min_region, compact=compact)
+    marks = build_landmarks(
+        grid, res, labels_of(s), count, min_region, compact=compact, selection=selection
+    )
     if marks is None:  # no region as large as min_region
         assert (np.bincount(labels_of(s).ravel())[1:] < min_region).all()
         marks_kwargs = []
@@ -304,3 +313,18 @@ def test_over_budget_trees_are_cut_to_their_paths_before_any_is_dropped():
     step = router.path(on_route, (39, 39), False)  # a unit walking its route
     assert step.method == "reuse"
     assert step.cost == pytest.approx(reference_least_cost(s, on_route, (39, 39)))
+
+
+def test_farthest_landmarks_go_to_the_far_ends_first():
+    """In an L-shaped corridor the first landmark is the end farthest from the centroid,
+    the second the other end (farthest in cost from the first), then the bend region."""
+    s = np.full((20, 20), np.inf)
+    s[0, :] = 1.0
+    s[:, 0] = 1.0
+    s[0, 10:] = 5.0  # the top arm is dear: in cost its end is farthest
+    marks = build_landmarks(grid_from_slowness(s), (1.0, 1.0), labels_of(s), 3, 1)
+    cells = [tuple(int(v) for v in c[0]) for c in marks.cells]
+    assert cells[1] in {(0, 19), (19, 0)} and cells[0] != cells[1]
+    assert {cells[0], cells[1]} == {(0, 19), (19, 0)}
+    with pytest.raises(ValueError, match="selection"):
+        build_landmarks(grid_from_slowness(s), (1.0, 1.0), labels_of(s), 3, 1, selection="x")

@@ -24,7 +24,7 @@ PROPS = settings(max_examples=250, deadline=None, suppress_health_check=[HealthC
 
 
 def sides(n: int):
-    return astar.Workspace(n), astar.Workspace(n), bidirectional.Potentials(n)
+    return bidirectional.BiWorkspace(n)
 
 
 def route(grid, start, dest, res, cut, bounds=astar.NO_BOUNDS, hscale=None, budget=0, ws=None):
@@ -59,7 +59,7 @@ def test_cells_equal_the_reference(case, cut, count, compact, heuristic):
         rest = np.column_stack((met.chain[i:] // cols, met.chain[i:] % cols))
         assert met.chain_cost[i] == pytest.approx(path_cost(rest, s, res), rel=1e-9, abs=1e-9)
     # Every cell the destination's side settled has its exact cost (a tree to reuse).
-    ids, g, flag = ws[1].saved()
+    ids, g, flag = ws.saved()
     closed = (flag & astar.CLOSED) != 0
     for v, cost in list(zip(ids[closed], g[closed]))[:20]:
         cell = (int(v // cols), int(v % cols))

@@ -1,0 +1,209 @@
+"""Cold routes (no reuse cache): today's engine beside the new one and route_through_array.
+
+    PYTHONPATH=. python bench/bench_cold.py [--size 4096] [--pairs 50] [--rta-pairs 5]
+        [--batch 100] [--cache-dir /tmp/tables] [--goteborg] [--out figures.json]
+
+In one process, per raster: the landmark tables of both engines (16 landmarks, built or
+mapped from ``--cache-dir``; the build time printed is the one stored with the tables),
+then for seeded random pairs in the largest region and corner to corner:
+
+* ``alt``: one-way A* with the rim landmarks (the engine before issue 16);
+* ``bidi``: the router's fresh search now, bidirectional A* with farthest landmarks,
+  through :class:`~service.engine.router.Router` with its reuse cache cleared before
+  each query (cold);
+* ``rta``: scikit-image ``route_through_array`` on the first ``--rta-pairs`` pairs, in
+  its own mode (corner cutting), beside ``bidi`` in that mode.
+
+After ``--warmup`` other pairs (kernels loaded, pages resident), each query runs once,
+cold (the reuse cache cleared); medians and 95th percentiles are printed with the cells
+expanded, and every cost is checked equal (1e-9 relative) between the engines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+
+import numpy as np
+
+from bench.engine import Case, corner_pair, goteborg_case, random_pairs, rta, terrain_case
+from service.engine import astar
+from service.engine.landmarks import Landmarks, build_landmarks
+from service.engine.route import find_path
+from service.engine.router import Router, RouterConfig
+from service.engine.tables import TableStore, table_key
+
+COUNT = 16
+
+
+def tables(case: Case, selection: str, cache_dir: str | None) -> Landmarks:
+    def build():
+        return build_landmarks(case.grid, case.sampling, case.labels8, COUNT, selection=selection)
+
+    if cache_dir is None:
+        return build()
+    key = table_key(case.grid, case.sampling, bench_cold=selection, landmarks=COUNT)
+    made, _ = TableStore(cache_dir).load_or_build(key, build)
+    return made
+
+
+def p95(values: list[float]) -> float:
+    ordered = sorted(values)
+    return ordered[max(int(np.ceil(0.95 * len(ordered))) - 1, 0)]
+
+
+def query(case, router, ws, rim, start, dest, cut) -> dict:
+    began = time.perf_counter()
+    old = find_path(case.grid, start, dest, case.sampling, cut, landmarks=rim, workspace=ws)
+    alt_s = time.perf_counter() - began
+    router.cache.clear()
+    began = time.perf_counter()
+    new = router.path(start, dest, cut)
+    bidi_s = time.perf_counter() - began
+    diff = abs(new.cost - old.cost) / max(old.cost, 1e-300)
+    assert diff <= 1e-9, (start, dest, new.cost, old.cost)
+    return {
+        "alt_s": alt_s,
+        "alt_expanded": old.expanded,
+        "bidi_s": bidi_s,
+        "bidi_expanded": new.expanded,
+        "cells": len(new.cells),
+        "cost": new.cost,
+    }
+
+
+def summary(rows: list[dict]) -> dict:
+    out = {"pairs": len(rows)}
+    for key in ("alt_s", "bidi_s", "alt_expanded", "bidi_expanded", "cells"):
+        values = [r[key] for r in rows]
+        out[key + "_median"] = statistics.median(values)
+        out[key + "_p95"] = p95(values)
+    out["speedup_median"] = statistics.median(r["alt_s"] / r["bidi_s"] for r in rows)
+    return out
+
+
+def bench_case(case: Case, args, log=print) -> dict:
+    figures: dict = {"cells": case.cells}
+    marks = {}
+    for selection in ("rim", "farthest"):
+        began = time.perf_counter()
+        marks[selection] = made = tables(case, selection, args.cache_dir)
+        figures[f"tables_{selection}"] = {
+            "build_s": made.seconds,
+            "ready_s": time.perf_counter() - began,
+            "bytes": made.nbytes,
+            "landmarks": made.count,
+        }
+        log(
+            f"{case.name} {selection} tables: built in {made.seconds:.1f} s, "
+            f"{made.nbytes / 2**20:.0f} MiB"
+        )
+    router = Router(
+        case.grid, case.sampling, lambda _cc: case.labels8, RouterConfig(1, landmarks=0)
+    )
+    router.landmarks = marks["farthest"]
+    ws = astar.Workspace(case.cells)
+    # Warm-up on other pairs: compiled kernels loaded, workspace and table pages resident,
+    # as in a service that has been answering for a while (reuse caches stay cleared).
+    for s, d in random_pairs(case, args.warmup, seed=args.seed + 2):
+        query(case, router, ws, marks["rim"], s, d, False)
+    pairs = random_pairs(case, args.pairs, seed=args.seed)
+    rows = [query(case, router, ws, marks["rim"], s, d, False) for s, d in pairs]
+    figures["random"] = summary(rows)
+    corner = query(case, router, ws, marks["rim"], *corner_pair(case), False)
+    figures["corner"] = corner
+    rta_rows = []
+    for s, d in pairs[: args.rta_pairs]:
+        theirs = rta(case, s, d)
+        ours = query(case, router, ws, marks["rim"], s, d, True)
+        assert abs(ours["cost"] - theirs["cost"]) <= 1e-9 * theirs["cost"]
+        rta_rows.append({"rta_s": theirs["seconds"], **ours})
+    if rta_rows:
+        figures["rta"] = {
+            "pairs": len(rta_rows),
+            "rta_s_median": statistics.median(r["rta_s"] for r in rta_rows),
+            "bidi_ratio_median": statistics.median(r["rta_s"] / r["bidi_s"] for r in rta_rows),
+            "alt_ratio_median": statistics.median(r["rta_s"] / r["alt_s"] for r in rta_rows),
+        }
+    if args.batch:
+        orders = random_pairs(case, args.batch, seed=args.seed + 1)
+        began = time.perf_counter()
+        for s, d in orders:
+            find_path(case.grid, s, d, case.sampling, False, landmarks=marks["rim"], workspace=ws)
+        alt_batch = time.perf_counter() - began
+        router.cache.clear()
+        began = time.perf_counter()
+        for s, d in orders:
+            router.path(s, d, False)
+        figures["batch"] = {
+            "orders": len(orders),
+            "alt_s": alt_batch,
+            "bidi_s": time.perf_counter() - began,
+        }
+    print_case(case.name, figures, log)
+    return figures
+
+
+def print_case(name: str, f: dict, log=print) -> None:
+    r = f["random"]
+    log(f"== {name}: {f['cells']} cells, {r['pairs']} random pairs, cold, default mode")
+    log(f"  path cells median {r['cells_median']:.0f} (p95 {r['cells_p95']:.0f})")
+    for eng in ("alt", "bidi"):
+        log(
+            f"  {eng:5s} median {r[eng + '_s_median'] * 1e3:7.1f} ms  p95 "
+            f"{r[eng + '_s_p95'] * 1e3:7.1f} ms  expanded median {r[eng + '_expanded_median']:.0f}"
+            f" (p95 {r[eng + '_expanded_p95']:.0f})"
+        )
+    log(f"  per-pair speed-up bidi vs alt: median x{r['speedup_median']:.2f}")
+    c = f["corner"]
+    log(
+        f"  corner to corner: alt {c['alt_s'] * 1e3:.0f} ms ({c['alt_expanded']} exp), "
+        f"bidi {c['bidi_s'] * 1e3:.0f} ms ({c['bidi_expanded']} exp), {c['cells']} cells"
+    )
+    if "rta" in f:
+        t = f["rta"]
+        log(
+            f"  route_through_array on {t['pairs']} pairs (corner cutting): median "
+            f"{t['rta_s_median']:.2f} s; bidi x{t['bidi_ratio_median']:.0f}, "
+            f"alt x{t['alt_ratio_median']:.0f} faster"
+        )
+    if "batch" in f:
+        b = f["batch"]
+        log(
+            f"  batch of {b['orders']} fresh orders, one core: alt {b['alt_s']:.1f} s, "
+            f"bidi {b['bidi_s']:.1f} s"
+        )
+    for sel in ("rim", "farthest"):
+        t = f[f"tables_{sel}"]
+        log(
+            f"  tables {sel}: {t['landmarks']} landmarks, built in {t['build_s']:.1f} s, "
+            f"{t['bytes'] / 2**20:.0f} MiB"
+        )
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", type=int, default=4096)
+    parser.add_argument("--pairs", type=int, default=50)
+    parser.add_argument("--rta-pairs", type=int, default=5)
+    parser.add_argument("--batch", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--warmup", type=int, default=20, help="pairs run before timing")
+    parser.add_argument("--cache-dir", default=None)
+    parser.add_argument("--goteborg", action="store_true", help="also the shipped Göteborg raster")
+    parser.add_argument("--out", default=None)
+    args = parser.parse_args(argv)
+    cases = [terrain_case(args.size)]
+    if args.goteborg:
+        cases.append(goteborg_case())
+    figures = {case.name: bench_case(case, args) for case in cases}
+    if args.out:
+        with open(args.out, "w") as out:
+            json.dump(figures, out, indent=1, default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
