@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
@@ -32,6 +33,12 @@ import numpy as np
 from service.engine.astar import DC, DR
 from service.engine.dial import dial
 from service.engine.grid import Grid
+from service.engine.landmark_choice import (
+    choose_landmarks,
+    farthest_cells,
+    paired_cells,
+    region_slots,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,68 +92,6 @@ def plan(labels: np.ndarray, count: int, min_region: int, max_bytes: int) -> tup
     return int(max(min(count, fit), 0)), compact
 
 
-def choose_landmarks(labels: np.ndarray, count: int, min_region: int) -> np.ndarray:
-    """Flat ids ``(count, regions)``: landmarks on the rim of each large region.
-
-    Around each region's centroid the plane is cut into ``count`` equal angular
-    sectors; a sector's landmark is the region's cell in it farthest from the
-    centroid (so a square gets its corners and points on each side). ``labels`` are
-    8-connected region labels (0 = NO-GO); regions smaller than ``min_region`` cells
-    get no landmarks (the octile bound serves them).
-    """
-    sizes = np.bincount(labels.ravel())
-    sizes[0] = 0
-    big = np.flatnonzero(sizes >= max(min_region, 1))
-    rows, cols = labels.shape
-    if big.size == 0 or count < 1:
-        return np.zeros((count, 0), dtype=np.int64)
-    slot = np.full(sizes.size, -1, dtype=np.int64)
-    slot[big] = np.arange(big.size)
-    return _rim_cells(labels, slot, big.size, count).T.copy()
-
-
-@numba.njit(cache=True, nogil=True)
-def _rim_cells(labels, slot, m, count):  # pragma: no cover - compiled
-    """Per region and sector, the cell farthest from the region's centroid."""
-    rows, cols = labels.shape
-    centre_r = np.zeros(m)
-    centre_c = np.zeros(m)
-    size = np.zeros(m)
-    for r in range(rows):
-        for c in range(cols):
-            i = slot[labels[r, c]]
-            if i >= 0:
-                centre_r[i] += r
-                centre_c[i] += c
-                size[i] += 1
-    centre_r /= size
-    centre_c /= size
-    best = np.full((m, count), -1.0)
-    cell = np.full((m, count), -1, dtype=np.int64)
-    far = np.full(m, -1.0)
-    far_cell = np.zeros(m, dtype=np.int64)
-    for r in range(rows):
-        for c in range(cols):
-            i = slot[labels[r, c]]
-            if i < 0:
-                continue
-            dr = r - centre_r[i]
-            dc = c - centre_c[i]
-            d = dr * dr + dc * dc
-            j = int(np.floor((np.arctan2(-dr, dc) / (2 * np.pi) + 0.5 / count) * count)) % count
-            if d > best[i, j]:
-                best[i, j] = d
-                cell[i, j] = r * cols + c
-            if d > far[i]:
-                far[i] = d
-                far_cell[i] = r * cols + c
-    for i in range(m):
-        for j in range(count):
-            if cell[i, j] < 0:  # an empty sector (a thin region)
-                cell[i, j] = far_cell[i]
-    return cell
-
-
 def build_landmarks(
     grid: Grid,
     sampling: tuple[float, float],
@@ -157,6 +102,7 @@ def build_landmarks(
     progress: Callable[[int], None] | None = None,
     compact: bool | None = None,
     selection: str = "farthest",
+    threads: int = 2,
 ) -> Landmarks | None:
     """Compute the tables (``None`` if stopped early or no region is large enough).
 
@@ -180,6 +126,11 @@ def build_landmarks(
         centroid, each next one the cell farthest (in cost) from those chosen so far;
         ``"rim"``: :func:`choose_landmarks`. On the seeded 4096 x 4096 terrain farthest
         landmarks let A* expand a fifth fewer cells (``bench/bench_cold.py``).
+    threads : int
+        Tables computed at once (each takes 29 bytes a cell while it runs). Farthest
+        landmarks then come in groups: the first of a group is the cell farthest from
+        those chosen before, each next one the farthest from those *and* from a lower
+        bound of its cost to the group's earlier ones (:func:`paired_cells`).
 
     Raises
     ------
@@ -209,57 +160,54 @@ def build_landmarks(
         covered = None
         row_of = np.zeros(0, dtype=np.int32)
     tables = np.empty((rows * cols if covered is None else covered.size, count), dtype=np.float32)
-    dist = np.empty(rows * cols, dtype=np.float64)
     finite = grid.lut[np.isfinite(grid.lut)]
     smin = float(finite.min()) if finite.size else 1.0
     smax = float(finite.max()) if finite.size else 1.0
     width = min(res_y, res_x) * smin  # no step costs less: cells in a bucket are final
     kappa = 0.0
+    n_regions = roots.shape[1]
     if farthest:
-        roots = np.concatenate((roots, np.empty((count - 1, roots.shape[1]), np.int64)))
-        slot = _region_slots(labels, min_region)
+        roots = np.concatenate((roots, np.empty((count - 1, n_regions), np.int64)))
+        slot = region_slots(labels, min_region)
         nearest = np.full(rows * cols, np.inf)
-    for j in range(count):
-        if should_stop is not None and should_stop():
-            return None
-        if farthest and j > 0:
-            roots[j] = _farthest_cells(labels.ravel(), slot, roots.shape[1], nearest)
-        top = dial(
-            grid.codes, grid.lut, roots[j], res_y, res_x, width, np.hypot(res_y, res_x) * smax, dist
-        )
-        if farthest:
-            np.minimum(nearest, dist, out=nearest)
-        column, kappa_j = _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of)
-        tables[:, j] = column
-        kappa = max(kappa, kappa_j)
-        if progress is not None:
-            progress(j + 1)
+    dists = [np.empty(rows * cols, dtype=np.float64) for _ in range(max(threads, 1))]
+    max_step = np.hypot(res_y, res_x) * smax
+
+    def column(j: int, dist: np.ndarray):
+        top = dial(grid.codes, grid.lut, roots[j], res_y, res_x, width, max_step, dist)
+        return _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of)
+
+    with ThreadPoolExecutor(max(threads, 1)) as pool:  # the kernels release the GIL
+        j = 0
+        while j < count:
+            if should_stop is not None and should_stop():
+                return None
+            group = list(range(j, min(j + max(threads, 1), count)))
+            if farthest:
+                _choose_group(roots, group, labels, slot, nearest, tables, row_of, width)
+            for i, (col, kappa_j) in enumerate(pool.map(column, group, dists)):
+                tables[:, group[i]] = col
+                kappa = max(kappa, kappa_j)
+                if farthest:
+                    np.minimum(nearest, dists[i], out=nearest)
+            j += len(group)
+            if progress is not None:
+                progress(j)
     cells = np.stack((roots // cols, roots % cols), axis=-1)
     return Landmarks(tables, row_of, cells, kappa, time.perf_counter() - began)
 
 
-def _region_slots(labels: np.ndarray, min_region: int) -> np.ndarray:
-    """Region label -> its column in the landmark roots (``-1``: too small for any)."""
-    sizes = np.bincount(labels.ravel())
-    sizes[0] = 0
-    big = np.flatnonzero(sizes >= max(min_region, 1))
-    slot = np.full(sizes.size, -1, dtype=np.int64)
-    slot[big] = np.arange(big.size)
-    return slot
-
-
-@numba.njit(cache=True, nogil=True)
-def _farthest_cells(labels, slot, m, nearest):  # pragma: no cover - compiled
-    """Per region, the cell with the largest ``nearest`` (its cost to the landmarks so
-    far); the first such cell in raster order on ties."""
-    best = np.full(m, -1.0)
-    cell = np.zeros(m, dtype=np.int64)
-    for v in range(labels.size):
-        i = slot[labels[v]]
-        if i >= 0 and nearest[v] > best[i]:
-            best[i] = nearest[v]
-            cell[i] = v
-    return cell
+def _choose_group(roots, group, labels, slot, nearest, tables, row_of, floor) -> None:
+    """Fill ``roots[group]`` farthest-first (slot 0, the rim's farthest cell, is chosen)."""
+    cols = labels.shape[1]
+    flat = labels.ravel()
+    for j in group:
+        if j == group[0]:
+            if j > 0:
+                roots[j] = farthest_cells(flat, slot, roots.shape[1], nearest)
+            continue
+        pending = np.ascontiguousarray(roots[group[0] : j])
+        roots[j] = paired_cells(flat, slot, nearest, pending, tables, group[0], row_of, cols, floor)
 
 
 def _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of):

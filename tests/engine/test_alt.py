@@ -49,14 +49,22 @@ def skimage_cost(s, start, dest, res) -> float:
     st.booleans(),
     st.sampled_from([1, 6]),
     st.sampled_from(["farthest", "rim"]),
+    st.sampled_from([1, 2, 3]),
 )
 def test_alt_and_dijkstra_equal_the_references(
-    case, corner_cutting, count, compact, min_region, selection
+    case, corner_cutting, count, compact, min_region, selection, threads
 ):
     s, start, dest, res = case
     grid = grid_from_slowness(s)
     marks = build_landmarks(
-        grid, res, labels_of(s), count, min_region, compact=compact, selection=selection
+        grid,
+        res,
+        labels_of(s),
+        count,
+        min_region,
+        compact=compact,
+        selection=selection,
+        threads=threads,
     )
     if marks is None:  # no region as large as min_region
         assert (np.bincount(labels_of(s).ravel())[1:] < min_region).all()
@@ -322,9 +330,13 @@ def test_farthest_landmarks_go_to_the_far_ends_first():
     s[0, :] = 1.0
     s[:, 0] = 1.0
     s[0, 10:] = 5.0  # the top arm is dear: in cost its end is farthest
-    marks = build_landmarks(grid_from_slowness(s), (1.0, 1.0), labels_of(s), 3, 1)
+    marks = build_landmarks(grid_from_slowness(s), (1.0, 1.0), labels_of(s), 3, 1, threads=1)
     cells = [tuple(int(v) for v in c[0]) for c in marks.cells]
-    assert cells[1] in {(0, 19), (19, 0)} and cells[0] != cells[1]
     assert {cells[0], cells[1]} == {(0, 19), (19, 0)}
+    # Two at a time: the second of a pair is chosen before the first's costs are known
+    # (a lower bound stands in for them): still another cell, and the same tables' kind.
+    pair = build_landmarks(grid_from_slowness(s), (1.0, 1.0), labels_of(s), 3, 1, threads=2)
+    cells = [tuple(int(v) for v in c[0]) for c in pair.cells]
+    assert len(set(cells)) == 3 and cells[0] in {(0, 19), (19, 0)}
     with pytest.raises(ValueError, match="selection"):
         build_landmarks(grid_from_slowness(s), (1.0, 1.0), labels_of(s), 3, 1, selection="x")
