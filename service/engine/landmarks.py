@@ -102,7 +102,7 @@ def build_landmarks(
     progress: Callable[[int], None] | None = None,
     compact: bool | None = None,
     selection: str = "farthest",
-    threads: int = 2,
+    threads: int = 1,
 ) -> Landmarks | None:
     """Compute the tables (``None`` if stopped early or no region is large enough).
 
@@ -127,7 +127,9 @@ def build_landmarks(
         ``"rim"``: :func:`choose_landmarks`. On the seeded 4096 x 4096 terrain farthest
         landmarks let A* expand a fifth fewer cells (``bench/bench_cold.py``).
     threads : int
-        Tables computed at once (each takes 29 bytes a cell while it runs). Farthest
+        Tables computed at once (each takes 29 bytes a cell while it runs; 1 by default:
+        on the shared 2 cores here two threads built 8 tables of 2048 x 2048 in 6.7 to
+        7.0 s against 7.6 to 10.7 s, not a clear gain beside other work). Farthest
         landmarks then come in groups: the first of a group is the cell farthest from
         those chosen before, each next one the farthest from those *and* from a lower
         bound of its cost to the group's earlier ones (:func:`paired_cells`).

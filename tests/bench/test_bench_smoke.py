@@ -32,3 +32,17 @@ def test_throughput_bench_runs_both_servers(tmp_path, capsys):
     figures = json.loads(out.read_text())
     assert figures["bare"][0]["per_second"] > 0 and figures["ours"][0]["cpu_us"] > 0
     assert "ours / bare" in capsys.readouterr().out
+
+
+def test_cold_route_bench_runs_on_a_small_terrain(tmp_path, capsys):
+    """``bench/bench_cold.py`` end to end on 128 x 128 (its costs are checked equal
+    between the engines and route_through_array inside; the times are not asserted)."""
+    from bench import bench_cold
+
+    out = tmp_path / "cold.json"
+    argv = ["--size", "128", "--pairs", "4", "--rta-pairs", "1", "--batch", "3", "--warmup", "1"]
+    assert bench_cold.main([*argv, "--cache-dir", str(tmp_path / "tables"), "--out", str(out)]) == 0
+    figures = json.loads(out.read_text())["terrain128"]
+    assert figures["random"]["pairs"] == 4 and figures["batch"]["orders"] == 3
+    assert figures["tables_farthest"]["landmarks"] == 16
+    assert "route_through_array on 1 pairs" in capsys.readouterr().out
