@@ -11,23 +11,34 @@ Tables are computed on the corner-cutting graph (a superset of the default graph
 steps, with the same costs): a potential that is 1-Lipschitz there is 1-Lipschitz on
 the default graph too, so one table set serves both modes exactly.
 
-Landmarks sit on the rim of each large connected region (the farthest cell from its
-centroid in each of ``k`` angular sectors). Slot ``j`` of the table holds, for every
-region, the distance to that region's ``j``-th landmark: regions are disjoint, so one
-multi-source search per slot fills them all.
+Landmarks are chosen *farthest* first: a large region's first landmark is its cell
+farthest from its centroid, each next one the cell farthest in cost from the landmarks
+chosen so far (the distances are those the tables are made of, so this costs one pass
+a slot). The older choice, the rim of each region in ``k`` angular sectors
+(:func:`choose_landmarks`), remains as ``selection="rim"``. Slot ``j`` of the table
+holds, for every region, the distance to that region's ``j``-th landmark: regions are
+disjoint, so one multi-source search per slot fills them all.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 
 from service.engine.astar import DC, DR
+from service.engine.dial import dial
 from service.engine.grid import Grid
+from service.engine.landmark_choice import (
+    choose_landmarks,
+    farthest_cells,
+    paired_cells,
+    region_slots,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,68 +92,6 @@ def plan(labels: np.ndarray, count: int, min_region: int, max_bytes: int) -> tup
     return int(max(min(count, fit), 0)), compact
 
 
-def choose_landmarks(labels: np.ndarray, count: int, min_region: int) -> np.ndarray:
-    """Flat ids ``(count, regions)``: landmarks on the rim of each large region.
-
-    Around each region's centroid the plane is cut into ``count`` equal angular
-    sectors; a sector's landmark is the region's cell in it farthest from the
-    centroid (so a square gets its corners and points on each side). ``labels`` are
-    8-connected region labels (0 = NO-GO); regions smaller than ``min_region`` cells
-    get no landmarks (the octile bound serves them).
-    """
-    sizes = np.bincount(labels.ravel())
-    sizes[0] = 0
-    big = np.flatnonzero(sizes >= max(min_region, 1))
-    rows, cols = labels.shape
-    if big.size == 0 or count < 1:
-        return np.zeros((count, 0), dtype=np.int64)
-    slot = np.full(sizes.size, -1, dtype=np.int64)
-    slot[big] = np.arange(big.size)
-    return _rim_cells(labels, slot, big.size, count).T.copy()
-
-
-@numba.njit(cache=True, nogil=True)
-def _rim_cells(labels, slot, m, count):  # pragma: no cover - compiled
-    """Per region and sector, the cell farthest from the region's centroid."""
-    rows, cols = labels.shape
-    centre_r = np.zeros(m)
-    centre_c = np.zeros(m)
-    size = np.zeros(m)
-    for r in range(rows):
-        for c in range(cols):
-            i = slot[labels[r, c]]
-            if i >= 0:
-                centre_r[i] += r
-                centre_c[i] += c
-                size[i] += 1
-    centre_r /= size
-    centre_c /= size
-    best = np.full((m, count), -1.0)
-    cell = np.full((m, count), -1, dtype=np.int64)
-    far = np.full(m, -1.0)
-    far_cell = np.zeros(m, dtype=np.int64)
-    for r in range(rows):
-        for c in range(cols):
-            i = slot[labels[r, c]]
-            if i < 0:
-                continue
-            dr = r - centre_r[i]
-            dc = c - centre_c[i]
-            d = dr * dr + dc * dc
-            j = int(np.floor((np.arctan2(-dr, dc) / (2 * np.pi) + 0.5 / count) * count)) % count
-            if d > best[i, j]:
-                best[i, j] = d
-                cell[i, j] = r * cols + c
-            if d > far[i]:
-                far[i] = d
-                far_cell[i] = r * cols + c
-    for i in range(m):
-        for j in range(count):
-            if cell[i, j] < 0:  # an empty sector (a thin region)
-                cell[i, j] = far_cell[i]
-    return cell
-
-
 def build_landmarks(
     grid: Grid,
     sampling: tuple[float, float],
@@ -152,6 +101,8 @@ def build_landmarks(
     should_stop: Callable[[], bool] | None = None,
     progress: Callable[[int], None] | None = None,
     compact: bool | None = None,
+    selection: str = "farthest",
+    threads: int = 1,
 ) -> Landmarks | None:
     """Compute the tables (``None`` if stopped early or no region is large enough).
 
@@ -170,16 +121,31 @@ def build_landmarks(
     compact : bool, optional
         Rows only for cells of regions with landmarks (default: when that saves a
         quarter of the memory, see :func:`plan`).
+    selection : ``"farthest"`` or ``"rim"``
+        ``"farthest"``: each region's first landmark is its cell farthest from its
+        centroid, each next one the cell farthest (in cost) from those chosen so far;
+        ``"rim"``: :func:`choose_landmarks`. On the seeded 4096 x 4096 terrain farthest
+        landmarks let A* expand a fifth fewer cells (``bench/bench_cold.py``).
+    threads : int
+        Tables computed at once (each takes 29 bytes a cell while it runs; 1 by default:
+        on the shared 2 cores here two threads built 8 tables of 2048 x 2048 in 6.7 to
+        7.0 s against 7.6 to 10.7 s, not a clear gain beside other work). Farthest
+        landmarks then come in groups: the first of a group is the cell farthest from
+        those chosen before, each next one the farthest from those *and* from a lower
+        bound of its cost to the group's earlier ones (:func:`paired_cells`).
 
     Raises
     ------
     ValueError
-        If ``count < 1``.
+        If ``count < 1`` or ``selection`` is neither.
     """
     if count < 1:
         raise ValueError(f"need at least one landmark, got {count}")
+    if selection not in ("farthest", "rim"):
+        raise ValueError(f"landmark selection must be 'farthest' or 'rim', got {selection!r}")
     began = time.perf_counter()
-    roots = choose_landmarks(labels, count, min_region)
+    farthest = selection == "farthest"
+    roots = choose_landmarks(labels, 1 if farthest else count, min_region)
     if roots.shape[1] == 0:
         return None
     rows, cols = grid.shape
@@ -196,25 +162,54 @@ def build_landmarks(
         covered = None
         row_of = np.zeros(0, dtype=np.int32)
     tables = np.empty((rows * cols if covered is None else covered.size, count), dtype=np.float32)
-    dist = np.empty(rows * cols, dtype=np.float64)
     finite = grid.lut[np.isfinite(grid.lut)]
     smin = float(finite.min()) if finite.size else 1.0
     smax = float(finite.max()) if finite.size else 1.0
     width = min(res_y, res_x) * smin  # no step costs less: cells in a bucket are final
     kappa = 0.0
-    for j in range(count):
-        if should_stop is not None and should_stop():
-            return None
-        top = _dial(
-            grid.codes, grid.lut, roots[j], res_y, res_x, width, np.hypot(res_y, res_x) * smax, dist
-        )
-        column, kappa_j = _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of)
-        tables[:, j] = column
-        kappa = max(kappa, kappa_j)
-        if progress is not None:
-            progress(j + 1)
+    n_regions = roots.shape[1]
+    if farthest:
+        roots = np.concatenate((roots, np.empty((count - 1, n_regions), np.int64)))
+        slot = region_slots(labels, min_region)
+        nearest = np.full(rows * cols, np.inf)
+    dists = [np.empty(rows * cols, dtype=np.float64) for _ in range(max(threads, 1))]
+    max_step = np.hypot(res_y, res_x) * smax
+
+    def column(j: int, dist: np.ndarray):
+        top = dial(grid.codes, grid.lut, roots[j], res_y, res_x, width, max_step, dist)
+        return _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of)
+
+    with ThreadPoolExecutor(max(threads, 1)) as pool:  # the kernels release the GIL
+        j = 0
+        while j < count:
+            if should_stop is not None and should_stop():
+                return None
+            group = list(range(j, min(j + max(threads, 1), count)))
+            if farthest:
+                _choose_group(roots, group, labels, slot, nearest, tables, row_of, width)
+            for i, (col, kappa_j) in enumerate(pool.map(column, group, dists)):
+                tables[:, group[i]] = col
+                kappa = max(kappa, kappa_j)
+                if farthest:
+                    np.minimum(nearest, dists[i], out=nearest)
+            j += len(group)
+            if progress is not None:
+                progress(j)
     cells = np.stack((roots // cols, roots % cols), axis=-1)
     return Landmarks(tables, row_of, cells, kappa, time.perf_counter() - began)
+
+
+def _choose_group(roots, group, labels, slot, nearest, tables, row_of, floor) -> None:
+    """Fill ``roots[group]`` farthest-first (slot 0, the rim's farthest cell, is chosen)."""
+    cols = labels.shape[1]
+    flat = labels.ravel()
+    for j in group:
+        if j == group[0]:
+            if j > 0:
+                roots[j] = farthest_cells(flat, slot, roots.shape[1], nearest)
+            continue
+        pending = np.ascontiguousarray(roots[group[0] : j])
+        roots[j] = paired_cells(flat, slot, nearest, pending, tables, group[0], row_of, cols, floor)
 
 
 def _lipschitz_column(dist, top, width, grid, res_y, res_x, covered, row_of):
@@ -282,102 +277,3 @@ def _violations(codes, lut, tables, row_of, res_y, res_x):  # pragma: no cover -
                     if not abs(a - b) <= w:
                         bad += 1
     return bad
-
-
-@numba.njit(cache=True, nogil=True)
-def _dial(codes, lut, roots, res_y, res_x, width, max_step, dist):  # pragma: no cover
-    """Exact multi-source Dijkstra with a bucket queue (Dial); fills ``dist``.
-
-    Buckets are ``width`` wide and no step costs less than ``width``, so a cell taken
-    from the current bucket can no longer improve: each cell is settled once, in O(1).
-    Cells sit in doubly linked bucket lists (21 bytes a cell with ``dist``); returns
-    the largest finite distance.
-    """
-    rows, cols = codes.shape
-    n = rows * cols
-    flat = codes.ravel()
-    nb = int(max_step / width) + 2
-    head = np.full(nb, -1, dtype=np.int32)
-    nxt = np.empty(n, dtype=np.int32)
-    prv = np.empty(n, dtype=np.int32)
-    bk = np.empty(n, dtype=np.int32)  # the bucket each queued cell sits in
-    state = np.zeros(n, dtype=np.int8)  # 0 unseen, 1 queued, 2 settled
-    half = np.empty(8, dtype=np.float64)
-    for k in range(8):
-        half[k] = np.hypot(DR[k] * res_y, DC[k] * res_x) / 2.0
-    dist[:] = np.inf
-    queued = 0
-    for v in roots:
-        if state[v] == 0:
-            dist[v] = 0.0
-            state[v] = 1
-            bk[v] = 0
-            _link(head, nxt, prv, 0, v)
-            queued += 1
-    top = 0.0
-    bucket = 0
-    current = 0  # absolute bucket number
-    while queued > 0:
-        u = head[bucket]
-        if u < 0:
-            bucket += 1
-            current += 1
-            if bucket == nb:
-                bucket = 0
-            continue
-        head[bucket] = nxt[u]
-        if nxt[u] >= 0:
-            prv[nxt[u]] = -1
-        queued -= 1
-        state[u] = 2
-        du = dist[u]
-        top = du
-        ur = u // cols
-        uc = u - ur * cols
-        su = lut[flat[u]]
-        for k in range(8):
-            vr = ur + DR[k]
-            vc = uc + DC[k]
-            if vr < 0 or vr >= rows or vc < 0 or vc >= cols:
-                continue
-            v = vr * cols + vc
-            if state[v] == 2:
-                continue
-            sv = lut[flat[v]]
-            if sv == np.inf:
-                continue
-            nd = du + half[k] * (su + sv)
-            if nd < dist[v]:
-                if state[v] == 1:
-                    _unlink(head, nxt, prv, bk[v], v)
-                else:
-                    state[v] = 1
-                    queued += 1
-                dist[v] = nd
-                # Rounding can put nd a hair below the current bucket: keep it there.
-                b = max(int(nd / width), current) % nb
-                bk[v] = b
-                _link(head, nxt, prv, b, v)
-    return top
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _link(head, nxt, prv, b, v):  # pragma: no cover
-    h = head[b]
-    nxt[v] = h
-    prv[v] = -1
-    if h >= 0:
-        prv[h] = v
-    head[b] = v
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _unlink(head, nxt, prv, b, v):  # pragma: no cover
-    p = prv[v]
-    q = nxt[v]
-    if p >= 0:
-        nxt[p] = q
-    else:
-        head[b] = q
-    if q >= 0:
-        prv[q] = p
