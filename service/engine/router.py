@@ -48,6 +48,10 @@ class RouterConfig:
     landmark_min_region: int = 1000
     #: Folder of landmark tables shared by the processes of a host (None: in memory only).
     cache_dir: str | None = None
+    #: A fresh search with tables is bidirectional when its ends are at least this many
+    #: cells apart (rows or columns); nearer, one-way ALT is faster (bench/bench_cold.py:
+    #: bidirectional 0.66x at 1000 cells apart, 1.3x at 3000, 0.76x on Goteborg's pairs).
+    bidirectional_min_cells: int = 2000
 
 
 class SearchNeeded(Exception):
@@ -147,7 +151,13 @@ class Router:
         landmarks = self.landmarks
         bounds = astar.NO_BOUNDS if landmarks is None else landmarks.bounds
         resume = tree if tree is not None and tree.resumable else None
-        if landmarks is not None and resume is None:
+        (ar, ac), (br, bc) = ends.start_cell, ends.dest_cell
+        apart = max(abs(ar - br), abs(ac - bc))
+        if (
+            landmarks is not None
+            and resume is None
+            and apart >= self.config.bidirectional_min_cells
+        ):
             return self._meet(ends, key, corner_cutting, bounds, budget)
         with self._workspace() as ws:
             searched = engine_route.search(

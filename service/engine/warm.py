@@ -55,8 +55,11 @@ def _routers(grid: Grid, labels: np.ndarray) -> None:
     dense = build_landmarks(grid, SAMPLING, labels, 2, 1)
     compact = build_landmarks(grid, SAMPLING, labels, 2, 1, compact=True)
     assert dense is not None and compact is not None
-    for landmarks in (None, dense, compact):
-        router = Router(grid, SAMPLING, lambda _cc: labels, RouterConfig(1, landmarks=0))
+    for landmarks, apart in ((None, 0), (dense, 0), (compact, 0), (dense, SIDE), (compact, SIDE)):
+        # (tables: bidirectional fresh searches, then one-way ones for ends nearer than
+        # bidirectional_min_cells)
+        config = RouterConfig(1, landmarks=0, bidirectional_min_cells=apart)
+        router = Router(grid, SAMPLING, lambda _cc: labels, config)
         router.landmarks = landmarks
         for corner_cutting in (False, True):
             dest = (SIDE - 1, SIDE - 1)

@@ -97,7 +97,9 @@ def test_router_trees_from_the_meeting_answer_other_starts(world, data, cut):
     (or is resumed for) later starts exactly."""
     s, sampling = world
     grid = grid_from_slowness(s)
-    config = RouterConfig(landmarks=3, landmark_min_cells=0, landmark_min_region=1)
+    config = RouterConfig(
+        landmarks=3, landmark_min_cells=0, landmark_min_region=1, bidirectional_min_cells=0
+    )
     router = Router(grid, sampling, lambda _cc: labels_of(s), config)
     router.preprocess()
     q = point_in(data.draw, s)

@@ -74,8 +74,13 @@ def labels(s):
     return lambda _cc: ndimage.label(np.isfinite(s), structure=EIGHT)[0].astype(np.int32)
 
 
-def router_of(s, sampling, landmarks=0):
-    config = RouterConfig(landmarks=landmarks, landmark_min_cells=0, landmark_min_region=1)
+def router_of(s, sampling, landmarks=0, bidirectional_min_cells=2000):
+    config = RouterConfig(
+        landmarks=landmarks,
+        landmark_min_cells=0,
+        landmark_min_region=1,
+        bidirectional_min_cells=bidirectional_min_cells,
+    )
     router = Router(grid_from_slowness(s), sampling, labels(s), config)
     if landmarks:
         router.preprocess()
@@ -105,7 +110,12 @@ def test_segment_costs_equal_the_plain_crossing(world, data, cut):
 
 
 @PROPS
-@given(worlds(), st.data(), st.booleans(), st.sampled_from(["astar", "dijkstra", "alt", "reuse"]))
+@given(
+    worlds(),
+    st.data(),
+    st.booleans(),
+    st.sampled_from(["astar", "dijkstra", "alt", "bidirectional", "reuse"]),
+)
 def test_route_costs_equal_the_reference(world, data, cut, how):
     """(6): every engine of the 8-neighbour planar graph, to 1e-9 of the reference."""
     s, sampling = world
@@ -118,8 +128,10 @@ def test_route_costs_equal_the_reference(world, data, cut, how):
         elif how == "astar":
             found = find_path(grid, p, q, sampling, cut)
         else:
-            router = router_of(s, sampling, landmarks=4 if how == "alt" else 0)
-            assert (router.landmarks is not None) == (how == "alt")
+            tables = how in ("alt", "bidirectional")
+            both_ways = 0 if how == "bidirectional" else 2000
+            router = router_of(s, sampling, 4 if tables else 0, both_ways)
+            assert (router.landmarks is not None) == tables
             if how == "reuse":  # a tree toward q from another start, then read or resumed
                 other = point_in(data.draw, s)
                 try:
