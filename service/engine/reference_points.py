@@ -105,8 +105,8 @@ def plain_segment_cost(p, q, slowness, sampling, corner_cutting=False) -> float:
     if not corner_cutting and prev is not None:  # an end on a corner leaves/enters its cell
         first = next(iter(plain_pieces(p, q, slowness.shape)))[2]
         for own, piece in (
-            (cell_at(*p, slowness.shape), first),
-            (cell_at(*q, slowness.shape), prev),
+            (cell_at(p[0], p[1], slowness.shape), first),
+            (cell_at(q[0], q[1], slowness.shape), prev),
         ):
             if own[0] != piece[0] and own[1] != piece[1] and _squeeze(own, piece, slowness):
                 return math.inf
