@@ -61,6 +61,14 @@ class Settings(BaseSettings):
         description="byte budget of the search trees kept per raster for "
         "successive time steps toward the same destination (0 = no reuse cache)",
     )
+    route_band_cells: float = Field(
+        2.0,
+        ge=0,
+        le=1000,
+        description="a route search goes on past its start by this many cells' cost, so "
+        "that a unit a little off its route next step is still read off the saved tree "
+        "(0 = stop at the start)",
+    )
     landmarks: int = Field(
         16, ge=0, le=64, description="landmarks for ALT route search (0 = no preprocessing)"
     )
@@ -131,6 +139,7 @@ class Settings(BaseSettings):
         routing = RouterConfig(
             workspaces=self.search_threads,
             cache_bytes=self.route_cache_bytes,
+            band_cells=self.route_band_cells,
             landmarks=self.landmarks,
             landmark_max_bytes=self.landmark_max_bytes,
             landmark_min_cells=self.landmark_min_cells,

@@ -41,6 +41,7 @@ from service.engine.astar_kernel import (
     GEN_LIMIT,
     NO_BOUNDS,
     ROOT,
+    STOPPED,
 )
 
 __all__ = [
@@ -56,6 +57,7 @@ __all__ = [
     "FOUND",
     "NO_BOUNDS",
     "ROOT",
+    "STOPPED",
     "Target",
     "Workspace",
     "bound_at",
@@ -320,6 +322,8 @@ def run(
     hscale: float,
     bounds: tuple = NO_BOUNDS,
     budget: int = 0,
+    stop_key: float = np.inf,
+    stop_after: int = 0,
 ) -> tuple[int, float, int]:
     """Continue the search until ``target`` settles; ``(status, cost, cells expanded)``.
 
@@ -327,6 +331,9 @@ def run(
     inside the window), :data:`BORDER` (a cell on an open side of the window settled
     first: the window may be too small to prove the path optimal) or :data:`BUDGET`
     (more than ``budget`` cells expanded, when ``budget > 0``: the search is abandoned).
+    With ``stop_key`` or ``stop_after`` it may also stop cleanly as :data:`STOPPED` (the
+    queue's least key went past ``stop_key``, or ``stop_after`` cells were expanded;
+    ``cost`` is then that least key: see :func:`.astar_kernel.expand`).
     """
     r0, r1, c0, c1 = window
     top, bottom, left, right = open_sides
@@ -364,6 +371,8 @@ def run(
         ws.visited,
         ws.nvis,
         int(budget),
+        float(stop_key),
+        int(stop_after),
     )
     return int(status), float(cost), int(expanded)
 

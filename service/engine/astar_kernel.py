@@ -16,7 +16,7 @@ from service.engine.heap import grow, push, sift_down
 DR = np.array([-1, 1, 0, 0, -1, -1, 1, 1], dtype=np.int64)
 DC = np.array([0, 0, -1, 1, -1, 1, -1, 1], dtype=np.int64)
 
-FOUND, EXHAUSTED, BORDER, BUDGET = 0, 1, 2, 3
+FOUND, EXHAUSTED, BORDER, BUDGET, STOPPED = 0, 1, 2, 3, 4
 ROOT = 8  # ``flag & DIRECTION`` of a root: no parent
 DIRECTION = 15
 CLOSED = 16  # ``flag`` bit of a settled cell
@@ -227,7 +227,14 @@ def expand(
     visited,
     nvis,
     budget,
+    stop_key,
+    stop_after,
 ):  # pragma: no cover
+    """Settle cells in key order until the target settles (``FOUND``), or, before a pop,
+    the least key in the queue exceeds ``stop_key`` or ``stop_after > 0`` cells were
+    expanded (``STOPPED``; the cost returned is that least key: every open cell's key is
+    at least that, which is what a saved search's frontier bound needs). Stopping before
+    a pop leaves every settled cell's neighbours queued, so the search can be resumed."""
     cols = codes.shape[1]
     flat = codes.ravel()
     virtual = flat.size  # the id of a target point (a slot past the cells)
@@ -239,6 +246,8 @@ def expand(
     stamp = np.uint32(gen << FLAG_BITS)
     expanded = 0
     while size > 0:
+        if hkey[0] > stop_key or (stop_after > 0 and expanded >= stop_after):
+            return STOPPED, hkey[0], expanded, hkey, hnode, visited, size, nvis
         u = hnode[0]
         size -= 1
         if size > 0:

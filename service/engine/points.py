@@ -18,7 +18,7 @@ rooted at ``Q``: a later start ``P'`` whose entries it all settled is answered f
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -150,3 +150,43 @@ def run_search(
         bounds,
         budget,
     )
+
+
+def settle_band(
+    grid: Grid,
+    ws: astar.Workspace,
+    ends: Ends,
+    sampling,
+    corner_cutting: bool,
+    hscale: float,
+    bounds: tuple,
+    stop_key: float,
+    stop_after: int = 0,
+) -> tuple[float, int]:
+    """Go on with a search that settled ``P`` (:func:`run_search`), with the same
+    heuristic, until the queue's least key passes ``stop_key`` (or ``stop_after`` cells
+    more were expanded): ``(frontier, cells expanded)``, ``frontier`` the least key left
+    in the queue (``inf`` when it ran dry). The cells it settles have their exact costs
+    as any settled cell does, so later starts near the path are read off the tree.
+    """
+    rows, cols = grid.shape
+    target = target_of(ends, grid.shape, sampling, hscale, bounds)
+    # The same bounds, no target to settle: only the stop key ends it.
+    band = replace(target, node=-1, ent_ids=target.ent_ids[:0], ent_cost=target.ent_cost[:0])
+    status, frontier, expanded = astar.run(
+        ws,
+        grid.codes,
+        grid.lut,
+        band,
+        (0, rows, 0, cols),
+        (False, False, False, False),
+        float(sampling[0]),
+        float(sampling[1]),
+        bool(corner_cutting),
+        hscale,
+        bounds,
+        0,
+        stop_key,
+        stop_after,
+    )
+    return (frontier if status == astar.STOPPED else np.inf), expanded

@@ -23,6 +23,11 @@ from service.engine.grid import Grid, as_grid
 from service.engine.landmarks import Landmarks
 from service.errors import NoRoute, SearchTooLarge
 
+#: A band (:func:`search`) may expand this share of the cells the search expanded, and
+#: at least ``BAND_MIN_CELLS`` however short the search was.
+BAND_SHARE = 0.5
+BAND_MIN_CELLS = 256
+
 
 @dataclass(frozen=True)
 class PathResult:
@@ -40,6 +45,9 @@ class PathResult:
     expanded: int
     points: np.ndarray | None = None
     chain: np.ndarray | None = None
+    #: What the search's queue proves about the cells it did not settle: every open
+    #: cell's key is at least this (:class:`~service.engine.reuse.FrontierBound`).
+    frontier: float = np.inf
 
     @property
     def polyline(self) -> np.ndarray:
@@ -142,9 +150,16 @@ def search(
     bounds: tuple = astar.NO_BOUNDS,
     tree=None,
     budget: int = 0,
+    band: float = 0.0,
 ) -> PathResult:
     """Search from ``dest`` (or resume ``tree``, rooted at ``dest``) until ``start`` is
     reached in ``ws``; both are points (centre coordinates) or cells.
+
+    With ``band > 0`` the search goes on, once the path is found, until the queue's
+    least key passes the start's key plus ``band`` (:func:`.points.settle_band`;
+    expanding at most :data:`BAND_SHARE` of the cells the search did, within ``budget``;
+    ``expanded`` counts the search's own): the
+    tree it leaves then settles a band around the path, where a unit's next starts will be.
 
     Raises
     ------
@@ -169,9 +184,19 @@ def search(
             "(COSTRASTERKIT_MAX_SEARCH_CELLS); ask for a shorter route"
         )
     chain = np.zeros(0, dtype=np.int64)
+    frontier = np.inf
     if status == astar.FOUND:
         entry, cost = points.best_entry(ws, ends)
         chain = astar.trace_ids(ws, entry, cols)
+        frontier = float(ws.g[rows * cols])  # the start point's key when it settled
+        cap = max(int(expanded * BAND_SHARE), BAND_MIN_CELLS)
+        if budget > 0:
+            cap = min(cap, budget - expanded)
+        if band > 0 and cap > 0:
+            stop = frontier + band
+            frontier, _ = points.settle_band(
+                grid, ws, ends, sampling, corner_cutting, hscale, bounds, stop, cap
+            )
     else:
         cost = np.inf
     if ends.direct <= cost:
@@ -182,7 +207,7 @@ def search(
             "it is closed off by NO-GO"
         )
     pts, cells = points.polyline(ends, chain, cols)
-    return PathResult(cells, float(cost), expanded, pts, chain)
+    return PathResult(cells, float(cost), expanded, pts, chain, frontier)
 
 
 def path_length(cells: np.ndarray, sampling: tuple[float, float]) -> float:

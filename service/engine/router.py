@@ -47,6 +47,9 @@ class RouterConfig:
     landmark_min_region: int = 1000
     #: Folder of landmark tables shared by the processes of a host (None: in memory only).
     cache_dir: str | None = None
+    #: A saved search goes on past its start by this many cells' cost (of the cheapest
+    #: step), settling a band around the path (:func:`.route.search`); 0: no band.
+    band_cells: float = 2.0
 
 
 class SearchNeeded(Exception):
@@ -156,13 +159,14 @@ class Router:
                 bounds,
                 resume,
                 budget,
+                self._band() if self.cache.max_bytes > 0 else 0.0,
             )
             ids = searched.chain
             if self.cache.max_bytes > 0 and ids is not None and ids.size:
                 settled, g, flag = ws.saved()
                 path_cells = np.column_stack((ids // cols, ids % cols))
                 saved = SearchTree(ends.dest, settled, g, flag, ids, path_cells, ws.g[ids])
-                saved.bound = self._frontier(ends, ws, bounds)
+                saved.bound = self._frontier(ends, searched.frontier, bounds)
                 if saved.nbytes > self.cache.entry_limit:
                     saved = saved.path_only()
                 self.cache.put(key, saved)
@@ -177,12 +181,16 @@ class Router:
             points=searched.points,
         )
 
-    def _frontier(self, ends, ws: astar.Workspace, bounds):
-        """The bound a saved search proves for the cells it did not settle."""
+    def _band(self) -> float:
+        step = min(self.sampling) * self.grid.min_slowness
+        return float(self.config.band_cells * step) if np.isfinite(step) else 0.0
+
+    def _frontier(self, ends, frontier: float, bounds):
+        """The bound a saved search proves for the cells it did not settle (its queue's
+        least key ``frontier`` when it stopped)."""
         target = points.target_of(
             ends, self.grid.shape, self.sampling, self.grid.min_slowness, bounds
         )
-        frontier = float(ws.g[ws.n])  # the start point's key when it settled
         cols, hscale = self.grid.shape[1], self.grid.min_slowness
         return FrontierBound.of(frontier, target, cols, self.sampling, hscale, bounds)
 
