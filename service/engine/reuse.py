@@ -146,7 +146,7 @@ class SearchTree:
             ) + ends.start_cost[~settled]
             if not (low >= best * (1 + 1e-12) + 1e-12).all():
                 return None
-        if ends.direct <= best:
+        if ends.direct <= best and np.isfinite(ends.direct):
             return np.zeros(0, dtype=np.int64), float(ends.direct)
         if not np.isfinite(best):
             return None

@@ -164,7 +164,7 @@ def lookup(
         for j in range(unsettled):
             if not low[j] + loose_cost[j] >= need:
                 return MISS, np.inf, empty, -1
-    if direct <= best:
+    if direct <= best and direct < np.inf:  # (a frontier of inf proves unreachable)
         return DIRECT, direct, empty, -1
     if not np.isfinite(best):
         return MISS, np.inf, empty, -1

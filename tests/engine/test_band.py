@@ -179,3 +179,19 @@ def test_the_band_settles_more_and_a_walk_along_it_needs_no_search():
     again = banded.path(off, q, False)
     assert again.method == "reuse"
     assert again.cost == pytest.approx(reference_point_route(s, off, q, (10.0, 10.0)), rel=1e-9)
+
+
+def test_a_band_that_settles_the_whole_region_still_says_no_route():
+    """A band that ran dry saves the frontier ``inf`` (all else is unreachable): a start
+    beyond NO-GO is then proven unreachable, and that is a search's NoRoute, not an
+    answer of infinite cost (even where the direct segment is blocked too)."""
+    s = np.ones((5, 7))
+    s[:, 3] = np.inf  # a wall: columns 0-2 and 4-6 are two regions
+    router = router_of(s, (1.0, 1.0), 1000.0)
+    router.path((0.0, 0.0), (4.0, 2.0), False)
+    tree = router.cache.get(((4.0, 2.0), False))
+    assert tree.bound.frontier == math.inf
+    for start in [(2.0, 5.0), (4.0, 4.0), (3.6, 4.2)]:
+        with pytest.raises(NoRoute):
+            router.path(start, (4.0, 2.0), False)
+    assert router.path((2.0, 1.0), (4.0, 2.0), False).method == "reuse"
