@@ -18,6 +18,7 @@ rooted at ``Q``: a later start ``P'`` whose entries it all settled is answered f
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -31,8 +32,10 @@ Point = tuple[float, float]
 
 @dataclass(frozen=True)
 class Ends:
-    """Both points of a search, their cells and entries (flat ids, costs), and the cost of
-    the direct segment (``inf`` when the cells are not neighbours or it is blocked)."""
+    """Both points of a search, their cells, the start's entries (flat ids, costs), and the
+    cost of the direct segment (``inf`` when the cells are not neighbours or it is
+    blocked). The destination's entries are made by a search only
+    (:func:`dest_entries`): a step read off a saved tree needs none."""
 
     start: Point
     dest: Point
@@ -40,8 +43,6 @@ class Ends:
     dest_cell: tuple[int, int]
     start_ids: np.ndarray
     start_cost: np.ndarray
-    dest_ids: np.ndarray
-    dest_cost: np.ndarray
     direct: float
 
 
@@ -59,11 +60,16 @@ def ends_of(grid: Grid, start, dest, sampling, corner_cutting: bool) -> Ends:
     b = cell_of(q[0], q[1], rows, cols)
     cc = bool(corner_cutting)
     s_ids, s_cost = _entries(p, a, grid, res_y, res_x, cc)
-    d_ids, d_cost = _entries(q, b, grid, res_y, res_x, cc)
     direct = np.inf
     if joins_directly(p, q, codes.shape):
         direct = segment_cost(p[0], p[1], q[0], q[1], codes, lut, res_y, res_x, cc)
-    return Ends(p, q, a, b, s_ids, s_cost, d_ids, d_cost, float(direct))
+    return Ends(p, q, a, b, s_ids, s_cost, float(direct))
+
+
+def dest_entries(grid: Grid, ends: Ends, sampling, corner_cutting: bool):
+    """``(ids, costs)``: where the destination of ``ends`` joins the graph."""
+    res_y, res_x = float(sampling[0]), float(sampling[1])
+    return _entries(ends.dest, ends.dest_cell, grid, res_y, res_x, bool(corner_cutting))
 
 
 def _entries(p: Point, cell, grid: Grid, res_y, res_x, cc) -> tuple[np.ndarray, np.ndarray]:
@@ -71,7 +77,7 @@ def _entries(p: Point, cell, grid: Grid, res_y, res_x, cc) -> tuple[np.ndarray, 
         # A point at its cell's centre is that centre: its other entries' segments are
         # the centre's own steps, so they add nothing (and the search is the cell one).
         cols = grid.shape[1]
-        if np.isfinite(grid.lut[grid.codes[cell]]):
+        if math.isfinite(grid.lut[grid.codes[cell]]):
             return np.array([cell[0] * cols + cell[1]], dtype=np.int64), np.zeros(1)
         return np.zeros(0, dtype=np.int64), np.zeros(0)
     return entries(p[0], p[1], grid.codes, grid.lut, res_y, res_x, cc)
@@ -133,9 +139,8 @@ def run_search(
     if tree is not None:
         astar.resume(ws, tree.ids, tree.g, tree.flag, target, cols, res_y, res_x, hscale, bounds)
     else:
-        astar.seed_roots(
-            ws, ends.dest_ids, target, cols, res_y, res_x, hscale, bounds, g0=ends.dest_cost
-        )
+        d_ids, d_cost = dest_entries(grid, ends, sampling, corner_cutting)
+        astar.seed_roots(ws, d_ids, target, cols, res_y, res_x, hscale, bounds, g0=d_cost)
     return astar.run(
         ws,
         grid.codes,

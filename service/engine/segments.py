@@ -310,7 +310,12 @@ def joins_directly(p, q, shape, dr=_DR, dc=_DC) -> bool:
     segment's ends, but goes straight to a destination that near)."""
     rows, cols = shape
     a, b = cell_of(p[0], p[1], rows, cols), cell_of(q[0], q[1], rows, cols)
-    return a == b or any(a[0] + r == b[0] and a[1] + c == b[1] for r, c in zip(dr, dc))
+    d0, d1 = b[0] - a[0], b[1] - a[1]
+    if d0 == 0 and d1 == 0:
+        return True
+    if dr is _DR and dc is _DC:  # the king's moves: every neighbour (the common case)
+        return -1 <= d0 <= 1 and -1 <= d1 <= 1
+    return bool(((dr == d0) & (dc == d1)).any())
 
 
 def polyline_length(points: np.ndarray, sampling: tuple[float, float]) -> float:
