@@ -32,3 +32,15 @@ def test_throughput_bench_runs_both_servers(tmp_path, capsys):
     figures = json.loads(out.read_text())
     assert figures["bare"][0]["per_second"] > 0 and figures["ours"][0]["cpu_us"] > 0
     assert "ours / bare" in capsys.readouterr().out
+
+
+def test_resumes_bench_counts_resumed_steps(capsys):
+    """``bench.bench_resumes`` end to end, tiny: units drifting off their routes, with and
+    without the band (resume counts and times printed, not checked)."""
+    from bench import bench_resumes
+
+    args = ["--units", "10", "--steps", "3", "--drift", "25", "--runs", "1"]
+    assert bench_resumes.main(args) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split(":")[0].strip() for line in lines[1:]] == ["band 0 cells", "band 2 cells"]
+    assert all("per 100 steps" in line and "KiB" in line for line in lines[1:])
