@@ -96,13 +96,12 @@ def search(
     n = rows * cols
     toward_start = points.target_of(ends, grid.shape, sampling, hscale, bounds)
     aim_dest = ends.dest_cell[0] * cols + ends.dest_cell[1]
-    toward_dest = astar.point_target(
-        n, aim_dest, ends.dest_ids, ends.dest_cost, sampling, hscale, bounds
-    )
+    dest_ids, dest_cost = points.dest_entries(grid, ends, sampling, corner_cutting)
+    toward_dest = astar.point_target(n, aim_dest, dest_ids, dest_cost, sampling, hscale, bounds)
     tables, row_of = bounds
-    roots = np.concatenate((ends.start_ids, ends.dest_ids)).astype(np.int64)
-    g0 = np.concatenate((ends.start_cost, ends.dest_cost)).astype(np.float64)
-    side_of = np.repeat(np.array([0, 1], dtype=np.int64), (ends.start_ids.size, ends.dest_ids.size))
+    roots = np.concatenate((ends.start_ids, dest_ids)).astype(np.int64)
+    g0 = np.concatenate((ends.start_cost, dest_cost)).astype(np.float64)
+    side_of = np.repeat(np.array([0, 1], dtype=np.int64), (ends.start_ids.size, dest_ids.size))
     gen = ws.begin()
     hkf, hnf, hkb, hnb = ws.heaps
     out = kernel.search(
