@@ -225,7 +225,8 @@ def entries_of_moves(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc): 
 @numba.njit(cache=True, nogil=True)
 def joins_on_segment(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc):  # pragma: no cover
     """Whether the point joins the graph on a move's segment (see :func:`entries`): then
-    it joins nothing else, not even a nearby endpoint directly."""
+    its only entries are that segment's ends (a destination in a neighbouring cell is
+    still joined straight, :func:`joins_directly`)."""
     ids, _ = _on_segment(pr, pc, codes, lut, res_y, res_x, corner_cutting, dr, dc)
     return ids.size > 0
 
