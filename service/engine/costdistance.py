@@ -203,13 +203,13 @@ def join_near_centres(points, grid: Grid, sampling, corner_cutting: bool, cost, 
     """
     rows, cols = grid.shape
     res_y, res_x, cc = float(sampling[0]), float(sampling[1]), bool(corner_cutting)
-    dr, dc = np.array([-1, 1, 0, 0, -1, -1, 1, 1, 0]), np.array([0, 0, -1, 1, -1, 1, -1, 1, 0])
     for p in points:
         pr, pc = float(p[0]), float(p[1])
-        if not joins_on_segment(pr, pc, grid.codes, grid.lut, res_y, res_x, cc, dr[:8], dc[:8]):
+        if not joins_on_segment(pr, pc, grid.codes, grid.lut, res_y, res_x, cc, _DR, _DC):
             continue
         ar, ac = cell_of(pr, pc, rows, cols)
-        for r, c in zip((ar + dr).tolist(), (ac + dc).tolist()):
+        near = [(ar, ac)] + [(ar + r, ac + c) for r, c in zip(_DR.tolist(), _DC.tolist())]
+        for r, c in near:
             if 0 <= r < rows and 0 <= c < cols:
                 straight = segment_cost(
                     pr, pc, float(r), float(c), grid.codes, grid.lut, res_y, res_x, cc

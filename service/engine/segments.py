@@ -310,11 +310,6 @@ def _add(out_r, out_c, n, r, c):  # pragma: no cover - compiled
     return n + 1
 
 
-def is_neighbour_or_same(a: tuple[int, int], b: tuple[int, int]) -> bool:
-    """Whether cell ``b`` is ``a`` or one of its 8 neighbours."""
-    return abs(a[0] - b[0]) <= 1 and abs(a[1] - b[1]) <= 1
-
-
 def joins_directly(p, q, shape, dr=_DR, dc=_DC) -> bool:
     """Whether points ``p`` and ``q`` are also joined by the straight segment between
     them: when ``q``'s cell is ``p``'s or one of its neighbours in the move set
