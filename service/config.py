@@ -216,6 +216,12 @@ class Settings(BaseSettings):
         description="answer the common single time step (POST .../resistance, no then, "
         "route cached) without FastAPI's routing; off: every request takes the route",
     )
+    opentelemetry: bool = Field(
+        False,
+        description="FastAPI's own OpenTelemetry request spans, metrics and logs, sent to "
+        "the providers an OpenTelemetry SDK set up in the process; off, FastAPI does not "
+        "look for them (that look costs ~15 us a request)",
+    )
 
     _deprecations: list[str] = PrivateAttr(default_factory=list)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import inspect
 import logging
 import signal
 from collections.abc import Callable
@@ -115,7 +116,11 @@ def create_app(
             state.stop_routing()
 
     app = FastAPI(
-        title="costrasterkit", version=__version__, description=DESCRIPTION, lifespan=lifespan
+        title="costrasterkit",
+        version=__version__,
+        description=DESCRIPTION,
+        lifespan=lifespan,
+        **_telemetry(settings.opentelemetry),
     )
     app.state.settings = settings
     _install_middleware(app, settings)
@@ -140,6 +145,19 @@ def create_app(
     docs.install(app)  # /docs and /redoc with no CDN
     openapi.install(app, token_required=settings.token is not None)
     return app
+
+
+def _telemetry(enabled: bool) -> dict:
+    """FastAPI's native OpenTelemetry switched as the settings say.
+
+    FastAPI 0.16x and later instrument every request when an OpenTelemetry SDK has set up
+    providers, and look for them on every request (~15 us of a ~200 us time step) even
+    when none has. Off by default: the service has its own access log and ``/metrics``.
+    Older FastAPI has no such instrumentation and no ``telemetry`` argument.
+    """
+    if "telemetry" not in inspect.signature(FastAPI).parameters:
+        return {}
+    return {"telemetry": {"tracing": enabled, "metrics": enabled, "logs": enabled}}
 
 
 def _install_middleware(app: FastAPI, settings: Settings) -> None:
