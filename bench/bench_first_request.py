@@ -42,6 +42,9 @@ def kinds() -> list[tuple[str, str, str, dict, dict]]:
     """``(label, method, path, first body or query, second)``."""
     return [
         ("resistance (first step)", "POST", f"{R}/resistance", {**A, **STEP}, {**B, **STEP}),
+        # The same again: with trees cached (as in service), the next step of a unit,
+        # read off the tree the first step's search saved.
+        ("resistance again", "POST", f"{R}/resistance", {**A, **STEP}, {**B, **STEP}),
         (
             "resistance straight",
             "POST",

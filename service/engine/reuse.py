@@ -74,42 +74,52 @@ class SearchTree:
         One compiled call (:func:`.reuse_kernel.lookup`); the NumPy reference is
         :meth:`lookup_point_reference`.
         """
-        bound = self.bound
-        if bound is not None and not isinstance(bound, FrontierBound):
+        arrays = self.lookup_arrays()
+        if arrays is None:
             return self.lookup_point_reference(ends, cols)
         a = ends.start_cell
         centre = -1
         if ends.direct == np.inf and ends.start == (float(a[0]), float(a[1])):
             centre = a[0] * cols + a[1]
-        b = bound if bound is not None and self.resumable else NO_FRONTIER
         kind, cost, chain, k = kernel.lookup(
+            centre, ends.start_ids, ends.start_cost, ends.direct, cols, *arrays
+        )
+        if kind == kernel.MISS:
+            return None
+        self.note_hint(k)
+        return chain, float(cost)
+
+    def lookup_arrays(self) -> tuple | None:
+        """What :func:`.reuse_kernel.lookup` reads of this tree (its arrays and frontier
+        bound), in its order; ``None`` when the bound is not a :class:`FrontierBound`
+        (then only the reference answers)."""
+        bound = self.bound
+        if bound is not None and not isinstance(bound, FrontierBound):
+            return None
+        b = bound if bound is not None and self.resumable else NO_FRONTIER
+        return (
             self.ids,
             self.g,
             self.flag,
             self.path_ids,
             self.path_cost,
             self._hint,
-            centre,
-            ends.start_ids,
-            ends.start_cost,
-            ends.direct,
             b is not NO_FRONTIER,
             b.frontier,
             b.aim,
             b.hoff,
             b.dk,
-            cols,
             b.res_y,
             b.res_x,
             b.hscale,
             b.tables,
             b.row_of,
         )
-        if kind == kernel.MISS:
-            return None
+
+    def note_hint(self, k: int) -> None:
+        """Remember where on the saved path the last answer began (``k`` < 0: off it)."""
         if k >= 0:
             self._hint = k
-        return chain, float(cost)
 
     def lookup_point_reference(self, ends, cols: int) -> tuple[np.ndarray, float] | None:
         """:meth:`lookup_point` in NumPy, step by step (the reference the tests hold it to).

@@ -27,7 +27,7 @@ _NO_GO, _SQUEEZE = 1, 2
 
 
 @numba.njit(cache=True, nogil=True)
-def _walk(
+def walk_kernel(
     pts, codes, lut, res_y, res_x, vmax, limit, corner_cutting, stop_short
 ):  # pragma: no cover
     """``(kind, distance, time, segments done, row, col, reason, cell row, cell col,
@@ -129,7 +129,7 @@ def polyline_walk(
             blocked_reason=NO_GO_CELL,
         )
     vmax, limit = float(max_speed_mps), float(time_step_s)
-    kind, distance, used, done, r, c, reason, br, bc, first = _walk(
+    walked = walk_kernel(
         pts,
         grid.codes,
         grid.lut,
@@ -140,6 +140,13 @@ def polyline_walk(
         bool(corner_cutting),
         STOP_SHORT_M,
     )
+    return step_of(walked, pts, start_slowness, vmax)
+
+
+def step_of(walked: tuple, pts: np.ndarray, start_slowness: float, vmax: float) -> TimeStep:
+    """The :class:`TimeStep` of what :func:`walk_kernel` returned for the polyline ``pts``
+    (whose start lies in a passable cell of slowness ``start_slowness``)."""
+    kind, distance, used, done, r, c, reason, br, bc, first = walked
     position = (float(r), float(c))
     if kind == _REACHED:
         position = (float(pts[-1, 0]), float(pts[-1, 1]))

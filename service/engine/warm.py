@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from service.engine.alternatives import alternative_paths
+from service.engine.cached_walk import walk_cached
 from service.engine.costdistance import cost_distance, join_near_centres
 from service.engine.grid import Grid
 from service.engine.landmarks import build_landmarks
@@ -68,6 +69,7 @@ def _routers(grid: Grid, labels: np.ndarray) -> None:
             router.path((0, 0), dest, corner_cutting)  # resumes the tree toward dest
             route = router.path((1, 0), dest, corner_cutting)  # read off the tree
             polyline_walk(route.polyline, grid, SAMPLING, 1.0, 4.0, corner_cutting)
+            walk_cached(router, (1.25, 0.5), dest, corner_cutting, 1.0, 4.0)  # in one call
             line = route.polyline
             safe_waypoints_exact(line, line[:, ::-1], 0.5, grid.codes, grid.lut, corner_cutting)
             polyline_cost(line, grid.codes, grid.lut, SAMPLING, corner_cutting)

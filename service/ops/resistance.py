@@ -15,6 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from service.engine.cached_walk import walk_cached
 from service.engine.line import straight_line_cells
 from service.engine.resistance import TimeStep, time_step_walk
 from service.engine.router import SearchNeeded
@@ -56,6 +57,13 @@ def walk_leg(
     """
     if not search and raster.storage != "memory":
         raise SearchNeeded
+    if path != "straight" and _reads_cached_trees(raster, options):
+        hit = walk_cached(
+            raster.router, ends.p, ends.q, options.corner_cutting, max_speed_mps, time_step_s
+        )
+        if hit is not None:  # what least_cost and polyline_walk below give, in one call
+            route, step = hit
+            return raster, ends.within(raster), route.cells, step, NOT_SNAPPED
     graph = graph_of(raster, options)
     view, local = view_around(raster, ends)
     line = None  # the polyline walked exactly, when the graph is planar
@@ -92,6 +100,20 @@ def walk_leg(
             elevation=graph.elevation,
         )
     return view, local, cells, step, snapped
+
+
+def _reads_cached_trees(raster, options: RouteOptions) -> bool:
+    """Whether ``least_cost`` would ask the raster's router (whose cached trees
+    :func:`walk_cached` reads): a raster in memory, the 8-neighbour planar graph, time
+    alone. Snapping needs nothing here: a tree that answers was searched to this very
+    destination from a region holding the start, so neither endpoint would move."""
+    objective = options.objective
+    return (
+        raster.storage == "memory"
+        and options.neighbours == 8
+        and not options.slope_distance
+        and (objective is None or objective.time_only)
+    )
 
 
 def resistance(
