@@ -72,39 +72,12 @@ def walk_cached(
 
 @numba.njit(cache=True, nogil=True)
 def _step(
-    codes,
-    lut,
-    pr,
-    pc,
-    qr,
-    qc,
-    res_y,
-    res_x,
-    cc,
-    vmax,
-    limit,
-    stop_short,
-    ids,
-    g,
-    flag,
-    path_ids,
-    path_cost,
-    hint,
-    bounded,
-    frontier,
-    aim,
-    hoff,
-    dk,
-    t_res_y,
-    t_res_x,
-    hscale,
-    tables,
-    row_of,
+    codes, lut, pr, pc, qr, qc, res_y, res_x, cc, vmax, limit, stop_short, *tree
 ):  # pragma: no cover - compiled
     """``(kind, cost, k, points, cells, start slowness, walk)``: the lookup's answer
     (:func:`.reuse_kernel.lookup`), its polyline and the walk along it; ``kind`` MISS
-    (nothing else meaningful) when the tree does not answer or the start is NO-GO. The
-    arguments after ``stop_short`` are the tree's (:meth:`.reuse.SearchTree.lookup_arrays`)."""
+    (nothing else meaningful) when the tree does not answer or the start is NO-GO. ``tree``
+    is what :meth:`.reuse.SearchTree.lookup_arrays` gives."""
     rows, cols = codes.shape
     ar, ac = cell_of(pr, pc, rows, cols)
     br, bc = cell_of(qr, qc, rows, cols)
@@ -126,29 +99,7 @@ def _step(
         direct = segment_cost(pr, pc, qr, qc, codes, lut, res_y, res_x, cc)
     if direct == np.inf and at_centre:
         centre = ar * cols + ac
-    kind, cost, chain, k = lookup(
-        centre,
-        ent,
-        ent_cost,
-        direct,
-        cols,
-        ids,
-        g,
-        flag,
-        path_ids,
-        path_cost,
-        hint,
-        bounded,
-        frontier,
-        aim,
-        hoff,
-        dk,
-        t_res_y,
-        t_res_x,
-        hscale,
-        tables,
-        row_of,
-    )
+    kind, cost, chain, k = lookup(centre, ent, ent_cost, direct, cols, *tree)
     if kind == MISS:
         return MISS, np.inf, -1, empty_pts, empty_cells, start_slowness, miss_walk
     pts, cells = polyline(pr, pc, qr, qc, ar, ac, br, bc, chain, cols)
