@@ -6,10 +6,16 @@ a small fixed JSON. ``bench/throughput.py`` runs it beside ``costrasterkit serve
 share of a request that is ours shows as a ratio of the two rates.
 
     python -m uvicorn bench.bare_app:app --port 8001 --no-access-log
+
+With ``BARE_APP_TELEMETRY=off`` it switches FastAPI's own OpenTelemetry off, as the
+service does by default (``COSTRASTERKIT_OPENTELEMETRY``), so a run can show how much of
+the difference that look-up is.
 """
 
 from __future__ import annotations
 
+import inspect
+import os
 from typing import Annotated, Literal
 
 from fastapi import FastAPI
@@ -34,7 +40,9 @@ class Body(BaseModel):
     then: list[Coordinate] = Field(default_factory=list, max_length=1000)
 
 
-app = FastAPI()
+_QUIET = {"telemetry": {"tracing": False, "metrics": False, "logs": False}}
+_OFF = os.environ.get("BARE_APP_TELEMETRY") == "off"
+app = FastAPI(**(_QUIET if _OFF and "telemetry" in inspect.signature(FastAPI).parameters else {}))
 
 
 @app.post("/rasters/{name}/resistance")

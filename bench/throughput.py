@@ -5,13 +5,14 @@ units walking toward their destinations, each step starting where the last ended
 8 keep-alive connections by :mod:`bench.loadgen`):
 
 * the bare FastAPI app of :mod:`bench.bare_app` (pydantic body, async handler, small
-  JSON answer), one process;
+  JSON answer), one process; and the same with FastAPI's OpenTelemetry look-up off, as
+  the service has it by default;
 * ``costrasterkit serve``, one process (the units' trees warm: every step after the
   first is read off the reuse cache);
 * ``costrasterkit serve --workers 2``, when this version's ``serve`` has ``--workers``;
 * a batch of 1000 units per simulation step (``/resistance/batch``), per step once warm.
 
-The two servers run side by side and are measured in alternation, ``--runs`` times each;
+The three servers run side by side and are measured in alternation, ``--runs`` times each;
 the figures are medians and the ratio is ours / bare.
 """
 
@@ -37,13 +38,16 @@ REPO = http.REPO
 class BareProcess:
     """``uvicorn bench.bare_app:app`` on a free loopback port, in a child process."""
 
+    def __init__(self, env: dict | None = None) -> None:
+        self.env = env or {}
+
     def __enter__(self) -> BareProcess:
         self.port = http._free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "uvicorn", "bench.bare_app:app", "--port", str(self.port)]
             + ["--no-access-log", "--log-level", "warning"],
-            env={**os.environ, "PYTHONPATH": str(REPO)},
+            env={**os.environ, "PYTHONPATH": str(REPO), **self.env},
             cwd=REPO,
         )
         deadline = time.perf_counter() + 60
@@ -114,28 +118,39 @@ def main(argv: list[str] | None = None) -> int:
     raster = load_raster(GOTEBORG)
     walking = http.units(raster, args.units, seed=1)
     out: dict = {"requests": args.requests, "runs": args.runs, "connections": 8}
-    with BareProcess() as bare, http.ServerProcess(GOTEBORG.parent) as ours:
+    quiet_env = {"BARE_APP_TELEMETRY": "off"}
+    with (
+        BareProcess() as bare,
+        BareProcess(quiet_env) as quiet,
+        http.ServerProcess(GOTEBORG.parent) as ours,
+    ):
         for name in httpx.get(f"{ours.url}/rasters").json():
             ours.wait_preprocessed(name["name"])  # no landmark build beside the load
         walking_rate(ours.url, walking, len(walking))  # first steps: one search per unit
-        walking_rate(bare.url, walking, 500)  # warm the bare one's code paths
-        bare_runs, our_runs = [], []
+        walking_rate(bare.url, walking, 500)  # warm the bare ones' code paths
+        walking_rate(quiet.url, walking, 500)
+        runs: dict[str, list] = {"bare": [], "bare_no_telemetry": [], "ours": []}
+        servers = {"bare": bare, "bare_no_telemetry": quiet, "ours": ours}
         for _ in range(args.runs):
-            bare_runs.append(walking_rate(bare.url, walking, args.requests, bare.proc.pid))
-            our_runs.append(walking_rate(ours.url, walking, args.requests, ours.proc.pid))
-        out["bare"], out["ours"] = bare_runs, our_runs
-        rate = {k: _median(runs, "per_second") for k, runs in out.items() if k in ("bare", "ours")}
-        cpu = {k: _median(runs, "cpu_us") for k, runs in out.items() if k in ("bare", "ours")}
+            for key, server in servers.items():
+                runs[key].append(walking_rate(server.url, walking, args.requests, server.proc.pid))
+        out.update(runs)
+        rate = {k: _median(v, "per_second") for k, v in runs.items()}
+        cpu = {k: _median(v, "cpu_us") for k, v in runs.items()}
         out["ratio"] = rate["ours"] / rate["bare"]
         out["cpu_ratio"] = cpu["bare"] / cpu["ours"]
+        out["ratio_no_telemetry"] = rate["ours"] / rate["bare_no_telemetry"]
         print(
             f"single POST /rasters/goteborg/resistance, units walking, 8 keep-alive "
             f"connections, median of {args.runs} x {args.requests} (server CPU per request "
             f"in brackets):\n"
-            f"  bare FastAPI, 1 process:  {_rates(bare_runs)}\n"
-            f"  costrasterkit, 1 process: {_rates(our_runs)}\n"
+            f"  bare FastAPI, 1 process:  {_rates(runs['bare'])}\n"
+            f"  the same, FastAPI's OpenTelemetry off: {_rates(runs['bare_no_telemetry'])}\n"
+            f"  costrasterkit, 1 process: {_rates(runs['ours'])}\n"
             f"  ours / bare: {out['ratio']:.2f} in requests/s, {out['cpu_ratio']:.2f} in CPU "
-            f"per request ({cpu['bare']:.0f} / {cpu['ours']:.0f} us)",
+            f"per request ({cpu['bare']:.0f} / {cpu['ours']:.0f} us); against the bare app "
+            f"with OpenTelemetry off (as ours is by default): {out['ratio_no_telemetry']:.2f}, "
+            f"{cpu['bare_no_telemetry'] / cpu['ours']:.2f} ({cpu['bare_no_telemetry']:.0f} us)",
             flush=True,
         )
         fleet = http.units(raster, 1000, seed=3)

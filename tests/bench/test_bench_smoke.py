@@ -16,8 +16,9 @@ def test_bench_runs_on_a_tiny_terrain(tmp_path, capsys):
     assert "ratio (median)" in capsys.readouterr().out
 
 
-def test_throughput_bench_runs_both_servers(tmp_path, capsys):
-    """``bench.throughput`` end to end, tiny: the bare app, ours, a batch (figures not
+def test_throughput_bench_runs_every_server(tmp_path, capsys):
+    """``bench.throughput`` end to end, tiny: the bare app (with FastAPI's OpenTelemetry
+    look-up and without), ours, a batch (figures not
     checked; on a shared machine they are not stable enough to assert on)."""
     from bench import throughput
 
@@ -31,6 +32,7 @@ def test_throughput_bench_runs_both_servers(tmp_path, capsys):
     )
     figures = json.loads(out.read_text())
     assert figures["bare"][0]["per_second"] > 0 and figures["ours"][0]["cpu_us"] > 0
+    assert figures["bare_no_telemetry"][0]["per_second"] > 0 and figures["ratio_no_telemetry"] > 0
     assert "ours / bare" in capsys.readouterr().out
 
 
