@@ -42,9 +42,6 @@ def kinds() -> list[tuple[str, str, str, dict, dict]]:
     """``(label, method, path, first body or query, second)``."""
     return [
         ("resistance (first step)", "POST", f"{R}/resistance", {**A, **STEP}, {**B, **STEP}),
-        # The same again: with trees cached (as in service), the next step of a unit,
-        # read off the tree the first step's search saved.
-        ("resistance again", "POST", f"{R}/resistance", {**A, **STEP}, {**B, **STEP}),
         (
             "resistance straight",
             "POST",
@@ -257,10 +254,17 @@ def _snapshot() -> dict[str, set]:
     return found
 
 
+#: A unit's next step, read off the tree its first step's search saved: with the route
+#: cache on, after the first kind has searched from A and B (not in :func:`served`, whose
+#: cache is off so that every kind searches).
+NEXT_STEP = ("resistance, next step", "POST", f"{R}/resistance", {**A, **STEP}, {**B, **STEP})
+
+
 def compiled_per_kind(client: httpx.Client):
-    """Yield ``(label, first ms, statuses, {kernel: new signatures})`` per request kind."""
+    """Yield ``(label, first ms, statuses, {kernel: new signatures})`` per request kind
+    (and :data:`NEXT_STEP`; ``client``'s server keeps its route cache)."""
     before = _snapshot()
-    for label, method, path, first, second in kinds():
+    for label, method, path, first, second in [*kinds(), NEXT_STEP]:
         t1, s1 = _call(client, method, path, first)
         _t2, s2 = _call(client, method, path, second)
         after = _snapshot()
