@@ -231,7 +231,10 @@ def reference_walk(points, slowness, sampling, vmax, time_step, corner_cutting=F
             continue
         for t0, t1, cell, vertex in plain_pieces(p, q, slowness.shape):
             s = slowness[cell]
-            if math.isinf(s) or (vertex and not corner_cutting and _squeeze(prev, cell, slowness)):
+            # (the first piece too: a start on a grid corner leaves its own cell, and
+            # into the diagonal one that is a diagonal move)
+            turn = vertex or prev == start
+            if math.isinf(s) or (turn and not corner_cutting and _squeeze(prev, cell, slowness)):
                 off = min(STOP_SHORT_M, last / 2)
                 if t0 * metres >= off:
                     t = t0 - off / metres
@@ -251,7 +254,10 @@ def reference_walk(points, slowness, sampling, vmax, time_step, corner_cutting=F
             last, prev = part, cell
         back = ((q[0] - p[0]) / metres, (q[1] - p[1]) / metres)
     end = points[-1]
-    if math.isinf(slowness[cell_at(end[0], end[1], slowness.shape)]):  # on a NO-GO edge
+    own = cell_at(end[0], end[1], slowness.shape)
+    if math.isinf(slowness[own]) or (  # on a NO-GO edge, or a corner entered squeezed
+        not corner_cutting and _squeeze(prev, own, slowness)
+    ):
         off = min(STOP_SHORT_M, last / 2)
         return (
             distance - off,

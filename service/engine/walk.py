@@ -81,12 +81,19 @@ def walk_kernel(
         back_r, back_c = (qr - pr) / metres, (qc - pc) / metres
     n = pts.shape[0] - 1
     er, ec = cell_of(pts[n, 0], pts[n, 1], rows, cols)
+    reason = 0
     if lut[codes[er, ec]] == np.inf:
         # The end lies on the edge of a NO-GO cell (which holds it by the floor rule):
         # stop short of it, as of any NO-GO edge.
+        reason = _NO_GO
+    elif not corner_cutting and squeezed(prev_r, prev_c, er, ec, codes, lut):
+        # The end lies on a grid corner, in the cell diagonal to the last one crossed:
+        # arriving is a diagonal move between two NO-GO cells (as segment_cost has it).
+        reason = _SQUEEZE
+    if reason:
         back = min(stop_short, last_len / 2.0)
         r, c = pts[n, 0] - back * back_r, pts[n, 1] - back * back_c
-        return _BLOCKED, distance - back, limit, n, r, c, _NO_GO, er, ec, False
+        return _BLOCKED, distance - back, limit, n, r, c, reason, er, ec, False
     return _REACHED, distance, clock, n, pts[n, 0], pts[n, 1], 0, 0, 0, False
 
 

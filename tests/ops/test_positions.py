@@ -354,3 +354,46 @@ def test_a_point_on_a_corner_belongs_to_its_floor_cell_in_the_reference_too():
     want = reference_point_route(s, p, q, (10.0, 10.0), True)
     got = router_of(s, (10.0, 10.0)).path(p, q, True).cost
     assert got == pytest.approx(want, rel=1e-9)
+
+
+def corner_or_point(draw, s):
+    """A point in ``s``, often exactly on a grid corner (round map coordinates are)."""
+    rows, cols = s.shape
+    if draw(st.booleans()):
+        return (draw(st.integers(0, rows - 2)) + 0.5, draw(st.integers(0, cols - 2)) + 0.5)
+    return point_in(draw, s, False)
+
+
+@PROPS
+@given(worlds(), st.data(), st.booleans())
+def test_a_straight_walk_arrives_exactly_when_its_segment_has_a_cost(world, data, cut):
+    """With time enough, a straight walk reaches its end if and only if the segment is
+    not blocked, also from or to a grid corner (leaving or entering the corner's own cell
+    diagonally, between two NO-GO cells, is squeezed as a diagonal move is)."""
+    s, sampling = world
+    grid = grid_from_slowness(s)
+    p, q = corner_or_point(data.draw, s), corner_or_point(data.draw, s)
+    # (an end whose own cell is NO-GO, on its edge, is stopped short of by design)
+    assume(math.isfinite(s[cell_at(p[0], p[1], s.shape)]))
+    assume(math.isfinite(s[cell_at(q[0], q[1], s.shape)]))
+    got = polyline_walk(np.array([p, q]), grid, sampling, 1.0, 1e6, cut)
+    cost = plain_segment_cost(p, q, s, sampling, cut)
+    assert got.reached_destination == math.isfinite(cost)
+    expected = reference_walk([p, q], s, sampling, 1.0, 1e6, cut)
+    assert (got.blocked, got.reached_destination) == (expected[3], expected[4])
+    assert got.position == pytest.approx(expected[2], rel=1e-9, abs=1e-9)
+
+
+def test_a_walk_into_a_squeezed_corner_stops_short_of_it():
+    s = np.ones((3, 3))
+    s[0, 1] = s[1, 0] = np.inf  # the corner (0.5, 0.5) is squeezed between them
+    grid = grid_from_slowness(s)
+    into = polyline_walk(np.array([(0.0, 0.0), (0.5, 0.5)]), grid, (1.0, 1.0), 1.0, 10.0)
+    assert into.blocked and into.blocked_reason == "diagonal_squeeze"
+    assert into.position[0] < 0.5 and cell_at(*into.position, s.shape) == (0, 0)
+    cut = polyline_walk(np.array([(0.0, 0.0), (0.5, 0.5)]), grid, (1.0, 1.0), 1.0, 10.0, True)
+    assert cut.reached_destination
+    # from the corner's own cell side it is no squeeze
+    assert polyline_walk(
+        np.array([(2.0, 2.0), (0.5, 0.5)]), grid, (1.0, 1.0), 1.0, 10.0
+    ).reached_destination
