@@ -220,7 +220,7 @@ class Settings(BaseSettings):
         False,
         description="FastAPI's own OpenTelemetry request spans, metrics and logs, sent to "
         "the providers an OpenTelemetry SDK set up in the process; off, FastAPI does not "
-        "look for them (that look costs ~15 us a request)",
+        "look for them (that look costs about 10 us a request)",
     )
 
     _deprecations: list[str] = PrivateAttr(default_factory=list)

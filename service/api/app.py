@@ -151,7 +151,7 @@ def _telemetry(enabled: bool) -> dict:
     """FastAPI's native OpenTelemetry switched as the settings say.
 
     FastAPI 0.16x and later instrument every request when an OpenTelemetry SDK has set up
-    providers, and look for them on every request (~15 us of a ~200 us time step) even
+    providers, and look for them on every request (about 10 us of a ~200 us time step) even
     when none has. Off by default: the service has its own access log and ``/metrics``.
     Older FastAPI has no such instrumentation and no ``telemetry`` argument.
     """
