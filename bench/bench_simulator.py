@@ -15,11 +15,16 @@ real ``python2.7``. Per mode it prints:
 * *displacement share*: the steps whose straight displacement (new position - old)
   differs from ``distance_m`` by more than 1 cm. A step that bends round a corner is
   shorter in a straight line than along its path, so a few are expected even when the
-  loop is exact; the distance ratio is the exact check;
+  loop is exact; the distance ratio is the exact check. With ``--slope-distance`` (every
+  route and step asks ``slope_distance: true``) ``distance_m`` is a 3-D length, so the
+  share is also given against the *3-D* straight displacement: the planar displacement
+  with the height difference between the two positions, each height bilinear between the
+  four surrounding cell centres of the raster's elevation (clamped to the border
+  centres; a NaN height at either end counts the step as level);
 * blocked units (a step reported ``blocked``) and stuck ones (``endpoint_no_go`` or
   ``no_route`` on a later step: the unit can never be re-planned).
 
-Run: ``python -m bench.bench_simulator [--units 20] [--seed 7] [--client]``.
+Run: ``python -m bench.bench_simulator [--units 20] [--seed 7] [--client] [--slope-distance]``.
 """
 
 from __future__ import annotations
@@ -38,7 +43,7 @@ import httpx
 import numpy as np
 
 from bench.http import REPO, ServerProcess
-from service.raster.files import load_raster
+from service.raster.files import load_raster, with_elevation
 
 #: (raster, top speed m/s) of the three unit classes.
 CLASSES = (("goteborg-infantry", 1.5), ("goteborg-tracked", 4.0), ("goteborg-wheeled", 8.0))
@@ -46,9 +51,12 @@ STEP_S = 60.0
 CLIENT27 = Path(__file__).with_name("simulator_client27.py")
 
 
-def pick_units(grid_raster, classes, count: int, seed: int, client, max_km: float) -> list[dict]:
+def pick_units(
+    grid_raster, classes, count: int, seed: int, client, max_km: float, slope: bool = False
+) -> list[dict]:
     """Seeded units on land (the largest region of ``grid_raster``) whose route the
-    server can plan on their class's raster, with that route's time and length."""
+    server can plan on their class's raster, with that route's time and length
+    (``slope``: the route and every step ask ``slope_distance``)."""
     rng = np.random.default_rng(seed)
     labels = grid_raster.components(False)
     sizes = np.bincount(labels.ravel())
@@ -69,6 +77,8 @@ def pick_units(grid_raster, classes, count: int, seed: int, client, max_km: floa
         )
         dest = grid_raster.cell_centre(b[0] + rng.uniform(-0.5, 0.5), b[1] + rng.uniform(-0.5, 0.5))
         body = {"start": list(start), "destination": list(dest), "max_speed_mps": speed}
+        if slope:
+            body["slope_distance"] = True
         route = client.post(f"/rasters/{raster}/route", json=body).json()
         if "cost_m" not in route or route["cost_m"] <= 0:
             continue
@@ -80,6 +90,7 @@ def pick_units(grid_raster, classes, count: int, seed: int, client, max_km: floa
                 "destination": list(dest),
                 "travel_time_s": route["travel_time_s"],
                 "length_m": route["length_m"],
+                "slope_distance": slope,
             }
         )
     return units
@@ -93,6 +104,7 @@ class Walk:
         self.position = list(unit["start"])
         self.time_s = self.distance_m = 0.0
         self.steps = self.off_steps = 0
+        self.moves: list[list[float]] = []  # [x0, y0, x1, y1, distance_m] per step
         self.arrived = self.blocked = self.stuck = False
         self.error: str | None = None
 
@@ -101,12 +113,15 @@ class Walk:
         return not (self.arrived or self.stuck)
 
     def query(self) -> dict:
-        return {
+        q = {
             "start": self.position,
             "destination": self.unit["destination"],
             "time_step_s": STEP_S,
             "max_speed_mps": self.unit["speed"],
         }
+        if self.unit.get("slope_distance"):
+            q["slope_distance"] = True
+        return q
 
     def take(self, answer: dict) -> None:
         """One step's answer (or error entry ``{"ok": False, "code": ...}``)."""
@@ -116,6 +131,7 @@ class Walk:
         new = answer["position"]
         moved = math.hypot(new[0] - self.position[0], new[1] - self.position[1])
         self.off_steps += abs(moved - answer["distance_m"]) > 0.01
+        self.moves.append([*self.position, *new, answer["distance_m"]])
         self.steps += 1
         self.time_s += answer["time_s"]
         self.distance_m += answer["distance_m"]
@@ -138,6 +154,7 @@ class Walk:
             "blocked": self.blocked,
             "stuck": self.stuck,
             "error": self.error,
+            "moves": self.moves,
         }
 
 
@@ -195,10 +212,47 @@ def spread(values: list[float]) -> str:
     return f"{min(values):.4f} / {statistics.median(values):.4f} / {max(values):.4f}"
 
 
-def summarise(mode: str, results: list[dict], seconds: float) -> dict:
+class Heights:
+    """Ground height at map points: bilinear between the four surrounding cell centres of
+    a raster's elevation (clamped to the border centres), NaN where one of them is."""
+
+    def __init__(self, raster) -> None:
+        self.raster = raster
+        self.z = np.asarray(raster.elevation, dtype=np.float64)
+
+    def at(self, x: float, y: float) -> float:
+        col, row = self.raster.fractional_cell(x, y)
+        rows, cols = self.z.shape
+        r = min(max(row - 0.5, 0.0), rows - 1.0)
+        c = min(max(col - 0.5, 0.0), cols - 1.0)
+        r0, c0 = min(int(r), max(rows - 2, 0)), min(int(c), max(cols - 2, 0))
+        fr, fc = r - r0, c - c0
+        q = self.z[r0 : r0 + 2, c0 : c0 + 2]
+        if q.shape != (2, 2):  # a one-row or one-column raster
+            return float(q.flat[0])
+        top = q[0, 0] * (1 - fc) + q[0, 1] * fc
+        bottom = q[1, 0] * (1 - fc) + q[1, 1] * fc
+        return float(top * (1 - fr) + bottom * fr)
+
+
+def off_3d(results: list[dict], heights: Heights) -> int:
+    """Steps whose 3-D straight displacement differs from ``distance_m`` by > 1 cm."""
+    off = 0
+    for r in results:
+        for x0, y0, x1, y1, d in r["moves"]:
+            dz = heights.at(x1, y1) - heights.at(x0, y0)
+            dz = 0.0 if math.isnan(dz) else dz
+            off += abs(math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2 + dz * dz) - d) > 0.01
+    return off
+
+
+def summarise(
+    mode: str, results: list[dict], seconds: float, heights: Heights | None = None
+) -> dict:
     arrived = [r for r in results if r["arrived"]]
     steps = sum(r["steps"] for r in results)
     off = sum(r["off_steps"] for r in results)
+    off3 = None if heights is None else off_3d(results, heights)
     summary = {
         "mode": mode,
         "units": len(results),
@@ -207,20 +261,24 @@ def summarise(mode: str, results: list[dict], seconds: float) -> dict:
         "distance_ratio": [r["distance_ratio"] for r in arrived],
         "steps": steps,
         "off_steps": off,
+        "off_steps_3d": off3,
         "blocked_units": sum(r["blocked"] for r in results),
         "stuck_units": sum(r["stuck"] for r in results),
         "stuck_codes": sorted({r["error"] for r in results if r["stuck"]}),
         "seconds": seconds,
     }
+    if not steps:
+        print(f"{mode:>8}: no steps")
+        return summary
+    against_3d = "" if off3 is None else f"against the 3-D displacement {off3}/{steps} "
+    against_3d += "" if off3 is None else f"({off3 / steps:.1%}); "
     print(
         f"{mode:>8}: {len(arrived)}/{len(results)} arrived in {steps} steps ({seconds:.1f} s); "
         f"arrival / travel_time_s min/median/max {spread(summary['arrival_ratio'])}; "
         f"summed distance_m / length_m {spread(summary['distance_ratio'])}; "
         f"steps with |displacement - distance_m| > 1 cm: {off}/{steps} "
-        f"({off / steps:.1%}); blocked units {summary['blocked_units']}, "
+        f"({off / steps:.1%}); {against_3d}blocked units {summary['blocked_units']}, "
         f"stuck {summary['stuck_units']} {summary['stuck_codes'] or ''}"
-        if steps
-        else f"{mode:>8}: no steps"
     )
     return summary
 
@@ -241,29 +299,43 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--client", action="store_true", help="also through the 2.7 client")
     parser.add_argument("--client-units", type=int, default=4)
+    parser.add_argument(
+        "--slope-distance",
+        action="store_true",
+        help="routes and steps with slope_distance (3-D lengths; the raster needs elevation)",
+    )
     parser.add_argument("--out", type=Path, help="write the figures as JSON here")
     args = parser.parse_args(argv)
     classes = [(c.split(":")[0], float(c.split(":")[1])) for c in args.classes.split(",")]
     grid = load_raster(args.rasters / args.grid)
+    heights = None
+    if args.slope_distance:
+        grid = with_elevation(grid, args.rasters / args.grid)
+        if grid.elevation is None:
+            parser.error(f"--slope-distance: {args.grid} has no elevation")
+        heights = Heights(grid)
     figures = {}
     with ServerProcess(args.rasters) as server, httpx.Client(base_url=server.url, timeout=120) as c:
-        units = pick_units(grid, classes, args.units, args.seed, c, args.max_km)
+        units = pick_units(
+            grid, classes, args.units, args.seed, c, args.max_km, args.slope_distance
+        )
         print(
             f"{len(units)} units on {', '.join(r for r, _ in classes)}; routes "
             f"{spread([u['travel_time_s'] for u in units])} s (min/median/max); "
-            f"steps of {STEP_S:g} s"
+            f"steps of {STEP_S:g} s" + (", slope_distance" if args.slope_distance else "")
         )
         for mode, run in (("single", run_single), ("batch", run_batch)):
             began = time.perf_counter()
             results = run(c, units)
-            figures[mode] = summarise(mode, results, time.perf_counter() - began)
+            figures[mode] = summarise(mode, results, time.perf_counter() - began, heights)
         if args.client:
             began = time.perf_counter()
             results = run_client27(server.url, units[: args.client_units])
             if results is None:
                 print("  client: no python2.7 found, skipped")
             else:
-                figures["client27"] = summarise("client27", results, time.perf_counter() - began)
+                seconds = time.perf_counter() - began
+                figures["client27"] = summarise("client27", results, seconds, heights)
     if args.out:
         args.out.write_text(json.dumps(figures, indent=1))
     return 0

@@ -23,12 +23,18 @@ def walk(client, api_error, unit, step_s):
         "blocked": False,
         "stuck": False,
         "error": None,
+        "moves": [],
     }
     used = travelled = 0.0
     while result["steps"] < limit:
         try:
             answer = client.resistance(
-                unit["raster"], position, unit["destination"], step_s, unit["speed"]
+                unit["raster"],
+                position,
+                unit["destination"],
+                step_s,
+                unit["speed"],
+                slope_distance=True if unit.get("slope_distance") else None,
             )
         except api_error as exc:
             result["stuck"], result["error"] = True, exc.code
@@ -37,6 +43,7 @@ def walk(client, api_error, unit, step_s):
         moved = math.hypot(new[0] - position[0], new[1] - position[1])
         result["off_steps"] += int(abs(moved - answer["distance_m"]) > 0.01)
         result["steps"] += 1
+        result["moves"].append([position[0], position[1], new[0], new[1], answer["distance_m"]])
         used += answer["time_s"]
         travelled += answer["distance_m"]
         result["blocked"] = result["blocked"] or bool(answer["blocked"])

@@ -28,3 +28,41 @@ def test_simulator_bench_runs_on_a_tiny_raster(tmp_path, capsys):
         assert figures[mode]["units"] == figures[mode]["arrived"] + figures[mode]["stuck_units"]
         assert figures[mode]["steps"] > 0
     assert "arrival / travel_time_s" in capsys.readouterr().out
+
+
+def test_simulator_bench_steps_with_slope_distance(tmp_path, capsys):
+    folder = tmp_path / "rasters"
+    folder.mkdir()
+    values = np.full((30, 30), 20, dtype=np.uint8)
+    values[8:22, 14:17] = 90
+    write_raster(folder / "hill.tif", values)
+    rows, cols = np.mgrid[0:30, 0:30]
+    heights = (40.0 * np.sin(rows / 5.0) * np.cos(cols / 7.0)).astype(np.float32)
+    heights[3, 3] = np.nan  # an unknown height counts as level
+    write_raster(folder / "hill.elevation.tif", heights)
+    out = tmp_path / "figures.json"
+    argv = ["--rasters", str(folder), "--grid", "hill.tif", "--units", "3", "--max-km", "0.2"]
+    argv += ["--classes", "hill:1.5,hill:4,hill:8", "--slope-distance", "--out", str(out)]
+    assert bench_simulator.main(argv) == 0
+    figures = json.loads(out.read_text())
+    for mode in ("single", "batch"):
+        assert figures[mode]["steps"] > 0
+        assert 0 <= figures[mode]["off_steps_3d"] <= figures[mode]["steps"]
+    printed = capsys.readouterr().out
+    assert "slope_distance" in printed and "against the 3-D displacement" in printed
+
+
+def test_heights_are_bilinear_between_centres_and_clamped(tmp_path):
+    from service.raster.files import load_raster, with_elevation
+
+    write_raster(tmp_path / "g.tif", np.full((3, 4), 20, dtype=np.uint8))
+    z = np.arange(12, dtype=np.float32).reshape(3, 4) * 10.0  # 10 per column, 40 per row
+    write_raster(tmp_path / "g.elevation.tif", z)
+    raster = with_elevation(load_raster(tmp_path / "g.tif"), tmp_path / "g.tif")
+    heights = bench_simulator.Heights(raster)
+    x, y = raster.cell_centre(1, 2)
+    assert heights.at(x, y) == 60.0
+    x, y = raster.cell_centre(1.25, 2.5)  # a quarter row down, half a column right
+    assert abs(heights.at(x, y) - (60.0 + 10.0 + 5.0)) < 1e-9
+    x, y = raster.cell_centre(-0.4, 3.4)  # outside the centre lattice: the corner centre
+    assert heights.at(x, y) == 30.0
