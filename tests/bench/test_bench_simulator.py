@@ -66,3 +66,15 @@ def test_heights_are_bilinear_between_centres_and_clamped(tmp_path):
     assert abs(heights.at(x, y) - (60.0 + 10.0 + 5.0)) < 1e-9
     x, y = raster.cell_centre(-0.4, 3.4)  # outside the centre lattice: the corner centre
     assert heights.at(x, y) == 30.0
+
+
+def test_slope_model_check_runs_and_finds_the_worked_example(tmp_path, capsys):
+    from bench import check_slope_model
+
+    write_raster(tmp_path / "g.tif", np.full((6, 6), 20, dtype=np.uint8))
+    rows, cols = np.mgrid[0:6, 0:6]
+    write_raster(tmp_path / "g.elevation.tif", (3.0 * rows * cols).astype(np.float32))
+    argv = ["--raster", str(tmp_path / "g.tif"), "--samples", "200"]
+    assert check_slope_model.main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "re-planned 9.0078 m (+16.04%)" in printed and "grid corners" in printed
