@@ -78,3 +78,14 @@ def test_slope_model_check_runs_and_finds_the_worked_example(tmp_path, capsys):
     assert check_slope_model.main(argv) == 0
     printed = capsys.readouterr().out
     assert "re-planned 9.0078 m (+16.04%)" in printed and "grid corners" in printed
+
+
+def test_slope_route_bench_runs(tmp_path, capsys):
+    from bench import bench_slope_routes
+
+    write_raster(tmp_path / "g.tif", np.full((20, 20), 20, dtype=np.uint8))
+    rows, cols = np.mgrid[0:20, 0:20]
+    write_raster(tmp_path / "g.elevation.tif", (2.0 * rows + cols).astype(np.float32))
+    argv = ["--raster", str(tmp_path / "g.tif"), "--routes", "2", "--reach", "5"]
+    assert bench_slope_routes.main(argv) == 0
+    assert "16 neighbours, slope_distance" in capsys.readouterr().out
