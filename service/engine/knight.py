@@ -101,7 +101,7 @@ def find_path16(
             f"no route from cell {tuple(start)} to cell {tuple(dest)}: an endpoint is NO-GO"
         )
     one = np.zeros(1)
-    cost, expanded, ids = _astar16(
+    cost, expanded, ids = astar_moves(
         codes,
         lut,
         heights,
@@ -115,6 +115,7 @@ def find_path16(
         float(sampling[1]),
         bool(corner_cutting),
         grid.min_slowness,
+        16,
     )
     if ids.size == 0:
         raise NoRoute(
@@ -148,12 +149,14 @@ def _step_cost(codes, lut, ur, uc, k, su, sv, length, corner_cutting):  # pragma
 
 
 @numba.njit(cache=True, nogil=True)
-def _astar16(
-    codes, lut, elev, src, src_g, tgt, tgt_g, aim, hoff, res_y, res_x, corner_cutting, hscale
+def astar_moves(
+    codes, lut, elev, src, src_g, tgt, tgt_g, aim, hoff, res_y, res_x, corner_cutting, hscale, moves
 ):  # pragma: no cover - compiled
     """A* from the sources ``src`` (at costs ``src_g``) until a virtual node, reached from
     each target cell ``tgt`` at cost ``tgt_g``, settles; ``(cost, expanded, ids)`` with
-    ``ids`` the cells from a source to the target cell the path ends at.
+    ``ids`` the cells from a source to the target cell the path ends at. ``moves`` is 16,
+    or 8 for the king's moves alone (slope-true 8-neighbour routes from points,
+    :mod:`.slope_points`).
 
     The bound is ``hscale * max(0, euclid(v, aim) - hoff / hscale)``: for a target point
     in cell ``aim`` that is consistent with ``hoff`` half a cell diagonal (times
@@ -200,7 +203,7 @@ def _astar16(
                 push(hkey, hnode, size, g[n], n)
                 size += 1
         su = lut[codes[ur, uc]]
-        for k in range(16):
+        for k in range(moves):
             vr = ur + DR[k]
             vc = uc + DC[k]
             if vr < 0 or vr >= rows or vc < 0 or vc >= cols:
@@ -275,7 +278,7 @@ def find_path16_points(
     hscale = grid.min_slowness
     hoff = hscale * float(np.hypot(res_y, res_x)) / 2.0
     aim = b[0] * cols + b[1]
-    cost, expanded, ids = _astar16(
+    cost, expanded, ids = astar_moves(
         grid.codes,
         grid.lut,
         np.zeros((0, 0), dtype=np.float32),
@@ -289,6 +292,7 @@ def find_path16_points(
         res_x,
         cc,
         hscale,
+        16,
     )
     direct = np.inf
     if joins_directly(p, q, grid.shape, DR, DC):
