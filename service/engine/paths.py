@@ -4,7 +4,8 @@ Every least-cost question is asked on one of these graphs over the cell centres:
 
 * ``neighbours`` 8 (king's moves) or 16 (also knight's moves, :mod:`.knight`);
 * ``corner_cutting``: whether a diagonal king's move may pass between two NO-GO cells;
-* ``elevation``: step lengths are planar, or 3-D over the ground (:mod:`.slope`).
+* ``elevation``: step lengths are planar, or 3-D over the ground (:mod:`.slope`; from
+  exact points over the ground of :mod:`.surface`, :mod:`.slope_points`).
 
 :func:`shortest_path` picks the kernel for a graph; :func:`path_cost` and
 :func:`step_lengths` measure a cell path on it. The fast 8-neighbour planar search with
@@ -23,6 +24,12 @@ from service.engine import slope as slope_engine
 from service.engine.grid import Grid
 from service.engine.knight import find_path16
 from service.engine.route import PathResult, find_path
+from service.engine.segments import polyline_cost, polyline_length
+from service.engine.slope_points import (
+    find_path_slope_points,
+    slope_polyline_cost,
+    slope_polyline_length,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,21 +68,38 @@ def shortest_path(
     NoRoute
         If an endpoint is NO-GO or ``dest`` cannot be reached from ``start``.
     """
-    # The plain engines join cell centres: a point's cell (centre coordinates, floor(x + 1/2)).
-    a = (math.floor(start[0] + 0.5), math.floor(start[1] + 0.5))
-    b = (math.floor(dest[0] + 0.5), math.floor(dest[1] + 0.5))
-    if graph.neighbours == 16:
-        return find_path16(grid, a, b, sampling, graph.corner_cutting, graph.elevation)
-    if graph.elevation is not None:
-        return slope_engine.find_path_3d(
-            grid, graph.elevation, a, b, sampling, graph.corner_cutting
+    if graph.elevation is not None:  # from the exact points (centres: the cell search's)
+        return find_path_slope_points(
+            grid, graph.elevation, start, dest, sampling, graph.corner_cutting, graph.neighbours
         )
+    if graph.neighbours == 16:
+        # The plain engine joins cell centres: a point's cell (floor(x + 1/2)).
+        a = (math.floor(start[0] + 0.5), math.floor(start[1] + 0.5))
+        b = (math.floor(dest[0] + 0.5), math.floor(dest[1] + 0.5))
+        return find_path16(grid, a, b, sampling, graph.corner_cutting)
     return find_path(grid, start, dest, sampling, graph.corner_cutting, workspace=workspace)
 
 
 def step_lengths(cells: np.ndarray, sampling: tuple[float, float], graph: Graph) -> np.ndarray:
     """Length of each step of a cell path on ``graph`` (3-D with its elevation)."""
     return slope_engine.step_lengths(cells, sampling, graph.elevation)
+
+
+def line_cost(points, codes, lut, sampling, graph: Graph) -> float:
+    """The cost of a polyline in centre coordinates on ``graph`` (planar, or slope-true
+    over its elevation, which must be on the shape of ``codes``)."""
+    if graph.elevation is None:
+        return polyline_cost(points, codes, lut, sampling, graph.corner_cutting)
+    return slope_polyline_cost(
+        points, codes, lut, graph.elevation, sampling, graph.corner_cutting, graph.neighbours
+    )
+
+
+def line_length(points, sampling, graph: Graph) -> float:
+    """The length of a polyline: planar, or 3-D over the ground of ``graph``."""
+    if graph.elevation is None:
+        return polyline_length(points, sampling)
+    return slope_polyline_length(points, graph.elevation, sampling, graph.neighbours)
 
 
 def mean_slowness(cells: np.ndarray, grid: Grid) -> np.ndarray:

@@ -180,7 +180,7 @@ def find_path_slope_points(
 
 
 def slope_polyline_cost(
-    points, grid: Grid, elevation, sampling, corner_cutting: bool, neighbours: int = 8
+    points, codes, lut, elevation, sampling, corner_cutting: bool, neighbours: int = 8
 ) -> float:
     """Summed slope-true costs of a polyline's pieces (``inf`` if one is blocked)."""
     pts = np.ascontiguousarray(points, dtype=np.float64)
@@ -188,8 +188,8 @@ def slope_polyline_cost(
     return float(
         _polyline(
             pts,
-            grid.codes,
-            grid.lut,
+            codes,
+            lut,
             elevation,
             float(sampling[0]),
             float(sampling[1]),

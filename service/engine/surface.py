@@ -215,6 +215,8 @@ def piece_cost(pr, pc, qr, qc, codes, lut, elev, res_y, res_x, dr, dc):  # pragm
     j = 0
     for i in range(c_end.size):
         s = lut[codes[cr[i], ccol[i]]]
+        if s == np.inf:
+            return np.inf
         hi = c_end[i]
         while True:
             top = min(hi, t_end[j])

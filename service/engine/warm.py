@@ -22,11 +22,19 @@ from service.engine.alternatives import alternative_paths
 from service.engine.costdistance import cost_distance, join_near_centres
 from service.engine.grid import Grid
 from service.engine.landmarks import build_landmarks
-from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
+from service.engine.paths import (
+    Graph,
+    line_cost,
+    line_length,
+    path_cost,
+    shortest_path,
+    step_lengths,
+)
 from service.engine.placing import own_crs_position
 from service.engine.resistance import time_step_walk
 from service.engine.router import Router, RouterConfig
 from service.engine.segments import polyline_cost
+from service.engine.slope_walk import slope_polyline_walk
 from service.engine.viewshed import add_viewshed
 from service.engine.walk import polyline_walk, segment_cells
 from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
@@ -82,6 +90,19 @@ def _graphs(corner_cutting: bool) -> list[Graph]:
     return graphs
 
 
+def _slope_points(grid: Grid, graph: Graph) -> None:
+    """Slope-true routes from points (one on a move's segment), walked and measured."""
+    assert graph.elevation is not None
+    for p in ((0.3, 0.2), (0.0, 0.5)):
+        found = shortest_path(grid, p, (SIDE - 1.2, SIDE - 1.4), SAMPLING, graph)
+        line = found.points
+        slope_polyline_walk(
+            line, grid, graph.elevation, SAMPLING, 1.0, 4.0, graph.corner_cutting, graph.neighbours
+        )
+        line_cost(line, grid.codes, grid.lut, SAMPLING, graph)
+        line_length(line, SAMPLING, graph)
+
+
 def warm_up() -> None:
     """Run each kernel on tiny grids with every argument type the service uses."""
     start, dest = (0, 0), (SIDE - 1, SIDE - 1)
@@ -104,6 +125,8 @@ def warm_up() -> None:
                 )
                 if dtype != np.uint32:
                     alternative_paths(grid, start, dest, SAMPLING, graph, 3, max_searches=3)
+                if graph.elevation is not None:
+                    _slope_points(grid, graph)
     for writable in (False, True):
         visible = np.zeros((SIDE, SIDE), dtype=bool)
         add_viewshed(visible, _heights(writable), (0, 0), SAMPLING, 1.0, 1.0, 9.0)

@@ -32,9 +32,8 @@ from service.engine.objective import (
     scaled_grid,
     valued_grid,
 )
-from service.engine.paths import path_cost
+from service.engine.paths import line_cost, path_cost
 from service.engine.router import Router, RouterConfig
-from service.engine.segments import polyline_cost
 from service.errors import InvalidObjective, NoLayers, UnknownLayer, UnsupportedCombination
 from service.ops.endpoints import Endpoints
 from service.ops.options import Limits, Objective, RouteOptions
@@ -227,8 +226,8 @@ def objective_fields(
     def measured(values) -> float:
         part = valued_grid(view.grid, values, window)
         if line is not None:
-            cc = graph.corner_cutting
-            return polyline_cost(line - shift, part.codes, part.lut, view.sampling, cc)
+            part_graph = graph.window(*window)
+            return line_cost(line - shift, part.codes, part.lut, view.sampling, part_graph)
         return path_cost(cells - shift.astype(np.int64), part, view.sampling, graph.window(*window))
 
     def seconds(cost):

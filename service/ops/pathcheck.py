@@ -7,8 +7,8 @@ way point to the next at top speed; if not, where the unit would first be stoppe
 (1 mm short of the cell it cannot enter, as a time step stops it) and that cell, and
 the least-cost detour between the leg's exact ends with its way points (as the route's
 way points: no straight leg of them crosses NO-GO), sought with the request's options.
-With ``slope_distance`` (whose routes still join cell centres) the straight legs run
-between the way points' cells' centres on 3-D lengths.
+With ``slope_distance`` the straight legs run over the ground (3-D lengths, the bilinear
+surface of :mod:`service.engine.surface`) between the exact way points too.
 """
 
 from __future__ import annotations
@@ -17,10 +17,8 @@ import math
 
 import numpy as np
 
-from service.engine.line import straight_line_cells
-from service.engine.paths import step_lengths
-from service.engine.resistance import time_step_walk
-from service.engine.segments import polyline_length
+from service.engine.paths import line_length
+from service.engine.slope_walk import slope_polyline_walk
 from service.engine.walk import polyline_walk
 from service.errors import EndpointNoGo, NoRoute, RequestTooLarge
 from service.ops.endpoints import Endpoints, cell_echo, locate_all, view_around
@@ -86,24 +84,16 @@ def _straight(view, local, graph, options: RouteOptions, vmax):
     """``(walk to the end or the first NO-GO, its length, its two ends in centre
     coordinates)`` of the straight leg: from the exact way point to the exact next one
     (the walk of :func:`~service.engine.walk.polyline_walk`, stopped 1 mm short of the
-    NO-GO cell it cannot enter), or, with slope distance, between their cells' centres
-    on 3-D step lengths."""
+    NO-GO cell it cannot enter), with slope distance over the ground."""
+    line = np.array([local.p, local.q], dtype=np.float64)
+    cc = options.corner_cutting
     if graph.elevation is None:
-        line = np.array([local.p, local.q], dtype=np.float64)
-        step = polyline_walk(line, view.grid, view.sampling, vmax, math.inf, options.corner_cutting)
-        return step, polyline_length(line, view.sampling), line
-    cells = straight_line_cells(local.start, local.dest)
-    step = time_step_walk(
-        cells,
-        view.grid,
-        view.sampling,
-        vmax,
-        math.inf,
-        options.corner_cutting,
-        elevation=graph.elevation,
-    )
-    length = float(step_lengths(cells, view.sampling, graph).sum())
-    return step, length, cells[[0, -1]].astype(np.float64)
+        step = polyline_walk(line, view.grid, view.sampling, vmax, math.inf, cc)
+    else:
+        step = slope_polyline_walk(
+            line, view.grid, graph.elevation, view.sampling, vmax, math.inf, cc, graph.neighbours
+        )
+    return step, line_length(line, view.sampling, graph), line
 
 
 def _leg(raster, index, ends, options: RouteOptions, limits: Limits, vmax, epsilon_m):

@@ -5,7 +5,9 @@ and picks the search: the raster's router (landmarks, reuse cache) or window sea
 the 8-neighbour planar graph, the plain engine search for 16 neighbours, slope-true
 distance or an objective's weighted grid (:mod:`.objective`: landmarks and the reuse
 cache serve only an objective of time alone, a constant multiple of the time cost; their
-bounds and trees hold for nothing else). Every route-like operation calls it, so every
+bounds and trees hold for nothing else). Every engine routes from the exact start point to
+the exact destination point (slope-true distance over the ground of
+:mod:`service.engine.surface`). Every route-like operation calls it, so every
 option reaches every answer; a combination no engine offers is refused here with
 ``unsupported_combination``. With ``options.snap`` it first moves an endpoint that
 cannot be used to the nearest one that can (:func:`snap_ends`).
@@ -19,9 +21,15 @@ import numpy as np
 
 from service.engine.grid import Grid
 from service.engine.knight import find_path16_points
-from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
+from service.engine.paths import (
+    Graph,
+    line_cost,
+    line_length,
+    path_cost,
+    shortest_path,
+    step_lengths,
+)
 from service.engine.router import SearchNeeded
-from service.engine.segments import polyline_cost, polyline_length
 from service.errors import NoRoute, RequestTooLarge, UnsupportedCombination
 from service.ops.endpoints import Endpoints, cell_echo, require_passable, view_around
 from service.ops.objective import objective_grid, require_layers, require_time
@@ -54,9 +62,7 @@ class Found:
     ``cost`` is the searched cost: on ``grid``, which is the view's own unless the options'
     objective weighs more than time (``seen``: its viewshed); ``graph`` the moves it may
     make. ``points`` is the path as a polyline in the view's centre coordinates, from the
-    exact start point through cell centres to the exact destination point (the 8-neighbour
-    planar graph); the other engines still join the endpoints' cell centres, so there it is
-    the centres of ``cells``.
+    exact start point through cell centres to the exact destination point.
     """
 
     view: CostRaster
@@ -169,13 +175,9 @@ def least_cost(
         return Found(
             raster, ends, route.cells, route.cost, grid, graph, seen, route.polyline, snapped
         )
-    if graph.planar_king:  # the objective's 8-neighbour grid: from the exact points
-        found = shortest_path(grid, ends.p, ends.q, raster.sampling, graph)
-        return Found(
-            raster, ends, found.cells, found.cost, grid, graph, seen, found.points, snapped
-        )
-    found = shortest_path(grid, ends.start, ends.dest, raster.sampling, graph)
-    return Found(raster, ends, found.cells, found.cost, grid, graph, seen, snapped=snapped)
+    # The objective's 8-neighbour grid, or slope-true distance: from the exact points.
+    found = shortest_path(grid, ends.p, ends.q, raster.sampling, graph)
+    return Found(raster, ends, found.cells, found.cost, grid, graph, seen, found.points, snapped)
 
 
 def _require_connected(raster, ends: Endpoints, corner_cutting: bool) -> None:
@@ -202,8 +204,8 @@ def real_cost(found: Found) -> float:
     if found.grid is view.grid:
         return found.cost
     if found.points is not None:
-        grid, cc = view.grid, found.graph.corner_cutting
-        return polyline_cost(found.points, grid.codes, grid.lut, view.sampling, cc)
+        grid = view.grid
+        return line_cost(found.points, grid.codes, grid.lut, view.sampling, found.graph)
     return path_cost(found.cells, view.grid, view.sampling, found.graph)
 
 
@@ -228,8 +230,8 @@ def route_fields(
 ) -> dict:
     """Cost, travel time, length, mean resistance and cell count of a path (its
     polyline ``points`` when given, else its cells' centres)."""
-    if points is not None and graph.elevation is None:
-        length = polyline_length(points, view.sampling)
+    if points is not None:  # 3-D over the ground with slope distance
+        length = line_length(points, view.sampling, graph)
     else:
         length = float(step_lengths(cells, view.sampling, graph).sum())
     if cost > 0:

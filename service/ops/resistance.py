@@ -15,9 +15,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from service.engine.line import straight_line_cells
 from service.engine.resistance import TimeStep, time_step_walk
 from service.engine.router import SearchNeeded
+from service.engine.slope_walk import slope_polyline_walk
 from service.engine.walk import polyline_walk, segment_cells
 from service.errors import EndpointNoGo, NoRoute, UnsupportedCombination
 from service.ops.endpoints import (
@@ -58,14 +58,11 @@ def walk_leg(
         raise SearchNeeded
     graph = graph_of(raster, options)
     view, local = view_around(raster, ends)
-    line = None  # the polyline walked exactly, when the graph is planar
+    line = None  # the polyline walked exactly
     snapped = NOT_SNAPPED
     if path == "straight":
-        if graph.elevation is None:
-            line = np.array([local.p, local.q])
-            cells = segment_cells(local.p, local.q, view.shape)
-        else:
-            cells = straight_line_cells(local.start, local.dest)
+        line = np.array([local.p, local.q])
+        cells = segment_cells(local.p, local.q, view.shape)
     elif view.no_go[local.start]:
         if options.snap:  # the destination still leaves NO-GO, for the echo
             ends, snapped = snap_ends(raster, ends, options, fixed_start=True)
@@ -77,7 +74,18 @@ def walk_leg(
         view, local, cells = found.view, found.local, found.cells
         graph, snapped = found.graph, found.snapped
         line = found.points
-    if line is not None:
+    if line is not None and graph.elevation is not None:  # over the ground, 3-D
+        step = slope_polyline_walk(
+            line,
+            view.grid,
+            graph.elevation,
+            view.sampling,
+            max_speed_mps,
+            time_step_s,
+            options.corner_cutting,
+            graph.neighbours,
+        )
+    elif line is not None:
         step = polyline_walk(
             line, view.grid, view.sampling, max_speed_mps, time_step_s, options.corner_cutting
         )

@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from service.engine.alternatives import alternative_paths
-from service.engine.paths import path_cost, step_lengths, step_means
-from service.engine.segments import polyline_cost, through_centres
+from service.engine.paths import line_cost, path_cost, step_lengths, step_means
+from service.engine.segments import through_centres
 from service.engine.viewshed import exposed_grid
 from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
 from service.ops.endpoints import locate
@@ -140,11 +140,11 @@ def exposure_fields(
     lengths = step_lengths(cells, view.sampling, found.graph)
     cost = path_cost(cells, view.grid, view.sampling, found.graph)
     if line is not None:
-        grid, cc = view.grid, options.corner_cutting
-        cost = polyline_cost(line, grid.codes, grid.lut, view.sampling, cc)
+        grid, graph = view.grid, found.graph
+        cost = line_cost(line, grid.codes, grid.lut, view.sampling, graph)
         # Seen slowness is s * visible: the cost on s * (1 + visible) less the cost on s.
         seen_grid = exposed_grid(grid.codes, grid.lut, visible, 1.0)
-        both = polyline_cost(line, seen_grid[0], seen_grid[1], view.sampling, cc)
+        both = line_cost(line, seen_grid[0], seen_grid[1], view.sampling, graph)
         exposed = max(both - cost, 0.0)
     elif len(cells) > 1:
         seen_slowness = step_means(cells, lambda r, c: view.grid.slowness_at(r, c) * visible[r, c])
@@ -218,9 +218,7 @@ def _with_alternatives(
             if rank > 0:
                 line = through_centres(local.p, cells, local.q)
                 grid = view.grid
-                real = polyline_cost(
-                    line, grid.codes, grid.lut, view.sampling, options.corner_cutting
-                )
+                real = line_cost(line, grid.codes, grid.lut, view.sampling, found.graph)
         elif found.grid is view.grid:
             real = alternative.cost
         else:
@@ -235,9 +233,7 @@ def _with_alternatives(
                 weighted = found.cost
                 if rank > 0:
                     g = found.grid
-                    weighted = polyline_cost(
-                        line, g.codes, g.lut, view.sampling, options.corner_cutting
-                    )
+                    weighted = line_cost(line, g.codes, g.lut, view.sampling, found.graph)
             fields.update(terms(found, options, max_speed_mps, cells, line, weighted, real))
             fields.pop("observers", None)
         shown = cells if line is None else line

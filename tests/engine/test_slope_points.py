@@ -137,7 +137,7 @@ def test_route_costs_equal_the_reference(world, data, cut, neighbours):
         return
     found = find_path_slope_points(grid, z, p, q, sampling, cut, neighbours)
     assert found.cost == pytest.approx(expected, rel=1e-9, abs=1e-12)
-    again = slope_polyline_cost(found.points, grid, z, sampling, cut, neighbours)
+    again = slope_polyline_cost(found.points, grid.codes, grid.lut, z, sampling, cut, neighbours)
     assert again == pytest.approx(expected, rel=1e-9, abs=1e-12)
     assert tuple(found.points[0]) == p and tuple(found.points[-1]) == q
 

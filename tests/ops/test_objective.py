@@ -16,10 +16,9 @@ from rasterio.crs import CRS
 
 from service.engine.reference import (
     reference_objective_slowness,
-    reference_path_cost,
-    reference_route_cost,
 )
 from service.engine.reference_points import plain_segment_cost, reference_point_route
+from service.engine.reference_slope import plain_piece, reference_slope_route
 from service.engine.viewshed import add_viewshed
 from service.errors import (
     InvalidObjective,
@@ -149,10 +148,11 @@ def terms_of(raster: CostRaster, objective: Objective):
 
 def path_cost_on(slowness, answer, graph) -> float:
     """The plain cost of the answer's path on ``slowness``: its exact polyline for the
-    planar graphs, its cells' centres with slope distance."""
-    if graph["slope_distance"]:
-        return reference_path_cost(to_cells(answer["path"]), slowness, SAMPLING, graph["heights"])
+    planar graphs, over the ground (by quadrature) with slope distance."""
     pts = to_centres(answer["path"])
+    if graph["slope_distance"]:
+        z, n = graph["heights"], graph["neighbours"]
+        return sum(plain_piece(p, q, slowness, z, SAMPLING, n) for p, q in zip(pts, pts[1:]))
     cc = graph["corner_cutting"]
     return sum(plain_segment_cost(p, q, slowness, SAMPLING, cc) for p, q in zip(pts, pts[1:]))
 
@@ -181,19 +181,12 @@ def test_objective_optimum_and_terms_match_the_reference(case):
         named = "cell [col" if terms else "time weight"
         assert info.value.code == "invalid_objective" and named in info.value.detail
         return
+    pc, qc = (-p[1] / RES - 0.5, p[0] / RES - 0.5), (-q[1] / RES - 0.5, q[0] / RES - 0.5)
+    cc, n = graph["corner_cutting"], graph["neighbours"]
     if graph["slope_distance"]:
-        expected = reference_route_cost(
-            combined, start, dest, SAMPLING, graph["corner_cutting"], graph["neighbours"], heights
-        )
+        expected = reference_slope_route(combined, heights, pc, qc, SAMPLING, cc, n)
     else:
-        expected = reference_point_route(
-            combined,
-            (-p[1] / RES - 0.5, p[0] / RES - 0.5),
-            (-q[1] / RES - 0.5, q[0] / RES - 0.5),
-            SAMPLING,
-            graph["corner_cutting"],
-            graph["neighbours"],
-        )
+        expected = reference_point_route(combined, pc, qc, SAMPLING, cc, n)
     if math.isinf(expected):
         event("no route")
         with pytest.raises(NoRoute):
