@@ -22,8 +22,9 @@ from rasterio.crs import CRS
 from service.build.grid import Grid
 from service.build.layers import FeatureClass, Layers, write_stack
 from service.config import Settings
-from service.engine.reference import reference_objective_slowness, reference_route_cost
+from service.engine.reference import reference_objective_slowness
 from service.engine.reference_points import reference_point_route
+from service.engine.reference_slope import reference_slope_route
 from service.raster.registry import Registry
 
 X0, Y0 = ORIGIN
@@ -146,7 +147,7 @@ def reference(client, p, q, neighbours, slope, cut, scenario) -> float:
     s = combined(client, scenario)
     if slope:
         heights = client.raster.elevation
-        return reference_route_cost(s, cell(p), cell(q), SAMPLING, cut, neighbours, heights)
+        return reference_slope_route(s, heights, centre(p), centre(q), SAMPLING, cut, neighbours)
     return reference_point_route(s, centre(p), centre(q), SAMPLING, cut, neighbours)
 
 
