@@ -17,10 +17,15 @@ real ``python2.7``. Per mode it prints:
   shorter in a straight line than along its path, so a few are expected even when the
   loop is exact; the distance ratio is the exact check. With ``--slope-distance`` (every
   route and step asks ``slope_distance: true``) ``distance_m`` is a 3-D length, so the
-  share is also given against the *3-D* straight displacement: the planar displacement
+  share is also given against the *3-D* straight displacement (the planar displacement
   with the height difference between the two positions, each height bilinear between the
-  four surrounding cell centres of the raster's elevation (clamped to the border
-  centres; a NaN height at either end counts the step as level);
+  four surrounding cell centres of the raster's elevation, clamped to the border
+  centres; a NaN height at either end counts the step as level) and, the exact check,
+  against the *3-D length of the polyline walked*: after the run, the route from the
+  step's old position is asked again (the same request, so the same route), cut at the
+  new position, and its length over the ground measured with
+  ``slope_points.slope_polyline_length`` (the closed form the engine tests hold to
+  numerical quadrature) on the grid raster's elevation;
 * blocked units (a step reported ``blocked``) and stuck ones (``endpoint_no_go`` or
   ``no_route`` on a later step: the unit can never be re-planned).
 
@@ -43,6 +48,7 @@ import httpx
 import numpy as np
 
 from bench.http import REPO, ServerProcess
+from service.engine.slope_points import slope_polyline_length
 from service.raster.files import load_raster, with_elevation
 
 #: (raster, top speed m/s) of the three unit classes.
@@ -246,8 +252,40 @@ def off_3d(results: list[dict], heights: Heights) -> int:
     return off
 
 
+def walked_length(client, unit: dict, old, new, grid) -> float:
+    """3-D length over the ground of the route from ``old`` (the unit's destination, its
+    options) up to ``new``, which lies on it."""
+    body = {"start": list(old), "destination": unit["destination"], "slope_distance": True}
+    path = client.post(f"/rasters/{unit['raster']}/route", json=body).json()["path"]
+    pts = np.array([grid.fractional_cell(x, y)[::-1] for x, y in path]) - 0.5
+    x = np.array(grid.fractional_cell(*new)[::-1]) - 0.5
+    best, cut = math.inf, len(pts) - 1
+    for i in range(len(pts) - 1):
+        a, b = pts[i], pts[i + 1]
+        d = b - a
+        t = min(max(float((x - a) @ d / (d @ d)), 0.0), 1.0) if d @ d else 0.0
+        gap = float(np.hypot(*(a + t * d - x)))
+        if gap < best:
+            best, cut = gap, i
+    line = np.vstack((pts[: cut + 1], [x]))
+    return slope_polyline_length(line, grid.elevation, (grid.res_y, grid.res_x))
+
+
+def off_walked(results: list[dict], units: list[dict], client, grid) -> int:
+    """Steps whose ``distance_m`` differs from the 3-D length walked by > 1 cm."""
+    off = 0
+    for r, unit in zip(results, units):
+        for x0, y0, x1, y1, d in r["moves"]:
+            off += abs(walked_length(client, unit, (x0, y0), (x1, y1), grid) - d) > 0.01
+    return off
+
+
 def summarise(
-    mode: str, results: list[dict], seconds: float, heights: Heights | None = None
+    mode: str,
+    results: list[dict],
+    seconds: float,
+    heights: Heights | None = None,
+    walked: int | None = None,
 ) -> dict:
     arrived = [r for r in results if r["arrived"]]
     steps = sum(r["steps"] for r in results)
@@ -262,6 +300,7 @@ def summarise(
         "steps": steps,
         "off_steps": off,
         "off_steps_3d": off3,
+        "off_steps_walked": walked,
         "blocked_units": sum(r["blocked"] for r in results),
         "stuck_units": sum(r["stuck"] for r in results),
         "stuck_codes": sorted({r["error"] for r in results if r["stuck"]}),
@@ -272,6 +311,8 @@ def summarise(
         return summary
     against_3d = "" if off3 is None else f"against the 3-D displacement {off3}/{steps} "
     against_3d += "" if off3 is None else f"({off3 / steps:.1%}); "
+    if walked is not None:
+        against_3d += f"against the 3-D length walked {walked}/{steps} ({walked / steps:.1%}); "
     print(
         f"{mode:>8}: {len(arrived)}/{len(results)} arrived in {steps} steps ({seconds:.1f} s); "
         f"arrival / travel_time_s min/median/max {spread(summary['arrival_ratio'])}; "
@@ -327,7 +368,9 @@ def main(argv: list[str] | None = None) -> int:
         for mode, run in (("single", run_single), ("batch", run_batch)):
             began = time.perf_counter()
             results = run(c, units)
-            figures[mode] = summarise(mode, results, time.perf_counter() - began, heights)
+            seconds = time.perf_counter() - began
+            walked = None if heights is None else off_walked(results, units, c, grid)
+            figures[mode] = summarise(mode, results, seconds, heights, walked)
         if args.client:
             began = time.perf_counter()
             results = run_client27(server.url, units[: args.client_units])
@@ -335,7 +378,8 @@ def main(argv: list[str] | None = None) -> int:
                 print("  client: no python2.7 found, skipped")
             else:
                 seconds = time.perf_counter() - began
-                figures["client27"] = summarise("client27", results, seconds, heights)
+                walked = None if heights is None else off_walked(results, units, c, grid)
+                figures["client27"] = summarise("client27", results, seconds, heights, walked)
     if args.out:
         args.out.write_text(json.dumps(figures, indent=1))
     return 0

@@ -1,7 +1,13 @@
-"""Slope-true least-cost routes (``slope_distance``) between cell centres on a DEM-backed
-raster: the time per route of the 8- and 16-neighbour engines (``paths.shortest_path``
-with elevation), best of 3 per route, median over seeded routes of up to ``--reach``
-cells. The figure routes from exact points are to be measured against.
+"""Slope-true least-cost routes (``slope_distance``) on a DEM-backed raster: the time per
+route of the engines side by side in one process, best of 3 per route, median over seeded
+routes of up to ``--reach`` cells:
+
+* *cells* (the engines before routes ran from exact points): ``slope.find_path_3d`` (8
+  neighbours, heapq of tuples, full-raster arrays) and ``knight.find_path16`` with
+  elevation (16), centre to centre;
+* *points*: ``slope_points.find_path_slope_points`` (the 16-neighbour kernel, king's moves
+  alone for 8), centre to centre (the same costs, checked here) and between exact points
+  off the centres (joins over the bilinear ground).
 
 Run: ``PYTHONPATH=. python -m bench.bench_slope_routes [--raster rasters/goteborg.tif]``.
 """
@@ -16,7 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from bench.http import REPO
-from service.engine.paths import Graph, shortest_path
+from service.engine.knight import find_path16
+from service.engine.slope import find_path_3d
+from service.engine.slope_points import find_path_slope_points
 from service.raster.files import load_raster, with_elevation
 
 
@@ -47,23 +55,58 @@ def main(argv: list[str] | None = None) -> int:
     if raster.elevation is None:
         raise SystemExit(f"{args.raster} has no elevation")
     pairs = pairs_on(raster, args.routes, args.reach, args.seed)
+    rng = np.random.default_rng(args.seed)
+    off = [
+        tuple((np.array(x) + rng.uniform(-0.45, 0.45, 2)).tolist()) for pair in pairs for x in pair
+    ]
+    points = list(zip(off[::2], off[1::2]))
+    grid, z, sampling = raster.grid, raster.elevation, raster.sampling
+
+    def cells(n):
+        def run(a, b):
+            ia, ib = tuple(map(int, a)), tuple(map(int, b))
+            if n == 8:
+                return find_path_3d(grid, z, ia, ib, sampling, False)
+            return find_path16(grid, ia, ib, sampling, False, z)
+
+        return run
+
+    def exact(n):
+        return lambda a, b: find_path_slope_points(grid, z, a, b, sampling, False, n)
+
     for neighbours in (8, 16):
-        graph = Graph(False, neighbours, raster.elevation)
-        shortest_path(raster.grid, *pairs[0], raster.sampling, graph)  # compiled, warm
-        best, expanded = [], []
-        for a, b in pairs:
-            times = []
-            for _ in range(3):
-                began = time.perf_counter()
-                found = shortest_path(raster.grid, a, b, raster.sampling, graph)
-                times.append(time.perf_counter() - began)
-            best.append(min(times))
-            expanded.append(found.expanded)
+        medians = {}
+        for label, run, ends in (
+            ("cells", cells(neighbours), pairs),
+            ("points, centre to centre", exact(neighbours), pairs),
+            ("points, off the centres", exact(neighbours), points),
+        ):
+            run(*ends[0])  # compiled, warm
+            best, expanded, costs = [], [], []
+            for a, b in ends:
+                times = []
+                for _ in range(3):
+                    began = time.perf_counter()
+                    found = run(a, b)
+                    times.append(time.perf_counter() - began)
+                best.append(min(times))
+                expanded.append(found.expanded)
+                costs.append(found.cost)
+            medians[label] = statistics.median(best)
+            if label == "cells":
+                before = costs
+            elif label.endswith("centre to centre"):
+                worst = max(abs(c / b - 1) for c, b in zip(costs, before))
+                label += f" (cost vs cells: max rel. diff {worst:.1e})"
+            print(
+                f"{neighbours} neighbours, slope_distance, {label}, {len(ends)} routes "
+                f"(<= {args.reach} cells each axis) on {args.raster.name} {raster.shape}: median "
+                f"{statistics.median(best) * 1e3:.2f} ms (min {min(best) * 1e3:.2f}, max "
+                f"{max(best) * 1e3:.2f}), median cells expanded {statistics.median(expanded):.0f}"
+            )
+        ratio = medians["cells"] / medians["points, centre to centre"]
         print(
-            f"{neighbours} neighbours, slope_distance, centre to centre, {len(pairs)} routes "
-            f"(<= {args.reach} cells each axis) on {args.raster.name} {raster.shape}: median "
-            f"{statistics.median(best) * 1e3:.1f} ms (min {min(best) * 1e3:.1f}, max "
-            f"{max(best) * 1e3:.1f}), median cells expanded {statistics.median(expanded):.0f}"
+            f"  {neighbours} neighbours: cells / points (centre to centre) median ratio {ratio:.1f}"
         )
     return 0
 

@@ -67,9 +67,24 @@ polyline piece by piece; `position` is the exact point reached and `distance_m` 
 polyline's length up to it, so feeding `position` back is additive. A unit stopped by
 NO-GO stands 1 mm short of the edge, inside its last passable cell. Cost distance,
 isochrones and path checks run from the exact points too. With 16 neighbours a point
-joins its cell's 16 neighbours too. (Slope distance and `crs: pixel` points still start
-and end at cell centres; alternatives other than the optimum join the points through
-their cells' centres.)
+joins its cell's 16 neighbours too. (`crs: pixel` points still name cell centres;
+alternatives other than the optimum join the points through their cells' centres.)
+
+**Slope-true distance** (`slope_distance: true`) keeps these joins and measures lengths
+in 3-D over the ground. A centre-to-centre move is `sqrt(s^2 + dz^2)` long (times the
+mean slowness of the cells it crosses; an unknown height counts as level). Wherever a
+piece runs along a move's segment (a join from a point on it, such as a returned
+`position`) the ground is that move's straight line: the piece costs its fraction of the
+move. Every other piece (a join from any other point, the direct start-destination join,
+a straight path) runs over the bilinear surface through the centres' heights (clamped at
+the border; a square with an unknown corner is level) and costs the integral of slowness
+times its 3-D arc length, in closed form. Example, 1 m cells, heights 0, 0 / 0, 4 at the
+centres (0,0), (0,1) / (1,0), (1,1): the move (0,0) -> (1,1) is `sqrt(1+1+16) = 4.243`
+long, the piece from the corner (0.5,0.5) to (1,1) half of it, 2.121; the piece
+(0.5,0) -> (0.5,1) climbs `z = 2 v`: `sqrt(1 + 4) = 2.236`. Every piece's ground is fixed
+by the line it lies on, so costs stay additive at any point: the walk covers 3-D length
+at each cell's speed, `distance_m` is the 3-D length walked over the ground, `length_m`
+the route's 3-D length, and feeding `position` back continues the same route.
 
 Every error is `{"detail": "...", "code": "..."}`.
 """

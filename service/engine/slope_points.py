@@ -154,7 +154,8 @@ def find_path_slope_points(
         d_ids,
         d_cost,
         b[0] * cols + b[1],
-        hscale * math.hypot(res_y, res_x) / 2.0,
+        # (a destination off its cell's centre is up to half a cell diagonal from it)
+        0.0 if q == (float(b[0]), float(b[1])) else hscale * math.hypot(res_y, res_x) / 2.0,
         res_y,
         res_x,
         cc,

@@ -96,6 +96,7 @@ def _slope_points(grid: Grid, graph: Graph) -> None:
     for p in ((0.3, 0.2), (0.0, 0.5)):
         found = shortest_path(grid, p, (SIDE - 1.2, SIDE - 1.4), SAMPLING, graph)
         line = found.points
+        assert line is not None
         slope_polyline_walk(
             line, grid, graph.elevation, SAMPLING, 1.0, 4.0, graph.corner_cutting, graph.neighbours
         )

@@ -214,3 +214,33 @@ def test_stepping_is_additive_from_exact_points(hills, how, step, neighbours, cu
     second = resistance(hills, how, {"start": first["position"], "time_step_s": step, **base})
     assert first["distance_m"] + second["distance_m"] == pytest.approx(once["distance_m"], rel=1e-6)
     assert second["position"] == pytest.approx(once["position"], rel=1e-6, abs=1e-6)
+
+
+def test_readme_slope_examples(default_server):
+    """The README's slope-true figures on Göteborg: the centre-to-centre route (unchanged
+    by routes from points) and two 60 s steps from exact points adding up to one of 120 s."""
+    with httpx.Client(base_url=default_server.url, timeout=120) as api:
+        centres = {"start": [314575, 6405775], "destination": [319575, 6395775]}
+        route = ok(api.post("/rasters/goteborg/route", json={**centres, "slope_distance": True}))
+        assert (round(route["cost_m"], 2), round(route["length_m"], 2)) == (12356.10, 12079.87)
+        body = {
+            "start": [314560, 6405790],
+            "destination": [319590, 6395760],
+            "time_step_s": 60,
+            "max_speed_mps": 4,
+            "slope_distance": True,
+        }
+        first = ok(api.post("/rasters/goteborg/resistance", json=body))
+        assert first["distance_m"] == pytest.approx(233.2011, abs=1e-4)
+        assert first["position"] == pytest.approx([314724.7078, 6405625.2921], abs=1e-4)
+        second = ok(
+            api.post("/rasters/goteborg/resistance", json={**body, "start": first["position"]})
+        )
+        assert second["distance_m"] == pytest.approx(236.1225, abs=1e-4)
+        assert second["position"] == pytest.approx([314856.2446, 6405443.7553], abs=1e-4)
+        once = ok(api.post("/rasters/goteborg/resistance", json={**body, "time_step_s": 120}))
+        assert once["distance_m"] == pytest.approx(469.3237, abs=1e-4)
+        assert once["distance_m"] == pytest.approx(
+            first["distance_m"] + second["distance_m"], rel=1e-9
+        )
+        assert once["position"] == pytest.approx(second["position"], abs=1e-6)
