@@ -36,6 +36,10 @@ B = {"start": [315025, 6405275], "destination": [319075, 6396275]}
 OBSERVER = [{"point": [316575, 6400775], "range_m": 3000}]
 OBSERVER_B = [{"point": [316075, 6401275], "range_m": 3000}]
 STEP = {"time_step_s": 60, "max_speed_mps": 4}
+# Off the cell centres (slope-true distance from exact points joins over the ground).
+PA = {"start": [314561.3, 6405790.7], "destination": [319590.2, 6395760.9]}
+PB = {"start": [315012.8, 6405262.1], "destination": [319087.4, 6396288.6]}
+SLOPE = {**STEP, "slope_distance": True}
 
 
 def kinds() -> list[tuple[str, str, str, dict, dict]]:
@@ -103,6 +107,34 @@ def kinds() -> list[tuple[str, str, str, dict, dict]]:
             f"{R}/route",
             {**A, "format": "geojson"},
             {**B, "format": "geojson"},
+        ),
+        (
+            "resistance slope_distance from points",
+            "POST",
+            f"{R}/resistance",
+            {**PA, **SLOPE},
+            {**PB, **SLOPE},
+        ),
+        (
+            "resistance slope_distance 16 from points",
+            "POST",
+            f"{R}/resistance",
+            {**PA, **SLOPE, "neighbours": 16},
+            {**PB, **SLOPE, "neighbours": 16},
+        ),
+        (
+            "resistance straight slope_distance",
+            "POST",
+            f"{R}/resistance",
+            {**PA, **SLOPE, "path": "straight"},
+            {**PB, **SLOPE, "path": "straight"},
+        ),
+        (
+            "waypoints slope_distance alternatives from points",
+            "POST",
+            f"{R}/waypoints",
+            {**PA, "slope_distance": True, "epsilon_m": 50, "alternatives": 2},
+            {**PB, "slope_distance": True, "epsilon_m": 50, "alternatives": 2},
         ),
         (
             "route slope_distance",

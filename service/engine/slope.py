@@ -8,6 +8,10 @@ step as level. The search is A* with the octile distance times the smallest slow
 a 3-D step is never shorter than its planar one, so the bound stays consistent and
 the cost exact. :func:`service.engine.reference.reference_least_cost_3d` is the plain
 check.
+
+The service's routes use :mod:`.slope_points` (from exact points, the same moves and so
+the same costs between centres, several times faster); :func:`find_path_3d` stays as the
+centre-to-centre engine ``bench/bench_slope_routes.py`` and the viewshed tests measure.
 """
 
 from __future__ import annotations

@@ -12,7 +12,9 @@ over the ground of :mod:`.surface`:
   :func:`~.knight.find_path16` with elevation;
 * a join on a move's segment, from ``X`` at fraction ``t`` of ``A -> B`` to ``B``, is that
   fraction of the move: its planar cost cut by cells as on the planar graph, times the
-  move's own ``sqrt(1 + (dz_AB / s_AB)**2)``;
+  move's own ``sqrt(1 + (dz_AB / s_AB)**2)`` (more generally, any stretch of a piece that
+  lies on a move's segment runs on that move's straight ground, :mod:`.surface`); a point
+  on two segments joins each one's ends at that segment's own fraction;
 * every other piece (a join from another point, the direct ``P -> Q``) runs over the
   bilinear surface through the centres' heights, costed by slowness times its 3-D arc
   length cell by cell (:func:`~.surface.piece_cost`).

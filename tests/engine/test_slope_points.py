@@ -213,3 +213,31 @@ def test_stepping_is_additive_and_measures_the_ground(world, data, cut, neighbou
         )
         assert second.position == pytest.approx(once.position, rel=1e-6, abs=1e-6)
         assert second.reached_destination == once.reached_destination
+
+
+@PROPS
+@given(worlds(), st.data(), st.booleans(), st.sampled_from([8, 16]))
+def test_straight_walks_over_the_ground(world, data, cut, neighbours):
+    """A straight path (one piece over the ground): ``distance_m`` is the quadrature length
+    to ``position``, which lies in a passable cell (also when NO-GO stopped the unit);
+    T then T equals 2T (the rest of a straight line is the same line)."""
+    s, z, sampling = world
+    grid = grid_from_slowness(s)
+    p, q = point_in(data.draw, s.shape, s), point_in(data.draw, s.shape)
+    line = np.array([p, q])
+    step = data.draw(st.floats(0.0, 60.0))
+    walk = lambda pts, t: slope_polyline_walk(  # noqa: E731
+        pts, grid, z, sampling, 1.3, t, cut, neighbours
+    )
+    once, first = walk(line, 2 * step), walk(line, step)
+    for w in (once, first):
+        want = reference_slope_length([p, w.position], z, sampling, neighbours)
+        assert w.distance_m == pytest.approx(want, rel=1e-9, abs=1e-9)
+        assert math.isfinite(s[cell_at(*w.position, s.shape)])
+    if first.blocked or first.reached_destination:
+        return
+    second = walk(np.array([first.position, q]), step)
+    assert first.distance_m + second.distance_m == pytest.approx(
+        once.distance_m, rel=1e-6, abs=1e-9
+    )
+    assert second.position == pytest.approx(once.position, rel=1e-6, abs=1e-6)
