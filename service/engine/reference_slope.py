@@ -23,6 +23,7 @@ from service.engine.reference_points import (
 )
 
 ON_LINE = 1e-8
+ALONG_SINE = 1e-6  # and parallel to it within this (sine of the angle)
 _KING = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)]
 _KNIGHT = [(dr, dc) for dr in (-2, -1, 1, 2) for dc in (-2, -1, 1, 2) if abs(dr) != abs(dc)]
 
@@ -36,26 +37,51 @@ def _z(z, r, c) -> float:
 
 
 def move_line(p, q, shape, moves):
-    """``(centre, move)`` of a line of centres a move apart that both ends of ``p -> q``
-    lie on (within :data:`ON_LINE` cells), or ``None``: every centre and move tried."""
+    """``(centre, move)`` of a line of centres a move apart that ``p -> q`` runs along
+    somewhere: in the move's direction (within :data:`ALONG_SINE`) and within
+    :data:`ON_LINE` cells of the line at some point of the piece; ``None`` if there is none.
+    Every centre and move tried."""
     rows, cols = shape
+    length = math.hypot(q[0] - p[0], q[1] - p[1])
+    if length == 0:
+        return None
     for dr, dc in moves:
         if dr < 0 or (dr == 0 and dc < 0):
             continue
         norm = math.hypot(dr, dc)
+        if abs((q[0] - p[0]) * dc - (q[1] - p[1]) * dr) / (length * norm) > ALONG_SINE:
+            continue
         for xr in range(rows):
             for xc in range(cols):
-                offs = [abs((e[0] - xr) * dc - (e[1] - xc) * dr) / norm for e in (p, q)]
-                if max(offs) <= ON_LINE:
+                a, b = (_offset(e, (xr, xc), (dr, dc)) for e in (p, q))
+                if min(a, b) <= ON_LINE and max(a, b) >= -ON_LINE:
                     return (xr, xc), (dr, dc)
     return None
+
+
+def _offset(point, centre, move) -> float:
+    """Signed distance (cells) of ``point`` from the line ``centre + s * move``."""
+    (xr, xc), (dr, dc) = centre, move
+    return ((point[0] - xr) * dc - (point[1] - xc) * dr) / math.hypot(dr, dc)
+
+
+def _band_params(p, q, line) -> list[float]:
+    """Parameters where the piece enters or leaves the band of ``line`` (0 < t < 1)."""
+    if line is None:
+        return []
+    (dr, dc) = line[1]
+    a = _offset(p, *line)
+    d = ((q[0] - p[0]) * dc - (q[1] - p[1]) * dr) / math.hypot(dr, dc)  # offset's change
+    if d == 0:
+        return []
+    return [t for t in ((ON_LINE - a) / d, (-ON_LINE - a) / d) if 0 < t < 1]
 
 
 def ground_rate(z, p, q, t, line, sampling) -> float:
     """``dz/dt`` at parameter ``t`` of the piece ``p -> q`` (metres per unit ``t``)."""
     rows, cols = z.shape
     r, c = p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])
-    if line is not None:
+    if line is not None and abs(_offset((r, c), *line)) <= ON_LINE:
         (xr, xc), (mr, mc) = line
         sigma = ((r - xr) * mr + (c - xc) * mc) / (mr * mr + mc * mc)
         j = math.floor(sigma)
@@ -120,16 +146,19 @@ def plain_piece(p, q, slowness, z, sampling, neighbours=8, weighted=True) -> flo
     if metres == 0:
         return 0.0
     line = move_line(p, q, z.shape, _moves(neighbours))
-    cuts = sorted(set(_integer_params(p[0], q[0]) + _integer_params(p[1], q[1])))
+    cuts = _integer_params(p[0], q[0]) + _integer_params(p[1], q[1]) + _band_params(p, q, line)
+    cuts = sorted(set(cuts))
     total = 0.0
     for t0, t1, cell, _ in plain_pieces(p, q, z.shape):
         s = slowness[cell] if weighted else 1.0
+        if math.isinf(s):
+            return math.inf
         marks = [t0] + [t for t in cuts if t0 < t < t1] + [t1]
         for a, b in zip(marks[:-1], marks[1:]):
             mid = (a + b) / 2
             # Each part lies on one patch (or move): its rate is read at the part's middle
             # only for which patch; the integrand itself is evaluated at every sample.
-            tag = _part_of(p, q, mid, z.shape)
+            tag = _part_of(p, q, mid, cuts)
 
             def f(t, tag=tag):
                 tt = min(max(t, tag[0]), tag[1]) if tag else t
@@ -139,11 +168,11 @@ def plain_piece(p, q, slowness, z, sampling, neighbours=8, weighted=True) -> flo
     return total
 
 
-def _part_of(p, q, mid, shape):
-    """The parameter range of the part holding ``mid`` between integer lines (samples on
-    its ends are read just inside it, so a gradient jump at a line is not averaged)."""
-    cuts = sorted(set([0.0, 1.0] + _integer_params(p[0], q[0]) + _integer_params(p[1], q[1])))
-    for a, b in zip(cuts[:-1], cuts[1:]):
+def _part_of(p, q, mid, cuts):
+    """The parameter range of the part holding ``mid`` (samples on its ends are read just
+    inside it, so a gradient jump at a line or band edge is not averaged)."""
+    marks = sorted(set([0.0, 1.0, *cuts]))
+    for a, b in zip(marks[:-1], marks[1:]):
         if a <= mid <= b:
             eps = (b - a) * 1e-12
             return (a + eps, b - eps)

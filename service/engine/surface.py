@@ -4,7 +4,8 @@ Heights are known at the cell centres (centre coordinates, :mod:`.segments`). A 
 piece ``p -> q`` of a route runs over this ground:
 
 * **along a move** (a stretch of the piece that lies on the segment between two centres
-  a move apart, both in the grid; within :data:`~.segments.ON_SEGMENT` cells): the
+  a move apart, both in the grid; within :data:`~.segments.ON_SEGMENT` cells, in the
+  move's direction within :data:`ALONG_SINE`): the
   straight line between the two centres' heights, so a centre-to-centre move is
   ``sqrt(s**2 + dz**2)`` long and a point part-way along it splits it in proportion;
 * **elsewhere**: the bilinear surface through the centres' heights, clamped to the
@@ -36,6 +37,11 @@ import numba
 import numpy as np
 
 from service.engine.segments import ON_SEGMENT, pieces
+
+#: A piece runs along a move's line only if its direction is the move's within this
+#: (the sine of the angle): a piece a hair long near a centre has no direction of its own
+#: to borrow from the ``ON_SEGMENT`` test of its two ends.
+ALONG_SINE = 1e-6
 
 
 @numba.njit(cache=True, nogil=True)
@@ -91,24 +97,41 @@ def _integer_crossings(p, q, lo, hi):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, nogil=True)
 def _move_line(pr, pc, qr, qc, dr, dc):  # pragma: no cover - compiled
-    """``(k, base row, base col)`` of the move line the piece lies on (``k = -1``: none).
+    """``(k, base row, base col, t_lo, t_hi)``: the move line the piece runs along on
+    ``[t_lo, t_hi]`` (``k = -1``: none).
 
     A move ``m`` (with coprime components, as every king's and knight's move) has its
-    lattice lines ``mc * r - mr * c = n``; the piece lies on one when both ends are within
-    ``ON_SEGMENT`` cells of it. ``base`` is a centre on that line."""
+    lattice lines ``mc * r - mr * c = n``. A piece in the move's direction (within
+    :data:`ALONG_SINE`) runs along the line nearest its start where it is within
+    ``ON_SEGMENT`` cells of it: a property of each point and of the piece's direction, so
+    the same for every part of a piece (a piece crossing the line at a small angle runs
+    along it only while it is that near). ``base`` is a centre on the line."""
+    length = math.hypot(qr - pr, qc - pc)
     for k in range(dr.size):
         mr, mc = dr[k], dc[k]
         if mr < 0 or (mr == 0 and mc < 0):
             continue  # each direction once
         norm = math.sqrt(float(mr * mr + mc * mc))
-        e = mc * pr - mr * pc
-        n = math.floor(e + 0.5)
-        if abs(e - n) / norm > ON_SEGMENT or abs(mc * qr - mr * qc - n) / norm > ON_SEGMENT:
+        if abs((qr - pr) * mc - (qc - pc) * mr) > ALONG_SINE * length * norm:
             continue
+        e0 = mc * pr - mr * pc
+        n = math.floor(e0 + 0.5)
+        off = e0 - n  # (both without cancellation: the band's edges to the last bits)
+        de = mc * (qr - pr) - mr * (qc - pc)
+        tol = ON_SEGMENT * norm
+        if de == 0.0:
+            if abs(off) > tol:
+                continue
+            lo, hi = 0.0, 1.0
+        else:
+            t1, t2 = (-tol - off) / de, (tol - off) / de
+            lo, hi = max(min(t1, t2), 0.0), min(max(t1, t2), 1.0)
+            if lo >= hi:
+                continue
         if mc == 1 or mc == -1:
-            return k, n * mc, 0.0
-        return k, 0.0, -n * mr
-    return -1, 0.0, 0.0
+            return k, n * mc, 0.0, lo, hi
+        return k, 0.0, -n * mr, lo, hi
+    return -1, 0.0, 0.0, 0.0, 0.0
 
 
 @numba.njit(cache=True, nogil=True)
@@ -123,20 +146,22 @@ def profile(pr, pc, qr, qc, elev, res_y, res_x, dr, dc):  # pragma: no cover - c
     rows, cols = elev.shape
     ar = _integer_crossings(pr, qr, 0.0, rows - 1.0)
     ac = _integer_crossings(pc, qc, 0.0, cols - 1.0)
-    n = ar.size + ac.size + 1
+    k, br, bc, lo, hi = _move_line(pr, pc, qr, qc, dr, dc)
+    cuts = np.empty(ar.size + ac.size + 2, dtype=np.float64)
+    cuts[: ar.size] = ar
+    cuts[ar.size : ar.size + ac.size] = ac
+    m = ar.size + ac.size
+    if k >= 0:  # where the piece begins or ends to run along the move line
+        for edge in (lo, hi):
+            if 0.0 < edge < 1.0:
+                cuts[m] = edge
+                m += 1
+    n = m + 1
     t_end = np.empty(n, dtype=np.float64)
-    i = j = 0
-    for m in range(n - 1):
-        if j >= ac.size or (i < ar.size and ar[i] <= ac[j]):
-            t_end[m] = ar[i]
-            i += 1
-        else:
-            t_end[m] = ac[j]
-            j += 1
+    t_end[:m] = np.sort(cuts[:m])
     t_end[n - 1] = 1.0
     qa = np.zeros(n, dtype=np.float64)
     qb = np.zeros(n, dtype=np.float64)
-    k, br, bc = _move_line(pr, pc, qr, qc, dr, dc)
     drr, dcc = qr - pr, qc - pc
     t0 = 0.0
     for m in range(n):
@@ -144,7 +169,7 @@ def profile(pr, pc, qr, qc, elev, res_y, res_x, dr, dc):  # pragma: no cover - c
         tm = 0.5 * (t0 + t1)
         rm, cm = pr + tm * drr, pc + tm * dcc
         t0 = t1
-        if k >= 0:
+        if k >= 0 and lo <= tm <= hi:
             mr, mc = float(dr[k]), float(dc[k])
             norm2 = mr * mr + mc * mc
             sig_p = ((pr - br) * mr + (pc - bc) * mc) / norm2
