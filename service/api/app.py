@@ -73,8 +73,9 @@ alternatives other than the optimum join the points through their cells' centres
 **Slope-true distance** (`slope_distance: true`) keeps these joins and measures lengths
 in 3-D over the ground. A centre-to-centre move is `sqrt(s^2 + dz^2)` long (times the
 mean slowness of the cells it crosses; an unknown height counts as level). Wherever a
-piece runs along a move's segment (a join from a point on it, such as a returned
-`position`) the ground is that move's straight line: the piece costs its fraction of the
+piece runs along a move's segment (within 1e-8 cell of it, in its direction within 1e-6:
+a join from a point on it, such as a returned `position`) the ground is that move's
+straight line: the piece costs its fraction of the
 move. Every other piece (a join from any other point, the direct start-destination join,
 a straight path) runs over the bilinear surface through the centres' heights (clamped at
 the border; a square with an unknown corner is level) and costs the integral of slowness
