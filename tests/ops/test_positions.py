@@ -270,15 +270,30 @@ def test_a_simulator_loop_arrives_on_time_on_a_larger_raster(seed):
     assert np.median(ratios) >= 0.99
 
 
+def _open_joins(s, x, q, sampling, cut):
+    """The centres point ``x`` joins by an unblocked segment, and whether it joins ``q``."""
+    rows, cols = s.shape
+    cr, cc = cell_at(x[0], x[1], s.shape)
+    near = [(r, c) for r in (cr - 1, cr, cr + 1) for c in (cc - 1, cc, cc + 1)]
+    near = [(r, c) for r, c in near if 0 <= r < rows and 0 <= c < cols]
+    open_ = frozenset(e for e in near if plain_segment_cost(x, e, s, sampling, cut) < math.inf)
+    direct = cell_at(q[0], q[1], s.shape) in near
+    return open_, direct and plain_segment_cost(x, q, s, sampling, cut) < math.inf
+
+
 @PROPS
 @given(worlds(), st.data(), st.booleans())
 def test_moving_the_start_changes_the_cost_smoothly(world, data, cut):
     """(5): a start moved by d inside its cell changes the cost by at most (d + a quarter
-    cell) times the largest slowness, for starts off the move segments. Across a cell
-    edge it does not hold: the centres a point joins change there, and hypothesis found
-    0.632 and 0.841 cells of change for 0.25-cell moves on uniform ground. Nor onto a
-    segment: a point on one joins only its ends (so a re-plan continues the route it is
-    on), which costs up to a corner cut (0.60 cells found) more than a point beside it."""
+    cell) times the largest slowness, for starts off the move segments whose joins are
+    open alike (the same centres, and the destination, reached by an unblocked segment).
+    Where the joins change the cost may jump: across a cell edge the centres a point
+    joins change (hypothesis found 0.632 and 0.841 cells of change for 0.25-cell moves on
+    uniform ground); onto a segment a point joins only its ends (so a re-plan continues
+    the route it is on), which costs up to a corner cut (0.60 cells found) more than a
+    point beside it; and a join a NO-GO corner blocks for one start but not for the
+    other (6 of 3 326 random moves inside a cell beyond the bound, 0.755 cells at worst;
+    with the joins open alike none of 16 060)."""
     s, sampling = world
     p, q = point_in(data.draw, s), point_in(data.draw, s)
     dr = data.draw(st.floats(-0.3, 0.3))
@@ -289,6 +304,7 @@ def test_moving_the_start_changes_the_cost_smoothly(world, data, cut):
     assume(math.isfinite(s[cell_at(*p2, s.shape)]))
     assume(cell_at(*p2, s.shape) == cell_at(*p, s.shape))  # the same cell: the same joins
     assume(not any(plain_segment_ends(x, EIGHT_MOVES, s.shape) for x in (p, p2)))
+    assume(_open_joins(s, p, q, sampling, cut) == _open_joins(s, p2, q, sampling, cut))
     a = reference_point_route(s, p, q, sampling, cut)
     b = reference_point_route(s, p2, q, sampling, cut)
     assume(math.isfinite(a) and math.isfinite(b))
