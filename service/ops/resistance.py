@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from service.engine.cached_walk import walk_cached
-from service.engine.resistance import TimeStep, time_step_walk
+from service.engine.resistance import TimeStep
 from service.engine.router import SearchNeeded
 from service.engine.slope_walk import slope_polyline_walk
 from service.engine.walk import polyline_walk, segment_cells
@@ -66,7 +66,6 @@ def walk_leg(
             return raster, ends.within(raster), route.cells, step, NOT_SNAPPED
     graph = graph_of(raster, options)
     view, local = view_around(raster, ends)
-    line = None  # the polyline walked exactly
     snapped = NOT_SNAPPED
     if path == "straight":
         line = np.array([local.p, local.q])
@@ -81,8 +80,8 @@ def walk_leg(
         found = least_cost(raster, ends, options, limits, search=search, fixed_start=True)
         view, local, cells = found.view, found.local, found.cells
         graph, snapped = found.graph, found.snapped
-        line = found.points
-    if line is not None and graph.elevation is not None:  # over the ground, 3-D
+        line = found.polyline  # every engine's path runs from the exact points
+    if graph.elevation is not None:  # over the ground, 3-D
         step = slope_polyline_walk(
             line,
             view.grid,
@@ -93,19 +92,9 @@ def walk_leg(
             options.corner_cutting,
             graph.neighbours,
         )
-    elif line is not None:
+    else:
         step = polyline_walk(
             line, view.grid, view.sampling, max_speed_mps, time_step_s, options.corner_cutting
-        )
-    else:
-        step = time_step_walk(
-            cells,
-            view.grid,
-            view.sampling,
-            max_speed_mps,
-            time_step_s,
-            options.corner_cutting,
-            elevation=graph.elevation,
         )
     return view, local, cells, step, snapped
 
