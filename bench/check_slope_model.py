@@ -19,6 +19,11 @@ Göteborg) the relative difference of the rest of a join piece over random split
 the difference between the two diagonal heights at the grid corners.
 
 Run: ``PYTHONPATH=. python -m bench.check_slope_model [--raster rasters/goteborg.tif]``.
+
+The service does not use that model, for these two reasons: it costs a piece by its 3-D
+arc length over the ground, which is straight along each move and the bilinear surface
+elsewhere (:mod:`service.engine.surface`), so a piece's cost splits exactly at any point
+of it. This check stays as the record of why.
 """
 
 from __future__ import annotations
