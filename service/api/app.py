@@ -67,9 +67,10 @@ the polyline *start, cell centres, destination*; `cost_m`, `length_m` and
 polyline piece by piece; `position` is the exact point reached and `distance_m` the
 polyline's length up to it, so feeding `position` back is additive. A unit stopped by
 NO-GO stands 1 mm short of the edge, inside its last passable cell. Cost distance,
-isochrones and path checks run from the exact points too. With 16 neighbours a point
-joins its cell's 16 neighbours too. (`crs: pixel` points still name cell centres;
-alternatives other than the optimum join the points through their cells' centres.)
+isochrones, path checks and every alternative route run from the exact points too (an
+alternative is the cheapest path from point to point inside a corridor around a
+penalised search's path). With 16 neighbours a point joins its cell's 16 neighbours too.
+(`crs: pixel` points name cell centres.)
 
 **Slope-true distance** (`slope_distance: true`) keeps these joins and measures lengths
 in 3-D over the ground. A centre-to-centre move is `sqrt(s^2 + dz^2)` long (times the

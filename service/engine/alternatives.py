@@ -9,6 +9,12 @@ within ``max_stretch`` of the optimum and it shares at most ``max_shared`` of it
 with every accepted route (a step is shared when both its cells lie within
 ``corridor_cells`` cells, Chebyshev, of the other route). Every cost reported is the
 cost on the real raster, never on a penalised one.
+
+From exact points (``ends``, centre coordinates) the penalised searches still run
+between the two cells, but the polish runs from the start point to the destination
+point: every route reported is a polyline from the given start to the given destination
+through cell centres, its cost that polyline's (the joins of :mod:`.segments`), as the
+optimum's is.
 """
 
 from __future__ import annotations
@@ -20,7 +26,8 @@ from scipy import ndimage
 
 from service.engine import astar
 from service.engine.grid import Grid
-from service.engine.paths import Graph, path_cost, shortest_path, step_lengths
+from service.engine.knight import find_path16_points
+from service.engine.paths import Graph, line_cost, path_cost, shortest_path, step_lengths
 
 #: Most times one cell's slowness is multiplied by the penalty.
 MAX_LEVEL = 12
@@ -29,11 +36,13 @@ MAX_LEVEL = 12
 @dataclass(frozen=True)
 class Alternative:
     """A route: ``cells`` start to destination, its real ``cost`` and the largest
-    ``shared_share`` of length it has in common with a cheaper accepted route."""
+    ``shared_share`` of length it has in common with a cheaper accepted route; from exact
+    points, ``points`` the polyline (start point, centres, destination point) costed."""
 
     cells: np.ndarray
     cost: float
     shared_share: float
+    points: np.ndarray | None = None
 
 
 @dataclass
@@ -108,8 +117,9 @@ def _penalised(grid: Grid, level: np.ndarray, penalty: float) -> Grid:
     return Grid(grid.codes.astype(dtype) + level.astype(dtype) * size, lut)
 
 
-def _polish(grid: Grid, cells: np.ndarray, sampling, graph: Graph, width) -> np.ndarray:
-    """The real-cost optimum between the ends of ``cells`` inside its corridor.
+def _polish(grid: Grid, cells: np.ndarray, sampling, graph: Graph, width, ends=None):
+    """``(cells, cost, points)``: the real-cost optimum between the ends of ``cells``
+    (or the points ``ends``, then ``points`` its polyline) inside its corridor.
 
     The corridor is at least one cell wide so a diagonal step of the path keeps the
     orthogonal neighbours that make it legal without corner cutting (and the two cells a
@@ -121,14 +131,30 @@ def _polish(grid: Grid, cells: np.ndarray, sampling, graph: Graph, width) -> np.
     codes[~mask] = size
     sub = Grid(np.ascontiguousarray(codes), np.append(grid.lut, np.inf))
     offset = np.array([r0, c0])
-    found = shortest_path(
-        sub,
-        tuple(cells[0] - offset),
-        tuple(cells[-1] - offset),
-        sampling,
-        graph.window(r0, r1, c0, c1),
-    )
-    return found.cells + offset
+    if ends is None:
+        found = shortest_path(
+            sub,
+            tuple(cells[0] - offset),
+            tuple(cells[-1] - offset),
+            sampling,
+            graph.window(r0, r1, c0, c1),
+        )
+        polished = found.cells + offset
+        return polished, path_cost(polished, grid, sampling, graph), None
+    p, q = ((float(x[0] - r0), float(x[1] - c0)) for x in ends)
+    found = _between_points(sub, p, q, sampling, graph.window(r0, r1, c0, c1))
+    points = found.points + offset
+    return found.cells + offset, line_cost(points, grid.codes, grid.lut, sampling, graph), points
+
+
+def _between_points(grid: Grid, p, q, sampling, graph: Graph):
+    """The least-cost path between two points (its ``points`` the polyline)."""
+    if graph.neighbours == 16 and graph.elevation is None:
+        found = find_path16_points(grid, p, q, sampling, graph.corner_cutting)
+    else:
+        found = shortest_path(grid, p, q, sampling, graph)
+    assert found.points is not None
+    return found
 
 
 def alternative_paths(
@@ -145,6 +171,8 @@ def alternative_paths(
     penalty: float = 2.0,
     max_searches: int | None = None,
     optimum: tuple[np.ndarray, float] | None = None,
+    ends: tuple | None = None,
+    optimum_points: np.ndarray | None = None,
 ) -> Alternatives:
     """Up to ``k`` routes from ``start`` to ``dest``, cheapest first, the optimum first.
 
@@ -170,6 +198,10 @@ def alternative_paths(
         Penalised searches to try (default ``3 k + 2``).
     optimum : (cells, cost), optional
         The least-cost path, if already known (saves the first search).
+    ends : (start point, destination point), optional
+        Exact points (centre coordinates) in the ``start`` and ``dest`` cells: each route
+        is polished from one to the other and carries its polyline (``optimum`` must then
+        be the optimum from these points, and ``optimum_points`` its polyline).
 
     Raises
     ------
@@ -182,10 +214,13 @@ def alternative_paths(
         raise ValueError("need k >= 1, max_stretch >= 1 and penalty > 1")
     shape = grid.shape
     workspace = astar.Workspace(shape[0] * shape[1])
-    if optimum is None:
+    if optimum is None and ends is not None:
+        found = _between_points(grid, ends[0], ends[1], sampling, graph)
+        optimum, optimum_points = (found.cells, found.cost), found.points
+    elif optimum is None:
         found = shortest_path(grid, start, dest, sampling, graph, workspace=workspace)
         optimum = (found.cells, found.cost)
-    routes = [Alternative(np.asarray(optimum[0]), float(optimum[1]), 0.0)]
+    routes = [Alternative(np.asarray(optimum[0]), float(optimum[1]), 0.0, optimum_points)]
     limit = max_stretch * routes[0].cost * (1.0 + 1e-12)
     budget = 3 * k + 2 if max_searches is None else max_searches
     rejected = {"stretch": 0, "similar": 0}
@@ -202,8 +237,7 @@ def alternative_paths(
             _penalised(grid, level, penalty), start, dest, sampling, graph, workspace=workspace
         )
         searches += 1
-        cells = _polish(grid, found.cells, sampling, graph, corridor_cells)
-        cost = path_cost(cells, grid, sampling, graph)
+        cells, cost, points = _polish(grid, found.cells, sampling, graph, corridor_cells, ends)
         if cost > limit:
             rejected["stretch"] += 1
             note = "stretch"
@@ -213,7 +247,7 @@ def alternative_paths(
         if share > max_shared:
             rejected["similar"] += 1
             continue
-        routes.append(Alternative(cells, cost, share))
+        routes.append(Alternative(cells, cost, share, points))
     routes = _ranked(routes, corridor_cells, shape, sampling)
     if len(routes) < k:
         note = _why(len(routes), k, note, max_stretch, max_shared, corridor_cells, searches)
@@ -226,7 +260,7 @@ def _ranked(routes: list[Alternative], width, shape, sampling) -> list[Alternati
     ranked: list[Alternative] = []
     for route in sorted(routes, key=lambda r: r.cost):
         share = _pairwise(route.cells, ranked, width, shape, sampling) if ranked else 0.0
-        ranked.append(Alternative(route.cells, route.cost, share))
+        ranked.append(Alternative(route.cells, route.cost, share, route.points))
     return ranked
 
 

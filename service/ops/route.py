@@ -15,7 +15,6 @@ import numpy as np
 
 from service.engine.alternatives import alternative_paths
 from service.engine.paths import line_cost, path_cost, step_lengths, step_means
-from service.engine.segments import through_centres
 from service.engine.viewshed import exposed_grid
 from service.engine.waypoints import safe_waypoints, safe_waypoints_exact
 from service.ops.endpoints import locate
@@ -189,12 +188,9 @@ def _with_alternatives(
     terms,
 ) -> dict:
     view, local, wanted = found.view, found.local, options.alternatives
-    # From exact points, the alternatives are sought between the cells and joined to the
-    # points through the cells' centres; the optimum keeps its own exact path.
+    # From exact points every alternative is polished from the start point to the
+    # destination point (engine.alternatives), as the optimum was found.
     exact = found.points is not None
-    optimum = found.cost
-    if exact:
-        optimum = path_cost(found.cells, found.grid, view.sampling, found.graph)
     routes = alternative_paths(
         found.grid,
         local.start,
@@ -205,22 +201,21 @@ def _with_alternatives(
         max_stretch=wanted.max_stretch,
         max_shared=wanted.max_shared,
         corridor_cells=wanted.corridor_cells,
-        optimum=(found.cells, optimum),
+        optimum=(found.cells, found.cost),
+        ends=(local.p, local.q) if exact else None,
+        optimum_points=found.points,
     )
     extra = {**wanted.echo(), "alternatives_note": routes.note, "searches": routes.searches}
     listed = []
     for rank, alternative in enumerate(routes.routes):
-        cells = alternative.cells
-        line = None
-        if exact:
-            line = found.points
+        cells, line = alternative.cells, alternative.points
+        if rank == 0:
             real = real_cost(found)
-            if rank > 0:
-                line = through_centres(local.p, cells, local.q)
-                grid = view.grid
-                real = line_cost(line, grid.codes, grid.lut, view.sampling, found.graph)
         elif found.grid is view.grid:
             real = alternative.cost
+        elif line is not None:
+            grid = view.grid
+            real = line_cost(line, grid.codes, grid.lut, view.sampling, found.graph)
         else:
             real = path_cost(cells, view.grid, view.sampling, found.graph)
         fields = {
@@ -228,12 +223,7 @@ def _with_alternatives(
             "shared_share": alternative.shared_share,
         }
         if options.objective is not None:
-            weighted = alternative.cost
-            if line is not None:
-                weighted = found.cost
-                if rank > 0:
-                    g = found.grid
-                    weighted = line_cost(line, g.codes, g.lut, view.sampling, found.graph)
+            weighted = alternative.cost  # on the searched grid (found.cost for the optimum)
             fields.update(terms(found, options, max_speed_mps, cells, line, weighted, real))
             fields.pop("observers", None)
         shown = cells if line is None else line

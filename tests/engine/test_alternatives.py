@@ -11,8 +11,11 @@ from hypothesis import strategies as st
 
 from service.engine.alternatives import alternative_paths
 from service.engine.grid import grid_from_slowness
-from service.engine.paths import Graph
+from service.engine.paths import Graph, line_cost
 from service.engine.reference import path_cost, reference_least_cost
+from service.engine.reference_points import reference_point_route
+from service.engine.segments import through_centres
+from service.errors import NoRoute
 
 START, DEST = (10, 3), (10, 36)
 
@@ -143,3 +146,53 @@ def test_routes_are_sorted_within_stretch_and_different(s, k, stretch, shared, w
         for other in found.routes[:i]:
             o = other.cells.tolist()
             assert max(shares(path, o, width), shares(o, path, width)) <= shared + 1e-12
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    s=rasters(),
+    data=st.data(),
+    cut=st.booleans(),
+    neighbours=st.sampled_from([8, 16]),
+    slope=st.booleans(),
+)
+def test_alternatives_from_points_run_from_the_points(s, data, cut, neighbours, slope):
+    """From exact points every route is a polyline from the start point to the
+    destination point costing what its polyline does, never dearer than the same cells
+    joined through their centres (a path the polish could have taken), the optimum
+    first."""
+    rows, cols = s.shape
+    p = (data.draw(st.floats(-0.49, 0.49)), data.draw(st.floats(-0.49, 0.49)))
+    q = (rows - 1 + data.draw(st.floats(-0.49, 0.49)), cols - 1 + data.draw(st.floats(-0.49, 0.49)))
+    heights = None
+    if slope:
+        heights = np.random.default_rng(rows * cols).random(s.shape) * 3.0
+    graph = Graph(cut, neighbours, heights)
+    grid = grid_from_slowness(s)
+    try:
+        found = alternative_paths(
+            grid,
+            (0, 0),
+            (rows - 1, cols - 1),
+            (1.0, 1.0),
+            graph,
+            3,
+            max_stretch=2.0,
+            max_shared=0.9,
+            ends=(p, q),
+        )
+    except NoRoute:
+        return
+    if not slope:  # the optimum from the points, to the reference
+        best = reference_point_route(s, p, q, (1.0, 1.0), cut, neighbours)
+        assert found.routes[0].cost == pytest.approx(best, rel=1e-9)
+    for route in found.routes:
+        line = route.points
+        assert tuple(line[0]) == p and tuple(line[-1]) == q
+        assert line_cost(line, grid.codes, grid.lut, (1.0, 1.0), graph) == pytest.approx(
+            route.cost, rel=1e-9
+        )
+        via = through_centres(p, route.cells, q)
+        assert route.cost <= line_cost(via, grid.codes, grid.lut, (1.0, 1.0), graph) * (1 + 1e-9)
+    costs = [r.cost for r in found.routes]
+    assert costs == sorted(costs)
