@@ -135,7 +135,12 @@ def _walk3d(
         lp, before_lp = i, start_distance
     n = pts.shape[0] - 1
     er, ec = cell_of(pts[n, 0], pts[n, 1], rows, cols)
-    if lut[codes[er, ec]] == np.inf:
+    reason = 0
+    if lut[codes[er, ec]] == np.inf:  # the end on a NO-GO cell's edge
+        reason = _NO_GO
+    elif not corner_cutting and squeezed(prev_r, prev_c, er, ec, codes, lut):
+        reason = _SQUEEZE  # the end on a grid corner entered between two NO-GO cells
+    if reason:
         back = min(stop_short, last_len / 2.0)
         r, c = pts[n, 0] - back * back_r, pts[n, 1] - back * back_c
         d = distance
@@ -143,7 +148,7 @@ def _walk3d(
             a0, a1, b0, b1 = pts[lp, 0], pts[lp, 1], pts[lp + 1, 0], pts[lp + 1, 1]
             t = 1.0 - back / math.hypot((b0 - a0) * res_y, (b1 - a1) * res_x)
             d = before_lp + _arc_to(a0, a1, b0, b1, elev, res_y, res_x, dr, dc, t)
-        return _BLOCKED, d, limit, n, r, c, _NO_GO, er, ec, False
+        return _BLOCKED, d, limit, n, r, c, reason, er, ec, False
     return _REACHED, distance, clock, n, pts[n, 0], pts[n, 1], 0, 0, 0, False
 
 

@@ -262,3 +262,19 @@ def test_straight_walks_over_the_ground(world, data, cut, neighbours):
         once.distance_m, rel=1e-6, abs=1e-9
     )
     assert second.position == pytest.approx(once.position, rel=1e-6, abs=1e-6)
+
+
+def test_a_slope_walk_into_a_squeezed_corner_stops_short_of_it():
+    """As the planar walk: a straight walk over the ground to a grid corner it enters
+    diagonally between two NO-GO cells stops 1 mm short (with corner cutting it arrives)."""
+    s = np.ones((3, 3))
+    s[0, 1] = s[1, 0] = np.inf
+    grid = grid_from_slowness(s)
+    z = np.arange(9.0).reshape(3, 3)
+    line = np.array([(0.0, 0.0), (0.5, 0.5)])
+    into = slope_polyline_walk(line, grid, z, (1.0, 1.0), 1.0, 10.0, False)
+    assert into.blocked and into.blocked_reason == "diagonal_squeeze"
+    assert cell_at(*into.position, s.shape) == (0, 0) and into.position[0] < 0.5
+    assert slope_polyline_walk(line, grid, z, (1.0, 1.0), 1.0, 10.0, True).reached_destination
+    back = np.array([(2.0, 2.0), (0.5, 0.5)])  # from the corner's own cell: no squeeze
+    assert slope_polyline_walk(back, grid, z, (1.0, 1.0), 1.0, 10.0, False).reached_destination
