@@ -89,7 +89,7 @@ def time_step_walk(
     start = (int(cells[0, 0]), int(cells[0, 1]))
     start_slowness = float(grid.lut[grid.codes[start[0], start[1]]])
     if not math.isfinite(start_slowness):  # a Python float: math, not a NumPy call
-        return _stuck_at_start(start, time_step_s)
+        return stuck_at(start, start, time_step_s)
     vmax, limit = float(max_speed_mps), float(time_step_s)
     lengths = None if elevation is not None else king_step_lengths(cells, sampling)
     if lengths is None:  # 3-D lengths, or a path with knight's moves
@@ -326,17 +326,19 @@ def step_result(
     )
 
 
-def _stuck_at_start(start: tuple[int, int], time_step_s: float) -> TimeStep:
+def stuck_at(position, cell, time_step_s: float) -> TimeStep:
+    """The step of a unit standing at ``position`` in the NO-GO cell ``cell``: it does
+    not move (resistance 1)."""
     return TimeStep(
         resistance=1.0,
         speed_factor=0.0,
         mean_speed_mps=0.0,
         distance_m=0.0,
         time_s=float(time_step_s),
-        position=(float(start[0]), float(start[1])),
+        position=(float(position[0]), float(position[1])),
         reached_destination=False,
         blocked=True,
-        blocked_cell=start,
+        blocked_cell=(int(cell[0]), int(cell[1])),
         blocked_reason=NO_GO_CELL,
         cells_passed=0,
     )

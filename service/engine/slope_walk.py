@@ -18,14 +18,19 @@ import numba
 import numpy as np
 
 from service.engine.grid import Grid
-from service.engine.resistance import DIAGONAL_SQUEEZE, NO_GO_CELL, TimeStep, step_result
-from service.engine.segments import cell_of, pieces, squeezed
+from service.engine.resistance import TimeStep, stuck_at
+from service.engine.segments import cell_of, pieces
 from service.engine.slope_points import moves_of
 from service.engine.surface import arc, profile
-from service.engine.walk import STOP_SHORT_M
-
-_PARTIAL, _BLOCKED, _REACHED = 0, 1, 2
-_NO_GO, _SQUEEZE = 1, 2
+from service.engine.walk import (
+    BLOCKED,
+    PARTIAL,
+    REACHED,
+    STOP_SHORT_M,
+    end_stop,
+    piece_stop,
+    step_of,
+)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -85,15 +90,9 @@ def _walk3d(
         t0 = 0.0
         for k in range(c_end.size):
             s = lut[codes[cr[k], ccol[k]]]
-            reason = 0
-            if s == np.inf:
-                reason = _NO_GO
-            elif (
-                vertex[k]
-                and not corner_cutting
-                and squeezed(prev_r, prev_c, cr[k], ccol[k], codes, lut)
-            ):
-                reason = _SQUEEZE
+            reason = piece_stop(
+                s, vertex[k], corner_cutting, prev_r, prev_c, cr[k], ccol[k], codes, lut
+            )
             if reason:
                 back = min(stop_short, last_len / 2.0)
                 if t0 * metres >= back:
@@ -109,7 +108,7 @@ def _walk3d(
                         m_lp = math.hypot((b0 - a0) * res_y, (b1 - a1) * res_x)
                         t = 1.0 - back / m_lp
                         d = before_lp + _arc_to(a0, a1, b0, b1, elev, res_y, res_x, dr, dc, t)
-                return _BLOCKED, d, limit, i, r, c, reason, cr[k], ccol[k], False
+                return BLOCKED, d, limit, i, r, c, reason, cr[k], ccol[k], False
             hi = c_end[k]
             while True:
                 top = min(hi, t_end[j])
@@ -120,7 +119,7 @@ def _walk3d(
                     t = _invert(qa[j], qb[j], metres, t0, top, want)
                     r, c = pr + t * (qr - pr), pc + t * (qc - pc)
                     walked = arc(qa[j], qb[j], metres, t0, t)
-                    return _PARTIAL, distance + walked, limit, i, r, c, 0, 0, 0, first
+                    return PARTIAL, distance + walked, limit, i, r, c, 0, 0, 0, first
                 clock += need
                 distance += part
                 t0 = top
@@ -135,11 +134,7 @@ def _walk3d(
         lp, before_lp = i, start_distance
     n = pts.shape[0] - 1
     er, ec = cell_of(pts[n, 0], pts[n, 1], rows, cols)
-    reason = 0
-    if lut[codes[er, ec]] == np.inf:  # the end on a NO-GO cell's edge
-        reason = _NO_GO
-    elif not corner_cutting and squeezed(prev_r, prev_c, er, ec, codes, lut):
-        reason = _SQUEEZE  # the end on a grid corner entered between two NO-GO cells
+    reason = end_stop(er, ec, corner_cutting, prev_r, prev_c, codes, lut)
     if reason:
         back = min(stop_short, last_len / 2.0)
         r, c = pts[n, 0] - back * back_r, pts[n, 1] - back * back_c
@@ -148,8 +143,8 @@ def _walk3d(
             a0, a1, b0, b1 = pts[lp, 0], pts[lp, 1], pts[lp + 1, 0], pts[lp + 1, 1]
             t = 1.0 - back / math.hypot((b0 - a0) * res_y, (b1 - a1) * res_x)
             d = before_lp + _arc_to(a0, a1, b0, b1, elev, res_y, res_x, dr, dc, t)
-        return _BLOCKED, d, limit, n, r, c, reason, er, ec, False
-    return _REACHED, distance, clock, n, pts[n, 0], pts[n, 1], 0, 0, 0, False
+        return BLOCKED, d, limit, n, r, c, reason, er, ec, False
+    return REACHED, distance, clock, n, pts[n, 0], pts[n, 1], 0, 0, 0, False
 
 
 def slope_polyline_walk(
@@ -178,21 +173,10 @@ def slope_polyline_walk(
     start = cell_of(pts[0, 0], pts[0, 1], rows, cols)
     start_slowness = float(grid.lut[grid.codes[start]])
     if not np.isfinite(start_slowness):
-        return TimeStep(
-            resistance=1.0,
-            speed_factor=0.0,
-            mean_speed_mps=0.0,
-            distance_m=0.0,
-            time_s=float(time_step_s),
-            position=(float(pts[0, 0]), float(pts[0, 1])),
-            reached_destination=False,
-            blocked=True,
-            blocked_cell=(int(start[0]), int(start[1])),
-            blocked_reason=NO_GO_CELL,
-        )
+        return stuck_at((float(pts[0, 0]), float(pts[0, 1])), start, time_step_s)
     dr, dc = moves_of(neighbours)
     vmax, limit = float(max_speed_mps), float(time_step_s)
-    kind, distance, used, done, r, c, reason, br, bc, first = _walk3d(
+    walked = _walk3d(
         pts,
         grid.codes,
         grid.lut,
@@ -206,21 +190,4 @@ def slope_polyline_walk(
         bool(corner_cutting),
         STOP_SHORT_M,
     )
-    position = (float(r), float(c))
-    if kind == _REACHED:
-        position = (float(pts[-1, 0]), float(pts[-1, 1]))
-    blocked_cell = None if kind != _BLOCKED else (int(br), int(bc))
-    return step_result(
-        max(float(distance), 0.0),
-        float(used),
-        start_slowness,
-        vmax,
-        position,
-        reached=kind == _REACHED,
-        blocked_cell=blocked_cell,
-        reason=None
-        if blocked_cell is None
-        else (NO_GO_CELL if reason == _NO_GO else DIAGONAL_SQUEEZE),
-        cells_passed=int(done),
-        constant=bool(first),
-    )
+    return step_of(walked, pts, start_slowness, vmax)

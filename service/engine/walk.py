@@ -16,14 +16,46 @@ import numba
 import numpy as np
 
 from service.engine.grid import Grid
-from service.engine.resistance import DIAGONAL_SQUEEZE, NO_GO_CELL, TimeStep, step_result
+from service.engine.resistance import (
+    DIAGONAL_SQUEEZE,
+    NO_GO_CELL,
+    TimeStep,
+    step_result,
+    stuck_at,
+)
 from service.engine.segments import cell_of, pieces, squeezed
 
 #: How far short of a NO-GO edge a stopped unit stands, in map units (1 mm).
 STOP_SHORT_M = 0.001
 
-_PARTIAL, _BLOCKED, _REACHED = 0, 1, 2
-_NO_GO, _SQUEEZE = 1, 2
+#: How a walk kernel ended (the first of the tuple it returns), and why it was stopped.
+PARTIAL, BLOCKED, REACHED = 0, 1, 2
+NO_GO, SQUEEZE = 1, 2
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def piece_stop(s, vertex, corner_cutting, prev_r, prev_c, r, c, codes, lut):  # pragma: no cover
+    """Why a walk cannot enter the piece in cell ``(r, c)`` of slowness ``s`` coming from
+    cell ``(prev_r, prev_c)`` (0: it can): NO-GO, or a grid vertex crossed diagonally
+    between two NO-GO cells without corner cutting."""
+    if s == np.inf:
+        return NO_GO
+    if vertex and not corner_cutting and squeezed(prev_r, prev_c, r, c, codes, lut):
+        return SQUEEZE
+    return 0
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def end_stop(er, ec, corner_cutting, prev_r, prev_c, codes, lut):  # pragma: no cover
+    """Why a walk cannot arrive at its end, held by cell ``(er, ec)`` (0: it can): the end
+    lies on the edge of a NO-GO cell (which holds it by the floor rule), or on a grid
+    corner in the cell diagonal to the last one crossed, squeezed between two NO-GO cells
+    (as ``segment_cost`` has it)."""
+    if lut[codes[er, ec]] == np.inf:
+        return NO_GO
+    if not corner_cutting and squeezed(prev_r, prev_c, er, ec, codes, lut):
+        return SQUEEZE
+    return 0
 
 
 @numba.njit(cache=True, nogil=True)
@@ -48,15 +80,9 @@ def walk_kernel(
         t0 = 0.0
         for k in range(t_end.size):
             s = lut[codes[cr[k], cc[k]]]
-            reason = 0
-            if s == np.inf:
-                reason = _NO_GO
-            elif (
-                vertex[k]
-                and not corner_cutting
-                and squeezed(prev_r, prev_c, cr[k], cc[k], codes, lut)
-            ):
-                reason = _SQUEEZE
+            reason = piece_stop(
+                s, vertex[k], corner_cutting, prev_r, prev_c, cr[k], cc[k], codes, lut
+            )
             if reason:
                 back = min(stop_short, last_len / 2.0)
                 if t0 * metres >= back:
@@ -64,14 +90,14 @@ def walk_kernel(
                     r, c = pr + t * (qr - pr), pc + t * (qc - pc)
                 else:  # the edge is where this segment begins: step back along the last
                     r, c = pr - back * back_r, pc - back * back_c
-                return _BLOCKED, distance - back, limit, i, r, c, reason, cr[k], cc[k], False
+                return BLOCKED, distance - back, limit, i, r, c, reason, cr[k], cc[k], False
             part = (t_end[k] - t0) * metres
             need = part * s / vmax
             if clock + need > limit:
                 fraction = (limit - clock) / need
                 t = t0 + fraction * (t_end[k] - t0)
                 r, c = pr + t * (qr - pr), pc + t * (qc - pc)
-                return _PARTIAL, distance + fraction * part, limit, i, r, c, 0, 0, 0, first
+                return PARTIAL, distance + fraction * part, limit, i, r, c, 0, 0, 0, first
             clock += need
             distance += part
             last_len = part
@@ -81,20 +107,12 @@ def walk_kernel(
         back_r, back_c = (qr - pr) / metres, (qc - pc) / metres
     n = pts.shape[0] - 1
     er, ec = cell_of(pts[n, 0], pts[n, 1], rows, cols)
-    reason = 0
-    if lut[codes[er, ec]] == np.inf:
-        # The end lies on the edge of a NO-GO cell (which holds it by the floor rule):
-        # stop short of it, as of any NO-GO edge.
-        reason = _NO_GO
-    elif not corner_cutting and squeezed(prev_r, prev_c, er, ec, codes, lut):
-        # The end lies on a grid corner, in the cell diagonal to the last one crossed:
-        # arriving is a diagonal move between two NO-GO cells (as segment_cost has it).
-        reason = _SQUEEZE
-    if reason:
+    reason = end_stop(er, ec, corner_cutting, prev_r, prev_c, codes, lut)
+    if reason:  # stop short of it, as of any NO-GO edge
         back = min(stop_short, last_len / 2.0)
         r, c = pts[n, 0] - back * back_r, pts[n, 1] - back * back_c
-        return _BLOCKED, distance - back, limit, n, r, c, reason, er, ec, False
-    return _REACHED, distance, clock, n, pts[n, 0], pts[n, 1], 0, 0, 0, False
+        return BLOCKED, distance - back, limit, n, r, c, reason, er, ec, False
+    return REACHED, distance, clock, n, pts[n, 0], pts[n, 1], 0, 0, 0, False
 
 
 def polyline_walk(
@@ -121,20 +139,8 @@ def polyline_walk(
     rows, cols = grid.shape
     start = cell_of(pts[0, 0], pts[0, 1], rows, cols)
     start_slowness = float(grid.lut[grid.codes[start]])
-    start_pos = (float(pts[0, 0]), float(pts[0, 1]))
     if not np.isfinite(start_slowness):
-        return TimeStep(
-            resistance=1.0,
-            speed_factor=0.0,
-            mean_speed_mps=0.0,
-            distance_m=0.0,
-            time_s=float(time_step_s),
-            position=start_pos,
-            reached_destination=False,
-            blocked=True,
-            blocked_cell=(int(start[0]), int(start[1])),
-            blocked_reason=NO_GO_CELL,
-        )
+        return stuck_at((float(pts[0, 0]), float(pts[0, 1])), start, time_step_s)
     vmax, limit = float(max_speed_mps), float(time_step_s)
     walked = walk_kernel(
         pts,
@@ -155,20 +161,20 @@ def step_of(walked: tuple, pts: np.ndarray, start_slowness: float, vmax: float) 
     (whose start lies in a passable cell of slowness ``start_slowness``)."""
     kind, distance, used, done, r, c, reason, br, bc, first = walked
     position = (float(r), float(c))
-    if kind == _REACHED:
+    if kind == REACHED:
         position = (float(pts[-1, 0]), float(pts[-1, 1]))
-    blocked_cell = None if kind != _BLOCKED else (int(br), int(bc))
+    blocked_cell = None if kind != BLOCKED else (int(br), int(bc))
     return step_result(
         max(float(distance), 0.0),
         float(used),
         start_slowness,
         vmax,
         position,
-        reached=kind == _REACHED,
+        reached=kind == REACHED,
         blocked_cell=blocked_cell,
         reason=None
         if blocked_cell is None
-        else (NO_GO_CELL if reason == _NO_GO else DIAGONAL_SQUEEZE),
+        else (NO_GO_CELL if reason == NO_GO else DIAGONAL_SQUEEZE),
         cells_passed=int(done),
         constant=bool(first),
     )
