@@ -1,7 +1,8 @@
 """Cold routes (no reuse cache): today's engine beside the new one and route_through_array.
 
     PYTHONPATH=. python bench/bench_cold.py [--size 4096] [--pairs 50] [--rta-pairs 5]
-        [--batch 100] [--cache-dir /tmp/tables] [--goteborg] [--out figures.json]
+        [--batch 100] [--move-pairs 20] [--cache-dir /tmp/tables] [--goteborg]
+        [--out figures.json]
 
 In one process, per raster: the landmark tables of both engines (16 landmarks, built or
 mapped from ``--cache-dir``; the build time printed is the one stored with the tables),
@@ -17,6 +18,12 @@ then for seeded random pairs in the largest region and corner to corner:
 After ``--warmup`` other pairs (kernels loaded, pages resident), each query runs once,
 cold (the reuse cache cleared); medians and 95th percentiles are printed with the cells
 expanded, and every cost is checked equal (1e-9 relative) between the engines.
+
+Then ``--move-pairs`` pairs of points (off their cells' centres) with 16 neighbours,
+and slope-true with 8 and 16 over the raster's heights (the seeded terrain's own
+elevation field), each searched twice: ``euclid``, the Euclidean bound alone (the
+engine before the landmarks bounded these searches), and ``alt``, with the farthest
+tables (scaled to knight's moves) and a reused workspace.
 """
 
 from __future__ import annotations
@@ -29,10 +36,13 @@ import time
 import numpy as np
 
 from bench.engine import Case, corner_pair, goteborg_case, random_pairs, rta, terrain_case
+from bench.terrain import terrain_elevation
 from service.engine import astar
+from service.engine.knight import find_path16_points
 from service.engine.landmarks import Landmarks, build_landmarks
 from service.engine.route import find_path
 from service.engine.router import Router, RouterConfig
+from service.engine.slope_points import find_path_slope_points
 from service.engine.tables import TableStore, table_key
 
 COUNT = 16
@@ -142,8 +152,56 @@ def bench_case(case: Case, args, log=print) -> dict:
             "alt_s": alt_batch,
             "bidi_s": time.perf_counter() - began,
         }
+    if args.move_pairs:
+        figures["moves"] = bench_moves(case, marks["farthest"], args)
     print_case(case.name, figures, log)
     return figures
+
+
+def bench_moves(case: Case, marks: Landmarks, args) -> dict:
+    """16-neighbour and slope-true routes between points, cold: Euclidean bound alone
+    beside the landmark tables."""
+    heights = case.elevation if case.elevation is not None else terrain_elevation(args.size)
+    ws = astar.Workspace(case.cells)
+    pairs = [
+        ((s[0] + 0.3, s[1] - 0.2), (d[0] - 0.1, d[1] + 0.25))
+        for s, d in random_pairs(case, args.move_pairs, seed=args.seed + 3)
+    ]
+
+    def search(kind, p, q, bounds, workspace):
+        neighbours, slope = {"16": (16, False), "slope8": (8, True), "slope16": (16, True)}[kind]
+        if slope:
+            return find_path_slope_points(
+                case.grid, heights, p, q, case.sampling, False, neighbours, bounds, workspace
+            )
+        return find_path16_points(case.grid, p, q, case.sampling, False, bounds, workspace)
+
+    out = {}
+    for kind in ("16", "slope8", "slope16"):
+        search(kind, *pairs[0], marks.bounds, ws)  # compiled and paged in
+        rows = []
+        for p, q in pairs:
+            began = time.perf_counter()
+            plain = search(kind, p, q, astar.NO_BOUNDS, None)
+            euclid_s = time.perf_counter() - began
+            began = time.perf_counter()
+            found = search(kind, p, q, marks.bounds, ws)
+            alt_s = time.perf_counter() - began
+            assert abs(found.cost - plain.cost) <= 1e-9 * plain.cost, (kind, p, q)
+            rows.append(
+                {
+                    "euclid_s": euclid_s,
+                    "alt_s": alt_s,
+                    "euclid_expanded": plain.expanded,
+                    "alt_expanded": found.expanded,
+                }
+            )
+        out[kind] = {"pairs": len(rows)}
+        for key in rows[0]:
+            out[kind][key + "_median"] = statistics.median(r[key] for r in rows)
+            out[kind][key + "_p95"] = p95([r[key] for r in rows])
+        out[kind]["speedup_median"] = statistics.median(r["euclid_s"] / r["alt_s"] for r in rows)
+    return out
 
 
 def print_case(name: str, f: dict, log=print) -> None:
@@ -175,6 +233,13 @@ def print_case(name: str, f: dict, log=print) -> None:
             f"  batch of {b['orders']} fresh orders, one core: alt {b['alt_s']:.1f} s, "
             f"bidi {b['bidi_s']:.1f} s"
         )
+    for kind, m in f.get("moves", {}).items():
+        log(
+            f"  {kind:7s} {m['pairs']} point pairs: euclid median {m['euclid_s_median'] * 1e3:.1f}"
+            f" ms (p95 {m['euclid_s_p95'] * 1e3:.1f}), alt median {m['alt_s_median'] * 1e3:.1f} ms"
+            f" (p95 {m['alt_s_p95'] * 1e3:.1f}); expanded {m['euclid_expanded_median']:.0f} vs "
+            f"{m['alt_expanded_median']:.0f}; per-pair speed-up median x{m['speedup_median']:.2f}"
+        )
     for sel in ("rim", "farthest"):
         t = f[f"tables_{sel}"]
         log(
@@ -189,6 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pairs", type=int, default=50)
     parser.add_argument("--rta-pairs", type=int, default=5)
     parser.add_argument("--batch", type=int, default=100)
+    parser.add_argument("--move-pairs", type=int, default=20, help="16-neighbour/slope pairs")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--warmup", type=int, default=20, help="pairs run before timing")
     parser.add_argument("--cache-dir", default=None)

@@ -42,6 +42,7 @@ class Case:
     labels8: np.ndarray
     landmarks: Landmarks | None = None
     prep: dict = field(default_factory=dict)
+    elevation: np.ndarray | None = None  # ground heights (m), where known
 
     @property
     def cells(self) -> int:
@@ -70,7 +71,9 @@ def terrain_case(size: int = 4096, seed: int = 7, res: float = 10.0) -> Case:
 
 def goteborg_case() -> Case:
     raster = load_raster(GOTEBORG)
-    return _case("goteborg", raster.codes, raster.lut, raster.res_x)
+    case = _case("goteborg", raster.codes, raster.lut, raster.res_x)
+    case.elevation = raster.elevation
+    return case
 
 
 def preprocess(case: Case, count: int = 8) -> None:

@@ -128,11 +128,16 @@ def road_segments(size: int, seed: int, spacing: int = 700) -> np.ndarray:
     return np.vstack(segs)
 
 
+def elevation_window(row0: int, col0: int, h: int, w: int, seed: int = 7) -> np.ndarray:
+    """Ground heights (m, float32, 0..400) of a window: the field the slope costs are from."""
+    return _fbm(row0, col0, h, w, seed, 512.0, 7, 0.5) * np.float32(400.0)
+
+
 def terrain_window(
     row0: int, col0: int, h: int, w: int, size: int, seed: int = 7, segs: np.ndarray | None = None
 ) -> np.ndarray:
     """Cost values (uint8, 0..90) of the window ``[row0, row0 + h) x [col0, col0 + w)``."""
-    elev = _fbm(row0 - 1, col0 - 1, h + 2, w + 2, seed, 512.0, 7, 0.5) * 400.0
+    elev = elevation_window(row0 - 1, col0 - 1, h + 2, w + 2, seed)
     gy = (elev[2:, 1:-1] - elev[:-2, 1:-1]) / 2.0
     gx = (elev[1:-1, 2:] - elev[1:-1, :-2]) / 2.0
     slope = np.hypot(gx, gy)
@@ -164,4 +169,14 @@ def terrain(size: int = 4096, seed: int = 7, tile: int = 1024) -> np.ndarray:
         for c in range(0, size, tile):
             h, w = min(tile, size - r), min(tile, size - c)
             out[r : r + h, c : c + w] = terrain_window(r, c, h, w, size, seed, segs)
+    return out
+
+
+def terrain_elevation(size: int = 4096, seed: int = 7, tile: int = 1024) -> np.ndarray:
+    """The heights under :func:`terrain` (the same seed), made window by window."""
+    out = np.empty((size, size), dtype=np.float32)
+    for r in range(0, size, tile):
+        for c in range(0, size, tile):
+            h, w = min(tile, size - r), min(tile, size - c)
+            out[r : r + h, c : c + w] = elevation_window(r, c, h, w, seed)
     return out

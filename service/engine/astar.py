@@ -43,6 +43,7 @@ from service.engine.astar_kernel import (
     ROOT,
     STOPPED,
 )
+from service.engine.potentials import landmark_shift
 
 __all__ = [
     "BORDER",
@@ -92,11 +93,21 @@ class Workspace:
         self.visited = np.empty(4096, dtype=np.int64)
         self.nvis = 0
         self.gen = 0
+        self._moves_parent: np.ndarray | None = None
 
     @property
     def nbytes(self) -> int:
         arrays = (self.g, self.state, self.hkey, self.hnode, self.visited)
-        return int(sum(a.nbytes for a in arrays))
+        extra = self._moves_parent.nbytes if self._moves_parent is not None else 0
+        return int(sum(a.nbytes for a in arrays) + extra)
+
+    @property
+    def moves_parent(self) -> np.ndarray:
+        """The move into each cell of a 16-move search (:func:`~.knight.astar_moves`),
+        which its ``state`` flag has no room for; made on first use (1 byte a cell)."""
+        if self._moves_parent is None:
+            self._moves_parent = np.empty(self.n, dtype=np.int8)
+        return self._moves_parent
 
     def begin(self) -> int:
         """Start a new search generation (clears the states once every 134 million)."""
@@ -170,21 +181,7 @@ def point_target(
     ent_ids = np.ascontiguousarray(ent_ids, dtype=np.int64)
     ent_cost = np.ascontiguousarray(ent_cost, dtype=np.float64)
     diag = float(np.hypot(sampling[0], sampling[1]))
-    tables, row_of = bounds
-    count = tables.shape[1] if tables.shape[0] > 0 else 0
-    dk = np.zeros(max(count, 1))
-    if count:
-        rows = ent_ids if row_of.size == 0 else row_of[ent_ids]
-        arow = aim if row_of.size == 0 else row_of[aim]
-        if arow < 0 or (rows < 0).any():
-            dk[:] = np.inf
-        else:
-            fa = tables[arow].astype(np.float64)
-            fe = tables[rows].astype(np.float64)
-            with np.errstate(invalid="ignore"):
-                gap = np.abs(fa[None, :] - fe) - ent_cost[:, None]
-            gap[~np.isfinite(gap)] = np.inf
-            dk = gap.max(axis=0)
+    dk = landmark_shift(bounds, aim, ent_ids, ent_cost)
     return Target(int(n), int(aim), hscale * diag / 2.0, dk, ent_ids, ent_cost)
 
 

@@ -8,10 +8,9 @@ exactly a quarter of its length in each of ``a, c1, c2, b``, so it costs
 rule), and it is blocked where any of the four is NO-GO. King's moves cost as in
 :mod:`.route` (with the same diagonal-squeeze rule).
 
-The search is A* from the start with the Euclidean distance times the smallest slowness
-as its bound: every move of length ``s`` costs at least ``s * min_slowness`` and
-Euclidean distance obeys the triangle inequality, so the bound is consistent and the
-cost exact. (The octile bound of the 8-neighbour engine is *not* a lower bound here.)
+The search is A* bounded by the Euclidean distance times the smallest slowness (the
+8-neighbour octile bound is *not* a lower bound here) and by the raster's landmark
+tables scaled to knight's moves (:mod:`.potentials`): consistent, so the cost is exact.
 """
 
 from __future__ import annotations
@@ -19,8 +18,11 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from service.engine.astar import NO_BOUNDS, Workspace
+from service.engine.astar_kernel import CLOSED, FLAG_BITS
 from service.engine.grid import Grid
 from service.engine.heap import pop, push, room
+from service.engine.potentials import move_bounds
 from service.engine.route import PathResult
 from service.engine.segments import (
     cell_of,
@@ -50,6 +52,14 @@ def crossed_cells(ra: int, ca: int, rb: int, cb: int) -> tuple[tuple[int, int], 
     return (ra + sr, ca), (ra + sr, cb)
 
 
+def search_arrays(workspace: Workspace | None, n: int) -> tuple:
+    """``(g, state, gen, parent)`` for :func:`astar_moves`: a new generation of
+    ``workspace``, or of one made now (paged in as touched: cheap for a short search)."""
+    ws = workspace if workspace is not None and workspace.n == n else Workspace(n)
+    gen = ws.begin()
+    return ws.g, ws.state, gen, ws.moves_parent
+
+
 def find_path16(
     grid: Grid,
     start: tuple[int, int],
@@ -57,6 +67,8 @@ def find_path16(
     sampling: tuple[float, float],
     corner_cutting: bool,
     elevation: np.ndarray | None = None,
+    bounds: tuple = NO_BOUNDS,
+    workspace: Workspace | None = None,
 ) -> PathResult:
     """The least-cost 16-neighbour path from ``start`` to ``dest`` (both passable).
 
@@ -72,8 +84,12 @@ def find_path16(
         NO-GO).
     elevation : 2-D float array, optional
         Ground height per cell (m): every move is then ``sqrt(s**2 + dz**2)`` long
-        (slope-true distance, :mod:`.slope`), ``dz`` between its end cells; the bound
-        stays the planar Euclidean one, which a 3-D length never undercuts.
+        (slope-true distance, :mod:`.slope`), ``dz`` between its end cells.
+    bounds : (tables, row_of), optional
+        8-neighbour landmark tables of this grid (or of one nowhere dearer), for the
+        bound (:func:`~.potentials.move_bounds`; the planar bounds hold in 3-D too).
+    workspace : Workspace, optional
+        Scratch arrays to search in (:func:`search_arrays`).
 
     Raises
     ------
@@ -101,21 +117,26 @@ def find_path16(
             f"no route from cell {tuple(start)} to cell {tuple(dest)}: an endpoint is NO-GO"
         )
     one = np.zeros(1)
+    aim = int(dest[0]) * cols + int(dest[1])
+    target = np.array([aim], dtype=np.int64)
+    src = np.array([int(start[0]) * cols + int(start[1])], dtype=np.int64)
     cost, expanded, ids = astar_moves(
         codes,
         lut,
         heights,
-        np.array([int(start[0]) * cols + int(start[1])], dtype=np.int64),
+        src,
         one,
-        np.array([int(dest[0]) * cols + int(dest[1])], dtype=np.int64),
+        target,
         one,
-        int(dest[0]) * cols + int(dest[1]),
+        aim,
         0.0,
         float(sampling[0]),
         float(sampling[1]),
         bool(corner_cutting),
         grid.min_slowness,
         16,
+        *move_bounds(bounds, aim, target, one, sampling, 16, src),
+        *search_arrays(workspace, rows * cols),
     )
     if ids.size == 0:
         raise NoRoute(
@@ -148,9 +169,55 @@ def _step_cost(codes, lut, ur, uc, k, su, sv, length, corner_cutting):  # pragma
     return length * (su + s1 + s2 + sv) / 4.0
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _bound(v, vr, vc, tr, tc, res_y, res_x, hscale, hoff):  # pragma: no cover - compiled
+    h = np.hypot((vr - tr) * res_y, (vc - tc) * res_x) * hscale - hoff
+    return h if h > 0.0 else 0.0
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _landmark_bound(v, h, tables, row_of, active, tt, dk, lscale):  # pragma: no cover
+    if active.size == 0:
+        return h
+    row = v if row_of.size == 0 else row_of[v]
+    if row < 0:
+        return h
+    for j in range(active.size):
+        f = tables[row, active[j]]
+        t = tt[j]
+        if f != np.inf:
+            d = lscale * (t - f if t > f else f - t) - dk[j]
+            if d > h:
+                h = d
+    return h
+
+
 @numba.njit(cache=True, nogil=True)
 def astar_moves(
-    codes, lut, elev, src, src_g, tgt, tgt_g, aim, hoff, res_y, res_x, corner_cutting, hscale, moves
+    codes,
+    lut,
+    elev,
+    src,
+    src_g,
+    tgt,
+    tgt_g,
+    aim,
+    hoff,
+    res_y,
+    res_x,
+    corner_cutting,
+    hscale,
+    moves,
+    tables,
+    row_of,
+    active,
+    tt,
+    dk,
+    lscale,
+    g,
+    state,
+    gen,
+    parent,
 ):  # pragma: no cover - compiled
     """A* from the sources ``src`` (at costs ``src_g``) until a virtual node, reached from
     each target cell ``tgt`` at cost ``tgt_g``, settles; ``(cost, expanded, ids)`` with
@@ -158,14 +225,19 @@ def astar_moves(
     or 8 for the king's moves alone (slope-true 8-neighbour routes from points,
     :mod:`.slope_points`).
 
-    The bound is ``hscale * max(0, euclid(v, aim) - hoff / hscale)``: for a target point
-    in cell ``aim`` that is consistent with ``hoff`` half a cell diagonal (times
-    ``hscale``), as for the 8-neighbour kernel (:func:`~.astar.point_target`)."""
+    The bound is the larger of ``hscale * euclid(v, aim) - hoff`` (for a target point in
+    cell ``aim`` that is consistent with ``hoff`` half a cell diagonal times ``hscale``,
+    as for the 8-neighbour kernel, :func:`~.astar.point_target`) and, per landmark
+    column ``k`` of ``tables`` (the 8-neighbour tables, :mod:`.landmarks`; none if
+    ``tt`` is empty), ``lscale * |tt[k] - F(v)| - dk[k]``, floored at 0: see
+    :func:`~.potentials.move_bounds`.
+
+    ``g, state, gen, parent``: :func:`search_arrays`; a cell is untouched unless
+    ``state >> FLAG_BITS`` is ``gen``, so nothing is cleared before a search."""
     rows, cols = codes.shape
     n = rows * cols
-    g = np.full(n + 1, np.inf)
-    parent = np.full(n, -1, dtype=np.int8)
-    done = np.zeros(n + 1, dtype=np.bool_)
+    stamp = np.uint32(gen << FLAG_BITS)
+    closed = np.uint32(stamp | CLOSED)
     length = np.empty(16, dtype=np.float64)
     for k in range(16):
         length[k] = np.hypot(DR[k] * res_y, DC[k] * res_x)
@@ -176,19 +248,24 @@ def astar_moves(
     size = 0
     for i in range(src.size):
         v = src[i]
-        if src_g[i] < g[v]:
+        if state[v] != stamp or src_g[i] < g[v]:
             g[v] = src_g[i]
+            state[v] = stamp
+            parent[v] = -1
             vr = v // cols
-            h = np.hypot((vr - tr) * res_y, (v - vr * cols - tc) * res_x) * hscale - hoff
-            push(hkey, hnode, size, src_g[i] + max(h, 0.0), v)
+            h = _bound(v, vr, v - vr * cols, tr, tc, res_y, res_x, hscale, hoff)
+            h = _landmark_bound(v, h, tables, row_of, active, tt, dk, lscale)
+            push(hkey, hnode, size, src_g[i] + h, v)
             size += 1
     expanded = 0
     best_entry = -1
+    state[n] = stamp
+    g[n] = np.inf
     while size > 0:
         u, _, size = pop(hkey, hnode, size)
-        if done[u]:
+        if state[u] == closed:
             continue
-        done[u] = True
+        state[u] = closed
         if u == n:
             break
         expanded += 1
@@ -209,7 +286,8 @@ def astar_moves(
             if vr < 0 or vr >= rows or vc < 0 or vc >= cols:
                 continue
             v = vr * cols + vc
-            if done[v]:
+            sv_state = state[v]
+            if sv_state == closed:
                 continue
             sv = lut[codes[vr, vc]]
             if sv == np.inf:
@@ -220,14 +298,18 @@ def astar_moves(
                 if dz == dz:  # NaN: an unknown height counts the move as level
                     step = np.sqrt(step * step + dz * dz)
             nd = g[u] + _step_cost(codes, lut, ur, uc, k, su, sv, step, corner_cutting)
-            if nd >= g[v]:
+            if sv_state == stamp and nd >= g[v]:
+                continue
+            if nd == np.inf:
                 continue
             g[v] = nd
+            state[v] = stamp
             parent[v] = k
-            h = np.hypot((vr - tr) * res_y, (vc - tc) * res_x) * hscale - hoff
-            push(hkey, hnode, size, nd + max(h, 0.0), v)
+            h = _bound(v, vr, vc, tr, tc, res_y, res_x, hscale, hoff)
+            h = _landmark_bound(v, h, tables, row_of, active, tt, dk, lscale)
+            push(hkey, hnode, size, nd + h, v)
             size += 1
-    if not done[n]:
+    if state[n] != closed:
         return np.inf, expanded, np.empty(0, dtype=np.int64)
     count = 1
     node = best_entry
@@ -246,12 +328,19 @@ def astar_moves(
 
 
 def find_path16_points(
-    grid: Grid, start, dest, sampling: tuple[float, float], corner_cutting: bool
+    grid: Grid,
+    start,
+    dest,
+    sampling: tuple[float, float],
+    corner_cutting: bool,
+    bounds: tuple = NO_BOUNDS,
+    workspace: Workspace | None = None,
 ) -> PathResult:
     """The least-cost 16-neighbour path between two *points* (centre coordinates,
     :mod:`.segments`), planar: each joins the graph at its cell's centre and the centres
     of that cell's 16 neighbours (a point on a move's segment: at that segment's ends),
-    the two directly as :func:`~.segments.joins_directly` says.
+    the two directly as :func:`~.segments.joins_directly` says. ``bounds`` and
+    ``workspace``: as for :func:`find_path16`.
 
     Raises
     ------
@@ -293,6 +382,8 @@ def find_path16_points(
         cc,
         hscale,
         16,
+        *move_bounds(bounds, aim, d_ids, d_cost, sampling, 16, s_ids),
+        *search_arrays(workspace, rows * cols),
     )
     direct = np.inf
     if joins_directly(p, q, grid.shape, DR, DC):

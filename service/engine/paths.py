@@ -60,8 +60,11 @@ def shortest_path(
     sampling: tuple[float, float],
     graph: Graph,
     workspace: astar.Workspace | None = None,
+    bounds: tuple = astar.NO_BOUNDS,
 ) -> PathResult:
-    """The least-cost path from ``start`` to ``dest`` on ``graph`` (plain A*, exact).
+    """The least-cost path from ``start`` to ``dest`` on ``graph`` (A*, exact): for
+    16 neighbours or slope-true distance, ``bounds`` (the 8-neighbour landmark tables of
+    ``grid``, or of a grid nowhere dearer) tighten its bound.
 
     Raises
     ------
@@ -70,13 +73,23 @@ def shortest_path(
     """
     if graph.elevation is not None:  # from the exact points (centres: the cell search's)
         return find_path_slope_points(
-            grid, graph.elevation, start, dest, sampling, graph.corner_cutting, graph.neighbours
+            grid,
+            graph.elevation,
+            start,
+            dest,
+            sampling,
+            graph.corner_cutting,
+            graph.neighbours,
+            bounds,
+            workspace,
         )
     if graph.neighbours == 16:
         # The plain engine joins cell centres: a point's cell (floor(x + 1/2)).
         a = (math.floor(start[0] + 0.5), math.floor(start[1] + 0.5))
         b = (math.floor(dest[0] + 0.5), math.floor(dest[1] + 0.5))
-        return find_path16(grid, a, b, sampling, graph.corner_cutting)
+        return find_path16(
+            grid, a, b, sampling, graph.corner_cutting, bounds=bounds, workspace=workspace
+        )
     return find_path(grid, start, dest, sampling, graph.corner_cutting, workspace=workspace)
 
 

@@ -162,7 +162,7 @@ class Router:
             and apart >= self.config.bidirectional_min_cells
         ):
             return self._meet(ends, key, corner_cutting, bounds, budget)
-        with self._workspace() as ws:
+        with self.workspace() as ws:
             searched = engine_route.search(
                 self.grid,
                 ws,
@@ -200,7 +200,7 @@ class Router:
         """A fresh search with landmarks: bidirectional ALT (:mod:`.bidirectional`); the
         destination's side is cached as a tree toward it (exact, resumable)."""
         cols = self.grid.shape[1]
-        with self._workspace(backward=True) as ws:
+        with self.workspace(backward=True) as ws:
             found, met = bidirectional.find_route(
                 self.grid,
                 ws,
@@ -237,8 +237,9 @@ class Router:
         return FrontierBound.of(frontier, target, cols, self.sampling, hscale, bounds)
 
     @contextmanager
-    def _workspace(self, backward: bool = False):
-        """A workspace (``backward``: one of bidirectional searches, from a pool of its own)."""
+    def workspace(self, backward: bool = False):
+        """A workspace (``backward``: one of bidirectional searches, from a pool of its own);
+        also lent to other engines' searches on the grid (:func:`~.knight.search_arrays`)."""
         pool = self._backward if backward else self._workspaces
         try:
             ws = pool.get_nowait()

@@ -33,8 +33,10 @@ import math
 import numba
 import numpy as np
 
+from service.engine.astar import NO_BOUNDS, Workspace
 from service.engine.grid import Grid
-from service.engine.knight import DC, DR, astar_moves
+from service.engine.knight import DC, DR, astar_moves, search_arrays
+from service.engine.potentials import move_bounds
 from service.engine.route import PathResult
 from service.engine.segments import cell_of, joins_directly, segment_cost, segment_ends
 from service.engine.surface import piece_cost, piece_length
@@ -112,6 +114,8 @@ def find_path_slope_points(
     sampling: tuple[float, float],
     corner_cutting: bool,
     neighbours: int = 8,
+    bounds: tuple = NO_BOUNDS,
+    workspace: Workspace | None = None,
 ) -> PathResult:
     """The slope-true least-cost path between two points (centre coordinates).
 
@@ -125,6 +129,12 @@ def find_path_slope_points(
     sampling : (res_y, res_x)
     corner_cutting : bool
     neighbours : 8 or 16
+    bounds : (tables, row_of), optional
+        The planar 8-neighbour landmark tables of ``grid`` (or of a grid nowhere dearer):
+        a slope-true move is never cheaper than its planar one, so they bound it too
+        (:func:`~.potentials.move_bounds`).
+    workspace : Workspace, optional
+        Scratch arrays to search in (:func:`~.knight.search_arrays`).
 
     Raises
     ------
@@ -147,6 +157,7 @@ def find_path_slope_points(
     s_ids, s_cost = _ends(p, a, grid, elevation, res_y, res_x, cc, dr, dc)
     d_ids, d_cost = _ends(q, b, grid, elevation, res_y, res_x, cc, dr, dc)
     hscale = grid.min_slowness
+    aim = b[0] * cols + b[1]
     cost, expanded, ids = astar_moves(
         grid.codes,
         grid.lut,
@@ -155,7 +166,7 @@ def find_path_slope_points(
         s_cost,
         d_ids,
         d_cost,
-        b[0] * cols + b[1],
+        aim,
         # (a destination off its cell's centre is up to half a cell diagonal from it)
         0.0 if q == (float(b[0]), float(b[1])) else hscale * math.hypot(res_y, res_x) / 2.0,
         res_y,
@@ -163,6 +174,8 @@ def find_path_slope_points(
         cc,
         hscale,
         int(dr.size),
+        *move_bounds(bounds, aim, d_ids, d_cost, sampling, int(dr.size), s_ids),
+        *search_arrays(workspace, rows * cols),
     )
     if joins_directly(p, q, grid.shape, dr, dc):
         direct = slope_cost(

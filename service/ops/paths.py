@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from service.engine.astar import NO_BOUNDS
 from service.engine.grid import Grid
 from service.engine.knight import find_path16_points
 from service.engine.paths import (
@@ -165,19 +166,32 @@ def least_cost(
         weighted = objective_grid(raster, ends, options, limits, crs)
         grid, seen, router = weighted.grid, weighted.seen, weighted.router
     _require_connected(raster, ends, options.corner_cutting)
-    if graph.neighbours == 16 and graph.elevation is None:  # planar knight's moves: exact
-        found = find_path16_points(grid, ends.p, ends.q, raster.sampling, graph.corner_cutting)
-        return Found(
-            raster, ends, found.cells, found.cost, grid, graph, seen, found.points, snapped
-        )
     if graph.planar_king and router is not None:  # its own router keeps its trees
         route = router.path(ends.p, ends.q, graph.corner_cutting, budget=limits.max_search_cells)
         return Found(
             raster, ends, route.cells, route.cost, grid, graph, seen, route.polyline, snapped
         )
-    # The objective's 8-neighbour grid, or slope-true distance: from the exact points.
-    found = shortest_path(grid, ends.p, ends.q, raster.sampling, graph)
+    # 16 neighbours, slope-true distance or the objective's 8-neighbour grid: from the
+    # exact points, in a workspace of the grid's router, with the raster's landmarks.
+    bounds = _landmark_bounds(raster, grid)
+    with (router or raster.router).workspace() as ws:
+        if graph.neighbours == 16 and graph.elevation is None:  # planar knight's moves
+            found = find_path16_points(
+                grid, ends.p, ends.q, raster.sampling, graph.corner_cutting, bounds, ws
+            )
+        else:
+            found = shortest_path(
+                grid, ends.p, ends.q, raster.sampling, graph, workspace=ws, bounds=bounds
+            )
     return Found(raster, ends, found.cells, found.cost, grid, graph, seen, found.points, snapped)
+
+
+def _landmark_bounds(raster, grid: Grid) -> tuple:
+    """The raster's 8-neighbour landmark tables, once built, when ``grid`` is its own:
+    they bound 16-neighbour and slope-true searches too (:func:`~.knight.move_bounds`).
+    An objective's grid has none."""
+    landmarks = raster.router.landmarks if grid is raster.grid else None
+    return NO_BOUNDS if landmarks is None else landmarks.bounds
 
 
 def _require_connected(raster, ends: Endpoints, corner_cutting: bool) -> None:
