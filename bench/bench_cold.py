@@ -161,7 +161,10 @@ def bench_case(case: Case, args, log=print) -> dict:
 def bench_moves(case: Case, marks: Landmarks, args) -> dict:
     """16-neighbour and slope-true routes between points, cold: Euclidean bound alone
     beside the landmark tables."""
-    heights = case.elevation if case.elevation is not None else terrain_elevation(args.size)
+    heights = case.elevation
+    if heights is None:
+        heights = terrain_elevation(case.grid.shape[0])
+    assert heights.shape == case.grid.shape, (case.name, heights.shape)
     ws = astar.Workspace(case.cells)
     pairs = [
         ((s[0] + 0.3, s[1] - 0.2), (d[0] - 0.1, d[1] + 0.25))

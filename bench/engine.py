@@ -25,7 +25,7 @@ from service.engine import astar
 from service.engine.grid import Grid
 from service.engine.landmarks import Landmarks, build_landmarks
 from service.engine.route import find_path
-from service.raster.files import load_raster
+from service.raster.files import load_raster, with_elevation
 
 REPO = Path(__file__).resolve().parents[1]
 GOTEBORG = REPO / "rasters" / "goteborg.tif"
@@ -70,7 +70,7 @@ def terrain_case(size: int = 4096, seed: int = 7, res: float = 10.0) -> Case:
 
 
 def goteborg_case() -> Case:
-    raster = load_raster(GOTEBORG)
+    raster = with_elevation(load_raster(GOTEBORG), GOTEBORG)  # (its layer stack's)
     case = _case("goteborg", raster.codes, raster.lut, raster.res_x)
     case.elevation = raster.elevation
     return case

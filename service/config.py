@@ -125,12 +125,23 @@ class Settings(BaseSettings):
     max_obstacle_cells: int = Field(
         1_000_000, ge=1, description="most cells one obstacle may touch"
     )
+    scenario_tables_bytes: int = Field(
+        256 * 2**20,
+        ge=0,
+        description="largest landmark tables a scenario that lowers costs gets a customised "
+        "copy of (0: none; larger rasters' such scenarios search with the octile bound)",
+    )
 
     def scenario_book(self) -> ScenarioBook:
         """The scenarios' store (bound to the rasters by the service state)."""
         return ScenarioBook(
             open_store(self.state_dir, self.state_url),
-            ScenarioLimits(self.max_obstacles, self.max_scenarios, self.max_obstacle_cells),
+            ScenarioLimits(
+                self.max_obstacles,
+                self.max_scenarios,
+                self.max_obstacle_cells,
+                self.scenario_tables_bytes,
+            ),
         )
 
     def load_options(self) -> LoadOptions:

@@ -10,7 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from service.config import Settings
-from service.engine.router import Preprocessor
+from service.engine.preprocessor import Preprocessor
 from service.errors import RasterLoadError, ReloadFailed
 from service.ops.options import Limits
 from service.raster.book import ScenarioBook
@@ -151,6 +151,7 @@ class ServiceState:
             share(fresh)
             if self.scenarios is not None:
                 self.scenarios.bind(fresh)  # every scenario applied again (or marked stale)
+            _hand_on_tables(self.registry, fresh)
             preprocessor = self._prepare(fresh)
             old, self.preprocessor = self.preprocessor, preprocessor
             self.registry = fresh
@@ -164,3 +165,18 @@ class ServiceState:
             return fresh
         finally:
             self._reload_lock.release()
+
+
+def _hand_on_tables(old: Registry, fresh: Registry) -> None:
+    """A reloaded raster of the same name and shape gets the tables of the one it
+    replaces to customise (only where costs fell: :mod:`~service.engine.landmark_repair`)
+    instead of building its own; an unchanged file's tables are read from the cache."""
+    for raster in fresh:
+        if not isinstance(raster, CostRaster) or raster.name not in old.names():
+            continue
+        before = old.get(raster.name)
+        if not isinstance(before, CostRaster) or before.shape != raster.shape:
+            continue
+        tables = before.router.landmarks if "router" in before.__dict__ else None
+        if tables is not None and before.sampling == raster.sampling:
+            raster.router.predecessor = (before.grid, tables)

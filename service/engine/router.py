@@ -3,10 +3,10 @@
 :class:`Router` answers ``path(start, dest, corner_cutting)`` exactly, the fastest way
 available: from a cached search tree toward ``dest`` (:mod:`service.engine.reuse`), by
 resuming one, or by a fresh search: bidirectional A* with landmark tables (ALT,
-:mod:`.bidirectional`) once the background preprocessing has made them, A* with the
-octile bound until then. Searches run in one of
-``workspaces`` reusable workspaces (the numba kernels release the GIL, so that many run
-in parallel; more requests wait their turn instead of allocating more memory).
+:mod:`.bidirectional`) once the background preprocessing has made them (or customised
+those of the raster it replaces, :attr:`Router.predecessor`), A* with the octile bound
+until then. Searches run in one of ``workspaces`` reusable workspaces (the numba kernels
+release the GIL, so that many run in parallel; more wait instead of allocating more).
 
 A router is made whole, with its :class:`RouterConfig`, when its raster is loaded; what
 one search may spend (``budget``) comes with each call.
@@ -18,7 +18,7 @@ import logging
 import queue
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass
 
@@ -27,6 +27,7 @@ import numpy as np
 from service.engine import astar, bidirectional, points
 from service.engine import route as engine_route
 from service.engine.grid import Grid
+from service.engine.landmark_repair import repair_landmarks
 from service.engine.landmarks import Landmarks, build_landmarks, plan, table_bytes
 from service.engine.reuse import FrontierBound, SearchTree, TreeCache, polyline
 from service.engine.tables import TableStore, table_key
@@ -103,6 +104,9 @@ class Router:
         self.sampling = (float(sampling[0]), float(sampling[1]))
         self._labels = labels
         self.landmarks: Landmarks | None = None
+        #: ``(grid, landmarks)`` of the raster this one replaces (a reloaded file): its
+        #: tables are customised (:mod:`.landmark_repair`) instead of built anew.
+        self.predecessor: tuple[Grid, Landmarks] | None = None
         self._progress = 0
         self._preprocessing_info: dict = {}
         self.config = config or RouterConfig()
@@ -307,6 +311,7 @@ class Router:
             "seconds": round(time.perf_counter() - began, 3),
             "kappa": landmarks.kappa,
             "compact": landmarks.row_of.size > 0,
+            **({"customised": True} if self._preprocessing_info.get("customised") else {}),
         }
         if shared is not None:
             self._preprocessing_info["cache"] = shared
@@ -323,6 +328,12 @@ class Router:
             self.preprocessing_state = "off"
             self._preprocessing_info = {"reason": "landmark_max_bytes is below one table"}
             return None
+        before, self.predecessor = self.predecessor, None
+        if before is not None and before[1].count == count:
+            made = repair_landmarks(before[1], before[0], self.grid, self.sampling, threads=2)
+            if made is not None:
+                self._preprocessing_info["customised"] = True  # (from the replaced raster's)
+                return made
         landmarks = build_landmarks(
             self.grid,
             self.sampling,
@@ -360,41 +371,3 @@ class Router:
         if self.preprocessing_state == "running":
             info["done"] = self._progress
         return {"preprocessing": info, "route_cache": self.cache.stats()}
-
-
-class Preprocessor:
-    """One background thread that builds landmark tables for each router in turn."""
-
-    def __init__(self, routers: Iterable[tuple[str, Router]]) -> None:
-        self._routers = list(routers)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(
-            target=self._run, name="costrasterkit-preprocess", daemon=True
-        )
-
-    def start(self) -> Preprocessor:
-        self._thread.start()
-        return self
-
-    def stop(self, timeout: float = 5.0) -> None:
-        """Ask the thread to stop between tables (a running table is finished first)."""
-        self._stop.set()
-        self._thread.join(timeout)
-
-    def join(self, timeout: float | None = None) -> None:
-        self._thread.join(timeout)
-
-    def _run(self) -> None:
-        for name, router in self._routers:
-            if self._stop.is_set():
-                return
-            try:
-                router.preprocess(self._stop.is_set)
-            except Exception:  # a failed table must not take the service down
-                log.exception("landmark preprocessing failed for raster %r", name)
-                router.preprocessing_state = "failed"
-            else:
-                if router.preprocessing_state == "ready":
-                    log.info(
-                        "landmarks ready for raster %r: %s", name, router.stats()["preprocessing"]
-                    )

@@ -38,6 +38,7 @@ class ScenarioLimits:
     max_obstacles: int = 100
     max_scenarios: int = 50
     max_obstacle_cells: int = 1_000_000
+    tables_bytes: int = 256 << 20  # customised landmark tables per scenario, at most
 
 
 @dataclass(eq=False)
@@ -151,7 +152,9 @@ class ScenarioBook:
         return entry
 
     def _derive(self, raster: CostRaster, obstacles: list[dict]) -> Derived:
-        return derive(raster, [obstacle_of(o) for o in obstacles], self.limits.max_obstacle_cells)
+        limits = self.limits
+        obstacles_made = [obstacle_of(o) for o in obstacles]
+        return derive(raster, obstacles_made, limits.max_obstacle_cells, limits.tables_bytes)
 
     # -- lookups ---------------------------------------------------------------------
 

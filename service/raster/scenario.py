@@ -37,6 +37,7 @@ import shapely.geometry
 from affine import Affine
 
 from service.errors import InvalidInput, ObstacleTooLarge, UnsupportedCombination
+from service.raster import scenario_tables
 from service.raster.memory import CostRaster
 
 PAGE_BYTES = 4096
@@ -188,7 +189,10 @@ class Derived:
     raster: CostRaster
     changes: list[Change]
     #: ``"base"``: every change raised cost, the base raster's landmark tables serve;
-    #: ``"none"``: some change lowered cost, plain octile A*.
+    #: ``"customised"``: some change lowered cost, a copy of them lowered where it did
+    #: (:mod:`~service.engine.landmark_repair`, in the background once the base's are
+    #: ready); ``"none"``: plain octile A* (the base has no tables, or they are larger
+    #: than ``tables_bytes``).
     landmarks: str
     cells_changed: int
     base: CostRaster = field(repr=False)
@@ -196,6 +200,12 @@ class Derived:
     private_pages: int = 0
     #: No cell turned NO-GO or passable: the base's component labels serve.
     shares_labels: bool = False
+    #: Flat ids of the cells the obstacles touched.
+    cells: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
+    tables_bytes: int = 256 << 20
+    #: Set once customising has started, and once it has ended.
+    customising: threading.Event = field(default_factory=threading.Event, repr=False)
+    customised: threading.Event = field(default_factory=threading.Event, repr=False)
 
     @property
     def nbytes(self) -> int:
@@ -208,15 +218,18 @@ class Derived:
         if not np.may_share_memory(raster.codes, raster.values):
             arrays.append(raster.codes)
         cached = int(raster.router.cache.stats()["bytes"])
-        return self.private_pages * PAGE_BYTES + sum(int(a.nbytes) for a in arrays) + cached
+        tables = raster.router.landmarks if self.landmarks == "customised" else None
+        own = tables.nbytes if tables is not None else 0
+        return self.private_pages * PAGE_BYTES + sum(int(a.nbytes) for a in arrays) + cached + own
 
     def sync_landmarks(self) -> None:
-        """Hand the base's landmark tables on once they are ready (``"base"`` only)."""
-        router = self.raster.router
-        if self.landmarks == "base" and router.landmarks is None:
-            router.landmarks = self.base.router.landmarks
-            if router.landmarks is not None:
-                router.preprocessing_state = "ready"
+        """Once the base's landmark tables are ready: hand them on (``"base"``), or start
+        customising a copy of them in the background (``"customised"``)."""
+        scenario_tables.sync(self)
+
+    def wait_landmarks(self, timeout: float | None = None) -> bool:
+        """Whether customised tables are in place (waiting up to ``timeout``)."""
+        return self.customised.wait(timeout) and self.raster.router.landmarks is not None
 
 
 class _Backing:
@@ -258,7 +271,9 @@ def release(base: CostRaster) -> None:
     _Backing.release(base)
 
 
-def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Derived:
+def derive(
+    base: CostRaster, obstacles: list[Obstacle], max_cells: int, tables_bytes: int = 256 << 20
+) -> Derived:
     """The base raster with the obstacles applied in order (see the module docstring).
 
     Raises
@@ -331,16 +346,18 @@ def derive(base: CostRaster, obstacles: list[Obstacle], max_cells: int) -> Deriv
     derived = Derived(
         raster=raster,
         changes=changes,
-        landmarks="base" if raised else "none",
+        landmarks=scenario_tables.policy(base, raised, tables_bytes),
         cells_changed=int(flat.size),
         base=base,
         private_pages=int(np.unique(pages).size),
         shares_labels=same_regions,
+        cells=flat,
+        tables_bytes=tables_bytes,
     )
     # Raised costs only (or new NO-GO): every step costs at least what it did on the base
     # raster, so the base's landmark potentials (1-Lipschitz on the base costs, hence
     # lower bounds of base distances <= changed distances) stay admissible and
-    # consistent. A lowered cost would break that: plain octile A* then.
+    # consistent. A lowered cost would break that: a copy is lowered where it did.
     raster.router.preprocessing_state = "off"  # never built for a scenario itself
     derived.sync_landmarks()
     return derived

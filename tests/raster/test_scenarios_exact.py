@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rasterio.crs import CRS
 
+from service.engine.landmarks import lipschitz_violations
 from service.engine.reference import reference_route_cost
 from service.engine.router import RouterConfig
 from service.errors import NoRoute, UnsupportedCombination
@@ -165,6 +166,68 @@ def test_raised_scenarios_reuse_the_base_landmarks_exactly(data):
             continue
         answer = route(derived.raster, pixel(start), pixel(dest))
         assert answer["cost_m"] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+def _landmarked(values, **routing) -> CostRaster:
+    config = RouterConfig(landmarks=4, landmark_min_cells=0, landmark_min_region=4, **routing)
+    base = CostRaster(
+        "r", values, Affine(RES, 0, 0, 0, -RES, 0), CRS.from_epsg(3006), MAX_COST, routing=config
+    )
+    base.router.preprocess()
+    return base
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_lowered_scenarios_get_customised_landmarks_exactly(data):
+    """A road, a ford, a cleared forest: the scenario gets its own copy of the tables,
+    lowered where costs fell (1-Lipschitz on its steps), and its routes stay exact."""
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    values = rng.choice(np.array([0, 20, 50, 80, 90], dtype=np.uint8), size=(24, 24))
+    base = _landmarked(values)
+    specs = []
+    for i in range(data.draw(st.integers(1, 5))):
+        x, y = data.draw(st.floats(0, 240)), data.draw(st.floats(-240, 0))
+        effect = data.draw(st.sampled_from(["go", {"add": -40}, {"multiply": 0.5}, "no_go"]))
+        geometry = {"type": "Point", "coordinates": [x, y]}
+        specs.append({"id": f"o{i}", "geometry": geometry, "effect": effect, "radius_m": 25})
+    derived = derive(base, [obstacle_of(s) for s in specs], 10**9)
+    changed = plain_apply(base, specs)
+    codes, lut = encode_costs(changed, MAX_COST, None)
+    slowness = lut[codes]
+    if not np.any(slowness < base.slowness):
+        assert derived.landmarks == "base"
+        return
+    assert derived.landmarks == "customised"
+    assert derived.wait_landmarks(30)
+    tables = derived.raster.router.landmarks
+    assert (
+        tables is not base.router.landmarks and derived.raster.router.preprocessing_state == "ready"
+    )
+    grid = derived.raster.grid
+    assert lipschitz_violations(tables.tables, grid, (RES, RES), tables.row_of) == 0
+    assert derived.nbytes >= tables.nbytes
+    passable = np.argwhere(np.isfinite(slowness))
+    for _ in range(4):
+        start, dest = (tuple(passable[rng.integers(len(passable))]) for _ in range(2))
+        for cut in (False, True):
+            expected = reference_route_cost(slowness, start, dest, (RES, RES), cut)
+            if math.isinf(expected):
+                continue
+            answer = route(derived.raster, pixel(start), pixel(dest), corner_cutting=cut)
+            assert answer["cost_m"] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+def test_customised_tables_respect_the_byte_limit():
+    values = np.full((24, 24), 50, dtype=np.uint8)
+    base = _landmarked(values)
+    road = {"id": "road", "geometry": {"type": "Point", "coordinates": [120, -120]}}
+    road.update(effect="go", radius_m=30)
+    assert derive(base, [obstacle_of(road)], 10**9, tables_bytes=0).landmarks == "none"
+    small = base.router.landmarks.nbytes - 1
+    assert derive(base, [obstacle_of(road)], 10**9, tables_bytes=small).landmarks == "none"
+    fits = derive(base, [obstacle_of(road)], 10**9, tables_bytes=base.router.landmarks.nbytes)
+    assert fits.landmarks == "customised" and fits.wait_landmarks(30)
 
 
 def test_no_go_on_values_that_cannot_reach_max_cost_is_refused():

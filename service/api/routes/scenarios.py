@@ -45,11 +45,14 @@ def _book(request: Request, name: str) -> ScenarioBook:
 
 def summary(entry: Entry) -> dict:
     derived = entry.derived
+    if derived is not None:
+        derived.sync_landmarks()  # (starts customising once the raster's tables are ready)
     return {
         "raster": entry.raster,
         "scenario": entry.scenario,
         "stale": entry.stale,
         "landmarks": derived.landmarks if derived else None,
+        "landmarks_ready": derived.raster.router.landmarks is not None if derived else False,
         "cells_changed": derived.cells_changed if derived else 0,
         "bytes": derived.nbytes if derived else 0,
         "obstacle_count": len(entry.obstacles),

@@ -76,7 +76,8 @@ class RasterInfo(BaseModel):
     scenarios: dict[str, dict] = Field(
         default_factory=dict,
         description="per scenario: landmarks (base: the raster's tables still bound "
-        "exactly; none: plain A*), cells_changed, bytes held, stale",
+        "exactly; customised: a copy lowered where costs fell; none: plain A*), "
+        "cells_changed, bytes held, stale",
     )
 
 

@@ -106,9 +106,17 @@ class ScenarioSummary(BaseModel):
     stale: bool = Field(
         description="the raster file changed since the PUT: queries answer 409 scenario_stale"
     )
-    landmarks: Literal["base", "none"] | None = Field(
+    landmarks: Literal["base", "customised", "none"] | None = Field(
         description="base: every change raised cost, the raster's landmark tables still "
-        "bound exactly; none: some cost was lowered, plain A* (as exact, slower)"
+        "bound exactly; customised: some cost was lowered, a copy of them lowered where "
+        "costs fell (made in the background; plain A* until then); none: plain A* (as "
+        "exact, slower: the raster has no tables, or they exceed "
+        "COSTRASTERKIT_SCENARIO_TABLES_BYTES)"
+    )
+    landmarks_ready: bool = Field(
+        False,
+        description="the tables landmarks names are in use (false while they are made, "
+        "and for none)",
     )
     cells_changed: int
     bytes: int = Field(description="bytes this scenario holds beside the raster")
