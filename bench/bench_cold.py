@@ -1,8 +1,8 @@
 """Cold routes (no reuse cache): today's engine beside the new one and route_through_array.
 
     PYTHONPATH=. python bench/bench_cold.py [--size 4096] [--pairs 50] [--rta-pairs 5]
-        [--batch 100] [--move-pairs 20] [--cache-dir /tmp/tables] [--goteborg]
-        [--out figures.json]
+        [--batch 100] [--move-pairs 20] [--customise 10000] [--cache-dir /tmp/tables]
+        [--goteborg] [--out figures.json]
 
 In one process, per raster: the landmark tables of both engines (16 landmarks, built or
 mapped from ``--cache-dir``; the build time printed is the one stored with the tables),
@@ -24,6 +24,10 @@ and slope-true with 8 and 16 over the raster's heights (the seeded terrain's own
 elevation field), each searched twice: ``euclid``, the Euclidean bound alone (the
 engine before the landmarks bounded these searches), and ``alt``, with the farthest
 tables (scaled to knight's moves) and a reused workspace.
+
+Last, ``--customise`` cells changed in one place (a NO-GO block, a block made cheaper,
+a road): the time to customise the tables to it beside a rebuild, and cold routes on
+the changed raster with them beside the octile bound.
 """
 
 from __future__ import annotations
@@ -38,7 +42,9 @@ import numpy as np
 from bench.engine import Case, corner_pair, goteborg_case, random_pairs, rta, terrain_case
 from bench.terrain import terrain_elevation
 from service.engine import astar
+from service.engine.grid import Grid
 from service.engine.knight import find_path16_points
+from service.engine.landmark_repair import repair_landmarks
 from service.engine.landmarks import Landmarks, build_landmarks
 from service.engine.route import find_path
 from service.engine.router import Router, RouterConfig
@@ -154,8 +160,64 @@ def bench_case(case: Case, args, log=print) -> dict:
         }
     if args.move_pairs:
         figures["moves"] = bench_moves(case, marks["farthest"], args)
+    if args.customise:
+        figures["customise"] = bench_customise(case, marks["farthest"], ws, args)
     print_case(case.name, figures, log)
     return figures
+
+
+def bench_customise(case: Case, marks: Landmarks, ws, args) -> dict:
+    """Costs changed in one place: the tables customised (:mod:`.landmark_repair`, two
+    threads) beside a rebuild (the build time stored with the tables), and cold routes on
+    the changed grid with them beside the octile bound alone, costs checked equal."""
+    rows, cols = case.grid.shape
+    side = max(int(np.sqrt(args.customise)), 1)
+    r0, c0 = rows // 2 - side // 2, cols // 2 - side // 2
+    passable = np.isfinite(case.grid.lut)[case.grid.codes]
+    kinds = {}
+    if np.isinf(case.grid.lut).any():
+        raised = case.grid.codes.copy()
+        raised[r0 : r0 + side, c0 : c0 + side] = np.argmax(np.isinf(case.grid.lut))  # NO-GO
+        kinds["no_go block"] = raised
+    lowered = case.grid.codes.copy()
+    block = lowered[r0 : r0 + side, c0 : c0 + side]
+    cheaper = np.argsort(case.grid.lut)  # codes from the cheapest (finite ones first)
+    rank = np.empty_like(cheaper)
+    rank[cheaper] = np.arange(cheaper.size)
+    # each passable cell of the block moves halfway down the codes' cost ranking
+    ok = passable[r0 : r0 + side, c0 : c0 + side]
+    block[ok] = cheaper[rank[block[ok]] // 2]
+    kinds["cheaper block"] = lowered
+    road = case.grid.codes.copy()
+    length = min(args.customise // 3, cols - 2)
+    road[rows // 3 : rows // 3 + 3, 1 : 1 + length] = cheaper[0]  # a road, 3 cells wide
+    kinds["road"] = road
+    out = {"rebuild_s": marks.seconds}
+    pairs = random_pairs(case, args.customise_pairs, seed=args.seed + 5)
+    for name, codes in kinds.items():
+        grid = Grid(codes, case.grid.lut)
+        cells = np.flatnonzero(codes.ravel() != case.grid.codes.ravel())
+        began = time.perf_counter()
+        made = repair_landmarks(marks, case.grid, grid, case.sampling, cells, threads=2)
+        seconds = time.perf_counter() - began
+        octile, custom = [], []
+        for s, d in pairs:
+            if not (np.isfinite(grid.lut[codes[s]]) and np.isfinite(grid.lut[codes[d]])):
+                continue
+            began = time.perf_counter()
+            plain = find_path(grid, s, d, case.sampling, False, workspace=ws)
+            octile.append(time.perf_counter() - began)
+            began = time.perf_counter()
+            found = find_path(grid, s, d, case.sampling, False, landmarks=made, workspace=ws)
+            custom.append(time.perf_counter() - began)
+            assert abs(found.cost - plain.cost) <= 1e-9 * plain.cost, (name, s, d)
+        out[name] = {
+            "cells_changed": int(cells.size),
+            "customise_s": seconds,
+            "octile_route_s_median": statistics.median(octile),
+            "customised_route_s_median": statistics.median(custom),
+        }
+    return out
 
 
 def bench_moves(case: Case, marks: Landmarks, args) -> dict:
@@ -243,6 +305,18 @@ def print_case(name: str, f: dict, log=print) -> None:
             f" (p95 {m['alt_s_p95'] * 1e3:.1f}); expanded {m['euclid_expanded_median']:.0f} vs "
             f"{m['alt_expanded_median']:.0f}; per-pair speed-up median x{m['speedup_median']:.2f}"
         )
+    if "customise" in f:
+        c = f["customise"]
+        log(f"  customising the tables (a rebuild took {c['rebuild_s']:.1f} s):")
+        for name, m in c.items():
+            if name == "rebuild_s":
+                continue
+            log(
+                f"    {name}: {m['cells_changed']} cells, customised in {m['customise_s']:.2f} s;"
+                f" cold routes on it: customised ALT median "
+                f"{m['customised_route_s_median'] * 1e3:.1f} ms, octile A* "
+                f"{m['octile_route_s_median'] * 1e3:.1f} ms"
+            )
     for sel in ("rim", "farthest"):
         t = f[f"tables_{sel}"]
         log(
@@ -258,6 +332,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rta-pairs", type=int, default=5)
     parser.add_argument("--batch", type=int, default=100)
     parser.add_argument("--move-pairs", type=int, default=20, help="16-neighbour/slope pairs")
+    parser.add_argument("--customise", type=int, default=10_000, help="cells an obstacle changes")
+    parser.add_argument("--customise-pairs", type=int, default=10)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--warmup", type=int, default=20, help="pairs run before timing")
     parser.add_argument("--cache-dir", default=None)
