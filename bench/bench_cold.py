@@ -172,7 +172,10 @@ def bench_customise(case: Case, marks: Landmarks, ws, args) -> dict:
     the changed grid with them beside the octile bound alone, costs checked equal."""
     rows, cols = case.grid.shape
     side = max(int(np.sqrt(args.customise)), 1)
-    r0, c0 = rows // 2 - side // 2, cols // 2 - side // 2
+    # the block round a seeded cell of the largest region (the centre may be sea)
+    centre = random_pairs(case, 1, seed=args.seed + 4)[0][0]
+    r0 = int(np.clip(centre[0] - side // 2, 0, max(rows - side, 0)))
+    c0 = int(np.clip(centre[1] - side // 2, 0, max(cols - side, 0)))
     passable = np.isfinite(case.grid.lut)[case.grid.codes]
     kinds = {}
     if np.isinf(case.grid.lut).any():
@@ -190,7 +193,8 @@ def bench_customise(case: Case, marks: Landmarks, ws, args) -> dict:
     kinds["cheaper block"] = lowered
     road = case.grid.codes.copy()
     length = min(args.customise // 3, cols - 2)
-    road[rows // 3 : rows // 3 + 3, 1 : 1 + length] = cheaper[0]  # a road, 3 cells wide
+    across = slice(max(c0 + side // 2 - length // 2, 0), None)
+    road[r0 : r0 + 3, across][:, :length] = cheaper[0]  # a road, 3 cells wide, through it
     kinds["road"] = road
     out = {"rebuild_s": marks.seconds}
     pairs = random_pairs(case, args.customise_pairs, seed=args.seed + 5)

@@ -12,7 +12,7 @@ step out of a cell whose value fell: ``F(v) <- min(F(v), F(u) + (1 - kappa) w(u,
 ``|F(u) - F(v)| <= w(u, v)``: a step whose ends kept their values is as before, and any
 other was relaxed from the end that fell, both ways for a step that became cheaper.
 
-So raised costs cost nothing (the old values stay, a looser bound near the change) and
+So raised costs cost nothing (the old tables serve, a looser bound near the change) and
 lowered ones cost a search over the cells whose bound falls, not a rebuild. A cell that
 turns passable gets its value from its neighbours; with compact tables (rows only for
 regions with landmarks) it gets a new row, as does any cell of a region without
@@ -70,6 +70,8 @@ def repair_landmarks(
     was = old_grid.lut[old_grid.codes.reshape(-1)[cells]]
     down = grid.lut[grid.codes.reshape(-1)[cells]] < was
     fell, opened = cells[down], cells[down & np.isinf(was)]
+    if not fell.size:  # raised costs only: the tables serve as they are (never written)
+        return Landmarks(old.tables, old.row_of, old.cells, old.kappa, old.seconds)
     tables, row_of = old.tables.copy(), old.row_of
     if row_of.size and opened.size:  # (only a cell turned passable can join regions)
         tables, row_of = _rows_for(tables, row_of, old_grid, grid)

@@ -119,13 +119,19 @@ def test_customised_tables_serve_the_changed_raster(case, data, count, compact, 
     assert_routes(t2, grid_from_slowness(t2), again, res, start, dest)
 
 
-def test_unchanged_costs_keep_the_tables():
+def test_unchanged_or_raised_costs_keep_the_tables():
     rng = np.random.default_rng(3)
     s = 1.0 + rng.random((20, 30)) * 4
     grid = grid_from_slowness(s)
     old = build_landmarks(grid, (10.0, 10.0), labels_of(s), 4, 1)
     same = repair_landmarks(old, grid, grid_from_slowness(s.copy()), (10.0, 10.0))
-    assert np.array_equal(same.tables, old.tables) and same.tables is not old.tables
+    assert same.tables is old.tables and same.row_of is old.row_of
+    t = s.copy()
+    t[5:9, 5:9] *= 3  # raised only: the same tables
+    assert repair_landmarks(old, grid, grid_from_slowness(t), (10.0, 10.0)).tables is old.tables
+    t[0, 0] = 1.0  # one cell cheaper: a copy, lowered
+    made = repair_landmarks(old, grid, grid_from_slowness(t), (10.0, 10.0))
+    assert made.tables is not old.tables and (made.tables <= old.tables).all()
 
 
 def test_a_road_across_a_lake_joins_a_region_without_landmarks():
