@@ -5,7 +5,8 @@
 On the shipped goteborg raster (landmark tables built first, as the service does):
 the same cold route queries (fresh destinations: no reuse cache) on the base raster and
 on three scenarios of 10 obstacles each: one that only closes ground (``no_go``, the
-base's landmark tables still bound exactly), one that opens some (``go``: plain A*),
+base's landmark tables still bound exactly), one that opens some (``go``: the tables
+customised to it in the background, waited for before its routes are timed),
 and one that slows ground (``add 20``: landmarks and component labels of the base).
 Prints medians, the ratios, the time from applying the scenario to its first answer
 (derive + component labels + one route) and the bytes each scenario holds.
@@ -91,6 +92,10 @@ def main() -> None:
         except ValueError:
             pass
         first_ms = (time.perf_counter() - began) * 1000
+        ready = ""
+        if derived.landmarks == "customised":  # routes below on the customised tables
+            derived.wait_landmarks(120)
+            ready = f"tables customised {time.perf_counter() - began:.2f} s after the PUT; "
         ms = statistics.median(
             timed_routes(derived.raster, as_xy[count * (n + 2) : count * (n + 3)])
         )
@@ -98,7 +103,7 @@ def main() -> None:
         print(
             f"scenario {str(effect):11s} (landmarks {derived.landmarks}): median {ms:.1f} ms "
             "vs base "
-            f"{same:.1f} ms on the same queries (ratio {ms / same:.2f}); "
+            f"{same:.1f} ms on the same queries (ratio {ms / same:.2f}); {ready}"
             f"apply-to-first-answer {first_ms:.0f} ms; {derived.cells_changed} cells changed; "
             f"{derived.nbytes / 1e6:.2f} MB held by construction (copied pages "
             f"{derived.private_pages * 4} KiB, measured copied "

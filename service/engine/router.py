@@ -301,6 +301,7 @@ class Router:
             except OSError as exc:  # no usable cache folder: tables of our own
                 log.warning("landmark cache %s unusable (%s): building in memory", key, exc)
                 landmarks, shared = self._build(should_stop), None
+        self.predecessor = None  # (its tables were customised, or these were mapped)
         if self.preprocessing_state != "running":  # _build said why there are none
             return
         if landmarks is None:

@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from service.raster.scenario import Derived
 
 log = logging.getLogger("costrasterkit")
+_LOCK = threading.Lock()
 
 
 def policy(base: CostRaster, raised: bool, tables_bytes: int) -> str:
@@ -46,8 +47,11 @@ def sync(derived: Derived) -> None:
     elif derived.landmarks == "customised":
         if tables.nbytes > derived.tables_bytes:
             derived.landmarks = "none"
-        elif not derived.customising.is_set():
-            derived.customising.set()
+        else:
+            with _LOCK:  # one customisation a scenario, however many requests ask
+                if derived.customising.is_set():
+                    return
+                derived.customising.set()
             router.preprocessing_state = "running"
             threading.Thread(
                 target=_customise,
