@@ -96,6 +96,12 @@ class Settings(BaseSettings):
     landmark_min_region: int = Field(
         1000, ge=1, description="connected regions smaller than this get no landmarks"
     )
+    landmark_threads: int = Field(
+        2,
+        ge=1,
+        le=64,
+        description="landmark tables built at once (each needs 29 bytes a cell while it runs)",
+    )
     cost_distance_max_cells: int = Field(
         16_000_000,
         ge=1,
@@ -155,6 +161,7 @@ class Settings(BaseSettings):
             landmark_max_bytes=self.landmark_max_bytes,
             landmark_min_cells=self.landmark_min_cells,
             landmark_min_region=self.landmark_min_region,
+            landmark_threads=self.landmark_threads,
             cache_dir=str(self.cache_dir / "tables"),
         )
         return LoadOptions(

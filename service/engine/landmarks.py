@@ -127,9 +127,9 @@ def build_landmarks(
         ``"rim"``: :func:`choose_landmarks`. On the seeded 4096 x 4096 terrain farthest
         landmarks let A* expand a fifth fewer cells (``bench/bench_cold.py``).
     threads : int
-        Tables computed at once (each takes 29 bytes a cell while it runs; 1 by default:
-        on the shared 2 cores here two threads built 8 tables of 2048 x 2048 in 6.7 to
-        7.0 s against 7.6 to 10.7 s, not a clear gain beside other work). Farthest
+        Tables computed at once (each takes 29 bytes a cell while it runs; 1 by default,
+        the router passes ``RouterConfig.landmark_threads``, 2: 16 tables of 4096 x 4096
+        took 89 s with one thread and 50 s with two on a quiet machine here). Farthest
         landmarks then come in groups: the first of a group is the cell farthest from
         those chosen before, each next one the farthest from those *and* from a lower
         bound of its cost to the group's earlier ones (:func:`paired_cells`).

@@ -47,6 +47,8 @@ class RouterConfig:
     landmark_max_bytes: int = 1024 * MIB
     landmark_min_cells: int = 1_000_000
     landmark_min_region: int = 1000
+    #: Tables built at once (bench: 16 on 4096 x 4096 in 89 s with 1, 50 s with 2).
+    landmark_threads: int = 2
     #: Folder of landmark tables shared by the processes of a host (None: in memory only).
     cache_dir: str | None = None
     #: A fresh search with tables is bidirectional when its ends are at least this many
@@ -344,6 +346,7 @@ class Router:
             should_stop,
             self._set_progress,
             compact,
+            threads=opts.landmark_threads,
         )
         if landmarks is None and not should_stop():
             self.preprocessing_state = "off"
