@@ -1,11 +1,13 @@
 """Cold routes (no reuse cache): today's engine beside the new one and route_through_array.
 
     PYTHONPATH=. python bench/bench_cold.py [--size 4096] [--pairs 50] [--rta-pairs 5]
-        [--batch 100] [--move-pairs 20] [--customise 10000] [--cache-dir /tmp/tables]
-        [--goteborg] [--out figures.json]
+        [--batch 100] [--move-pairs 20] [--customise 10000] [--build-threads 1 2]
+        [--cache-dir /tmp/tables] [--goteborg] [--out figures.json]
 
-In one process, per raster: the landmark tables of both engines (16 landmarks, built or
-mapped from ``--cache-dir``; the build time printed is the one stored with the tables),
+In one process, per raster: with ``--build-threads``, fresh builds of the 16 farthest
+landmarks' tables on that many threads, timed; the landmark tables of both engines (16
+landmarks, built or mapped from ``--cache-dir``; the build time printed is the one stored
+with the tables),
 then for seeded random pairs in the largest region and corner to corner:
 
 * ``alt``: one-way A* with the rim landmarks (the engine before issue 16);
@@ -102,6 +104,17 @@ def summary(rows: list[dict]) -> dict:
 
 def bench_case(case: Case, args, log=print) -> dict:
     figures: dict = {"cells": case.cells}
+    for threads in args.build_threads:  # a fresh build, as the service's background thread
+        began = time.perf_counter()
+        made = build_landmarks(
+            case.grid, case.sampling, case.labels8, COUNT, threads=threads, selection="farthest"
+        )
+        seconds = time.perf_counter() - began
+        figures[f"build_{threads}_threads_s"] = seconds
+        log(
+            f"{case.name}: {COUNT} farthest landmarks built in {seconds:.1f} s on {threads} "
+            f"thread(s), {made.nbytes / 2**20:.0f} MiB"
+        )
     marks = {}
     for selection in ("rim", "farthest"):
         began = time.perf_counter()
@@ -336,6 +349,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rta-pairs", type=int, default=5)
     parser.add_argument("--batch", type=int, default=100)
     parser.add_argument("--move-pairs", type=int, default=20, help="16-neighbour/slope pairs")
+    parser.add_argument(
+        "--build-threads", type=int, nargs="*", default=[], help="time fresh builds on these"
+    )
     parser.add_argument("--customise", type=int, default=10_000, help="cells an obstacle changes")
     parser.add_argument("--customise-pairs", type=int, default=10)
     parser.add_argument("--seed", type=int, default=1)
