@@ -170,7 +170,7 @@ def _step_cost(codes, lut, ur, uc, k, su, sv, length, corner_cutting):  # pragma
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _bound(v, vr, vc, tr, tc, res_y, res_x, hscale, hoff):  # pragma: no cover - compiled
+def _bound(vr, vc, tr, tc, res_y, res_x, hscale, hoff):  # pragma: no cover - compiled
     h = np.hypot((vr - tr) * res_y, (vc - tc) * res_x) * hscale - hoff
     return h if h > 0.0 else 0.0
 
@@ -253,7 +253,7 @@ def astar_moves(
             state[v] = stamp
             parent[v] = -1
             vr = v // cols
-            h = _bound(v, vr, v - vr * cols, tr, tc, res_y, res_x, hscale, hoff)
+            h = _bound(vr, v - vr * cols, tr, tc, res_y, res_x, hscale, hoff)
             h = _landmark_bound(v, h, tables, row_of, active, tt, dk, lscale)
             push(hkey, hnode, size, src_g[i] + h, v)
             size += 1
@@ -305,7 +305,7 @@ def astar_moves(
             g[v] = nd
             state[v] = stamp
             parent[v] = k
-            h = _bound(v, vr, vc, tr, tc, res_y, res_x, hscale, hoff)
+            h = _bound(vr, vc, tr, tc, res_y, res_x, hscale, hoff)
             h = _landmark_bound(v, h, tables, row_of, active, tt, dk, lscale)
             push(hkey, hnode, size, nd + h, v)
             size += 1
