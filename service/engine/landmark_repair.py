@@ -75,16 +75,15 @@ def repair_landmarks(
     tables, row_of = old.tables.copy(), old.row_of
     if row_of.size and opened.size:  # (only a cell turned passable can join regions)
         tables, row_of = _rows_for(tables, row_of, old_grid, grid)
-    if fell.size:
-        rows = opened if row_of.size == 0 else row_of[opened]
-        tables[rows[rows >= 0]] = np.inf  # not on the old graph: values from neighbours
-        args = (old_grid.codes, old_grid.lut, grid.codes, grid.lut, tables, row_of)
+    rows = opened if row_of.size == 0 else row_of[opened]
+    tables[rows[rows >= 0]] = np.inf  # not on the old graph: values from neighbours
+    args = (old_grid.codes, old_grid.lut, grid.codes, grid.lut, tables, row_of)
 
-        def lower(slot: int) -> None:
-            _lower(*args, slot, fell, *sampling, 1.0 - old.kappa)
+    def lower(slot: int) -> None:
+        _lower(*args, slot, fell, *sampling, 1.0 - old.kappa)
 
-        with ThreadPoolExecutor(max(threads, 1)) as pool:  # (each writes its own column)
-            list(pool.map(lower, range(tables.shape[1])))
+    with ThreadPoolExecutor(max(threads, 1)) as pool:  # (each writes its own column)
+        list(pool.map(lower, range(tables.shape[1])))
     seconds = old.seconds + time.perf_counter() - began
     return Landmarks(tables, row_of, old.cells, old.kappa, seconds)
 
