@@ -211,8 +211,8 @@ class Derived:
     def nbytes(self) -> int:
         """Private bytes by construction: the copied 4 KiB pages of values and NO-GO
         mask, the codes when they are not the values, the component labels of its own,
-        the search trees its reuse cache holds (search workspaces, paged in as searches
-        touch them, are not counted)."""
+        the search trees its reuse cache holds, its customised landmark tables (search
+        workspaces, paged in as searches touch them, are not counted)."""
         raster = self.raster
         arrays = [] if self.shares_labels else raster.components_made()
         if not np.may_share_memory(raster.codes, raster.values):
