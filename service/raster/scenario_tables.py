@@ -26,13 +26,13 @@ _LOCK = threading.Lock()
 
 def policy(base: CostRaster, raised: bool, tables_bytes: int) -> str:
     """``"base"``, ``"customised"`` or ``"none"`` for a scenario of ``base`` (see
-    :attr:`~service.raster.scenario.Derived.landmarks`)."""
+    :attr:`~service.raster.scenario.Derived.landmarks`); :func:`sync`, which the new
+    scenario runs at once, turns ``"customised"`` into ``"none"`` for tables too large."""
     if raised:
         return "base"
-    tables = base.router.landmarks
     if tables_bytes <= 0 or base.router.preprocessing_state in ("off", "failed"):
         return "none"
-    return "none" if tables is not None and tables.nbytes > tables_bytes else "customised"
+    return "customised"
 
 
 def sync(derived: Derived) -> None:
